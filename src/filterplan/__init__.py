@@ -1,0 +1,52 @@
+"""filterplan: planners as filters.
+
+A path planner that returns the set of near-optimal corridor sequences instead of one path, a
+symbolic export that lets a task planner choose among them, and a plan manager that keeps the
+choices open until execution reaches them.
+
+Public names are imported lazily so that ``import filterplan`` (and the CLI's start-up) stays
+light; heavy dependencies load where they are used.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+__version__ = "0.1.0"
+
+_EXPORTS = {
+    "CostGrid": "filterplan.maps.grid",
+    "load_map": "filterplan.maps.io",
+    "navigation_function": "filterplan.navigation.dijkstra",
+    "shortest_path": "filterplan.navigation.paths",
+    "plan_corridors": "filterplan.corridors.plan",
+    "CorridorPlan": "filterplan.corridors.model",
+    "FilterplanError": "filterplan.errors",
+    "InputError": "filterplan.errors",
+    "NoPathError": "filterplan.errors",
+}
+
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+if TYPE_CHECKING:  # pragma: no cover
+    from filterplan.corridors.model import CorridorPlan
+    from filterplan.corridors.plan import plan_corridors
+    from filterplan.errors import FilterplanError, InputError, NoPathError
+    from filterplan.maps.grid import CostGrid
+    from filterplan.maps.io import load_map
+    from filterplan.navigation.dijkstra import navigation_function
+    from filterplan.navigation.paths import shortest_path
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'filterplan' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

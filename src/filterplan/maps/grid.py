@@ -1,0 +1,306 @@
+"""`CostGrid`: the terrain model every stage reads.
+
+Costs are travel time: a cell's cost is seconds per metre (1 / max speed); +inf marks an obstacle.
+Cells are addressed ``(x, y)`` = (column, row) with the origin at the top-left cell, as in MovingAI
+maps and images; arrays are indexed ``[y, x]``.
+
+World coordinates follow the ROS map convention: ``origin`` is the world position (metres) of the
+*lower-left* corner of the map, x grows with the column and y grows *upwards* (so with decreasing
+row). A cell's world position is its centre.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from filterplan.errors import InputError
+
+__all__ = ["CostGrid", "TerrainClass", "ClassTable", "DEFAULT_MAX_CELLS", "parse_cell"]
+
+#: Maps larger than this many cells are refused unless a caller raises the limit.
+DEFAULT_MAX_CELLS = 10**8
+
+
+class TerrainClass(BaseModel):
+    """One row of a class table: ``greyscale class max_speed name``."""
+
+    model_config = ConfigDict(frozen=True)
+
+    greyscale: int = Field(ge=0, le=65535)
+    id: int = Field(ge=0)
+    max_speed: float = Field(ge=0, description="metres per second; 0 = obstacle")
+    name: str
+
+    @property
+    def is_obstacle(self) -> bool:
+        return self.max_speed == 0
+
+    @property
+    def is_unknown(self) -> bool:
+        return self.name.lower() == "unknown"
+
+
+class ClassTable(BaseModel):
+    """The terrain classes of a class raster, looked up by class id or greyscale value."""
+
+    model_config = ConfigDict(frozen=True)
+
+    classes: list[TerrainClass]
+
+    def by_greyscale(self, value: int) -> TerrainClass:
+        """The class of a raster value (greyscale values are unique; class ids need not be)."""
+        for c in self.classes:
+            if c.greyscale == value:
+                return c
+        raise KeyError(value)
+
+    def names(self) -> dict[int, str]:
+        """greyscale value -> class name."""
+        return {c.greyscale: c.name for c in self.classes}
+
+
+def parse_cell(value: Any, name: str = "cell") -> tuple[int, int]:
+    """Parse ``"X,Y"``, ``(x, y)`` or ``[x, y]`` into an integer cell; InputError otherwise."""
+    if isinstance(value, str):
+        parts = value.replace(" ", "").split(",")
+        if len(parts) != 2:
+            raise InputError(f"{name} must be X,Y (two integers), got {value!r}")
+        try:
+            return int(parts[0]), int(parts[1])
+        except ValueError:
+            raise InputError(f"{name} must be X,Y (two integers), got {value!r}") from None
+    if isinstance(value, Sequence) and len(value) == 2:
+        try:
+            x, y = value
+            if float(x) != int(x) or float(y) != int(y):
+                raise ValueError
+            return int(x), int(y)
+        except (TypeError, ValueError):
+            pass
+    raise InputError(f"{name} must be a pair of integers (x, y), got {value!r}")
+
+
+class CostGrid:
+    """A terrain cost grid: seconds per metre per cell, +inf = obstacle.
+
+    ``CostGrid(array)`` builds one from a float array. Optional layers: an obstacle mask (ORed
+    into the costs), an unknown mask with the prior cost used for unknown cells, a per-cell cost
+    standard deviation and, for maps made from terrain classes, the class raster (the raw greyscale
+value of every cell) and its table.
+    """
+
+    __slots__ = (
+        "cost",
+        "resolution",
+        "origin",
+        "unknown",
+        "unknown_cost",
+        "cost_std",
+        "classes",
+        "class_table",
+        "name",
+    )
+
+    def __init__(
+        self,
+        cost: Any,
+        *,
+        resolution: float = 1.0,
+        origin: tuple[float, float] = (0.0, 0.0),
+        obstacles: Any = None,
+        unknown: Any = None,
+        unknown_cost: float | None = None,
+        cost_std: Any = None,
+        classes: Any = None,
+        class_table: ClassTable | None = None,
+        name: str = "",
+        max_cells: int = DEFAULT_MAX_CELLS,
+    ) -> None:
+        arr = np.array(cost, dtype=np.float64, copy=True)
+        if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:
+            raise InputError(f"cost grid must be a non-empty 2-D array, got shape {arr.shape}")
+        if arr.size > max_cells:
+            raise InputError(
+                f"map has {arr.size} cells, over the limit of {max_cells} "
+                "(raise max_cells / --max-cells to allow it)"
+            )
+        if np.isnan(arr).any():
+            n = int(np.isnan(arr).sum())
+            raise InputError(f"cost grid has {n} NaN cost(s); use +inf for obstacles")
+        if (arr <= 0).any():
+            bad = np.argwhere(arr <= 0)[0]
+            raise InputError(
+                f"cost grid has non-positive cost {arr[bad[0], bad[1]]!r} at cell "
+                f"({bad[1]}, {bad[0]}); costs are seconds per metre and must be > 0"
+            )
+        try:
+            res = float(resolution)
+        except (TypeError, ValueError):
+            raise InputError(f"resolution must be a number, got {resolution!r}") from None
+        if not np.isfinite(res) or res <= 0:
+            raise InputError(f"resolution must be > 0 metres per cell, got {resolution!r}")
+        if obstacles is not None:
+            obs = self._mask(obstacles, arr.shape, "obstacle mask")
+            arr[obs] = np.inf
+        unk = None
+        if unknown is not None:
+            unk = self._mask(unknown, arr.shape, "unknown mask")
+            if unknown_cost is not None:
+                if not np.isfinite(unknown_cost) or unknown_cost <= 0:
+                    raise InputError(f"unknown_cost must be > 0 and finite, got {unknown_cost!r}")
+                arr[unk & np.isfinite(arr)] = float(unknown_cost)
+        std = None
+        if cost_std is not None:
+            std = np.array(cost_std, dtype=np.float64, copy=True)
+            if std.shape != arr.shape:
+                raise InputError(f"cost_std has shape {std.shape}, the grid has {arr.shape}")
+            if np.isnan(std).any() or (std < 0).any():
+                raise InputError("cost_std must be finite and >= 0 everywhere")
+        cls = None
+        if classes is not None:
+            cls = np.asarray(classes)
+            if cls.shape != arr.shape:
+                raise InputError(f"class raster has shape {cls.shape}, the grid has {arr.shape}")
+        ox, oy = origin
+        self.cost = arr
+        self.resolution = res
+        self.origin = (float(ox), float(oy))
+        self.unknown = unk
+        self.unknown_cost = None if unknown_cost is None else float(unknown_cost)
+        self.cost_std = std
+        self.classes = cls
+        self.class_table = class_table
+        self.name = name
+
+    @staticmethod
+    def _mask(mask: Any, shape: tuple[int, int], what: str) -> np.ndarray:
+        m = np.asarray(mask, dtype=bool)
+        if m.shape != shape:
+            raise InputError(f"{what} has shape {m.shape}, the grid has {shape}")
+        return m.copy()
+
+    # -- shape and cells -------------------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(height, width), as numpy."""
+        return self.cost.shape  # type: ignore[return-value]
+
+    @property
+    def width(self) -> int:
+        return int(self.cost.shape[1])
+
+    @property
+    def height(self) -> int:
+        return int(self.cost.shape[0])
+
+    @property
+    def obstacles(self) -> np.ndarray:
+        """Boolean mask of impassable cells."""
+        return ~np.isfinite(self.cost)
+
+    @property
+    def passable(self) -> np.ndarray:
+        return np.isfinite(self.cost)
+
+    @property
+    def unknown_mask(self) -> np.ndarray:
+        """The unknown mask, all False when the map has none."""
+        if self.unknown is None:
+            return np.zeros(self.shape, dtype=bool)
+        return self.unknown
+
+    def in_bounds(self, cell: tuple[int, int]) -> bool:
+        x, y = cell
+        return 0 <= x < self.width and 0 <= y < self.height
+
+    def is_passable(self, cell: tuple[int, int]) -> bool:
+        x, y = cell
+        return self.in_bounds(cell) and bool(np.isfinite(self.cost[y, x]))
+
+    def check_cell(self, cell: Any, name: str = "cell") -> tuple[int, int]:
+        """Parse a cell and check it is on the map and passable; InputError naming it otherwise."""
+        x, y = parse_cell(cell, name)
+        if not self.in_bounds((x, y)):
+            raise InputError(
+                f"{name} ({x}, {y}) is outside the map (width {self.width}, height {self.height})"
+            )
+        if not np.isfinite(self.cost[y, x]):
+            raise InputError(f"{name} ({x}, {y}) is inside an obstacle")
+        return x, y
+
+    # -- world coordinates -----------------------------------------------------------------
+    def cell_to_world(self, cells: Any) -> np.ndarray:
+        """World coordinates (metres, y up) of cell centres; ``cells`` is (x, y) or an (n, 2) array."""
+        c = np.asarray(cells, dtype=np.float64)
+        wx = self.origin[0] + (c[..., 0] + 0.5) * self.resolution
+        wy = self.origin[1] + (self.height - c[..., 1] - 0.5) * self.resolution
+        return np.stack([wx, wy], axis=-1)
+
+    def world_to_cell(self, points: Any) -> np.ndarray:
+        """The cell (x, y) containing each world point."""
+        p = np.asarray(points, dtype=np.float64)
+        x = np.floor((p[..., 0] - self.origin[0]) / self.resolution)
+        y = self.height - 1 - np.floor((p[..., 1] - self.origin[1]) / self.resolution)
+        return np.stack([x, y], axis=-1).astype(np.int64)
+
+    # -- derived grids ---------------------------------------------------------------------
+    def copy(self, **changes: Any) -> CostGrid:
+        """A copy with some layers replaced (same keywords as the constructor)."""
+        kw: dict[str, Any] = dict(
+            cost=self.cost,
+            resolution=self.resolution,
+            origin=self.origin,
+            unknown=self.unknown,
+            unknown_cost=None,
+            cost_std=self.cost_std,
+            classes=self.classes,
+            class_table=self.class_table,
+            name=self.name,
+        )
+        kw.update(changes)
+        g = CostGrid(kw.pop("cost"), **kw)
+        if "unknown_cost" not in changes:
+            g.unknown_cost = self.unknown_cost
+        return g
+
+    def summary(self) -> dict[str, Any]:
+        """Size, resolution, passable and unknown fractions, and class cell counts."""
+        n = self.cost.size
+        out: dict[str, Any] = {
+            "name": self.name,
+            "width": self.width,
+            "height": self.height,
+            "cells": int(n),
+            "resolution": self.resolution,
+            "origin": list(self.origin),
+            "passable_fraction": float(self.passable.sum() / n),
+            "unknown_fraction": float(self.unknown_mask.sum() / n),
+        }
+        finite = self.cost[np.isfinite(self.cost)]
+        if finite.size:
+            out["cost_min"] = float(finite.min())
+            out["cost_max"] = float(finite.max())
+        if self.classes is not None and self.class_table is not None:
+            values, counts = np.unique(self.classes, return_counts=True)
+            count_of = dict(zip(values.tolist(), counts.tolist(), strict=True))
+            out["classes"] = [
+                {
+                    "id": c.id,
+                    "name": c.name,
+                    "greyscale": c.greyscale,
+                    "max_speed": c.max_speed,
+                    "cells": int(count_of.get(c.greyscale, 0)),
+                }
+                for c in self.class_table.classes
+            ]
+        return out
+
+    def __repr__(self) -> str:
+        return (
+            f"CostGrid({self.width}x{self.height}, resolution={self.resolution}, "
+            f"name={self.name!r})"
+        )
