@@ -1,0 +1,281 @@
+"""Counting and enumerating near-optimal corridor sequences.
+
+The input is a *crossing graph*: places (end regions) joined by directed crossings (a corridor
+crossed in one direction), each with an integer cost in plan units (see
+:func:`filterplan.corridors.model.choose_cost_scale`). A *sequence* is a path from the start
+place to the goal place that visits every place at most once — so it never turns back into the
+corridor it just left and crosses no corridor twice — and it is *near-optimal* when its cost is
+<= ``bound``.
+
+Exact counting without listing: the graph is made acyclic by expanding every strongly connected
+component (only bidirectional corridors create cycles, and those components are small) into
+states ``(place, places visited inside the component)``. On that DAG a dynamic programme over the
+remaining budget counts paths exactly (Python ints when counts could overflow int64), and a
+forward x backward product gives, for every crossing and every connection, the number of
+sequences that use it. Lazy enumeration is an A* over partial sequences guided by exact
+cost-to-goal lower bounds, so sequences come out in non-decreasing cost.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+
+import networkx as nx
+import numpy as np
+
+__all__ = [
+    "Crossing",
+    "SequenceCounts",
+    "min_cost_to",
+    "count_sequences",
+    "iter_sequences",
+]
+
+_INT64_SAFE = 2**62
+
+
+@dataclass(frozen=True)
+class Crossing:
+    """One directed crossing of a corridor: from place ``src`` to place ``dst``."""
+
+    corridor: str
+    direction: int  # +1: entry -> exit (downhill), -1: exit -> entry
+    src: str
+    dst: str
+    cost: int  # plan units, >= 1
+
+
+@dataclass
+class SequenceCounts:
+    """Exact counts: all sequences, and how many use each crossing and each connection."""
+
+    total: int
+    best_cost: int | None
+    crossing_usage: list[int]
+    #: (index of the crossing arriving at a place, index of the one leaving it) -> count
+    connection_usage: dict[tuple[int, int], int] = field(default_factory=dict)
+
+
+def min_cost_to(
+    crossings: Sequence[Crossing], target: str, *, reverse: bool = False
+) -> dict[str, int]:
+    """Exact minimum cost from every place to ``target`` (or from ``target`` with ``reverse``)."""
+    g = nx.MultiDiGraph()
+    for i, c in enumerate(crossings):
+        if reverse:
+            g.add_edge(c.src, c.dst, key=i, weight=c.cost)
+        else:
+            g.add_edge(c.dst, c.src, key=i, weight=c.cost)
+    if target not in g:
+        return {target: 0}
+    return dict(nx.single_source_dijkstra_path_length(g, target, weight="weight"))
+
+
+class _Expansion:
+    """The crossing graph expanded into a DAG of states (place, visited-in-component)."""
+
+    def __init__(self, crossings: Sequence[Crossing], start: str, goal: str, bound: int) -> None:
+        self.crossings = list(crossings)
+        self.start, self.goal, self.bound = start, goal, bound
+        self.h = min_cost_to(self.crossings, goal)
+        self.d = min_cost_to(self.crossings, start, reverse=True)
+        self.ok = start in self.h and self.h[start] <= bound
+        if not self.ok:
+            return
+        self.slack = bound - self.h[start]
+        inf = bound + 1
+        # A crossing can be on a near-optimal sequence only if a lower bound through it fits.
+        keep = [
+            i
+            for i, c in enumerate(self.crossings)
+            if c.src != goal
+            and self.d.get(c.src, inf) + c.cost + self.h.get(c.dst, inf) <= bound
+        ]
+        places = nx.DiGraph()
+        places.add_nodes_from([start, goal])
+        for i in keep:
+            places.add_edge(self.crossings[i].src, self.crossings[i].dst)
+        comp_of: dict[str, int] = {}
+        comps = list(nx.strongly_connected_components(places))
+        condensed = nx.condensation(places, scc=comps)
+        order = {n: k for k, n in enumerate(nx.topological_sort(condensed))}
+        for k, comp in enumerate(comps):
+            for p in comp:
+                comp_of[p] = order[k]
+        self.cyclic = {p for comp in comps if len(comp) > 1 for p in comp}
+        self.comp_of = comp_of
+        self.out: dict[str, list[int]] = {}
+        for i in keep:
+            self.out.setdefault(self.crossings[i].src, []).append(i)
+        self._build()
+
+    def _build(self) -> None:
+        start = self.start
+        s0 = (start, frozenset([start]) if start in self.cyclic else None)
+        self.s0 = s0
+        states = {s0}
+        stack = [s0]
+        trans: list[tuple[tuple, tuple, int, int]] = []  # (src state, dst state, crossing, r)
+        while stack:
+            s = stack.pop()
+            place, visited = s
+            if place == self.goal:
+                continue
+            for i in self.out.get(place, ()):
+                c = self.crossings[i]
+                q = c.dst
+                if self.comp_of[q] == self.comp_of[place]:
+                    assert visited is not None
+                    if q in visited:
+                        continue
+                    nv: frozenset[str] | None = visited | {q}
+                else:
+                    nv = frozenset([q]) if q in self.cyclic else None
+                t = (q, nv)
+                r = c.cost + self.h[q] - self.h[place]
+                if r > self.slack:
+                    continue
+                trans.append((s, t, i, r))
+                if t not in states:
+                    states.add(t)
+                    stack.append(t)
+        self.states = sorted(
+            states,
+            key=lambda s: (self.comp_of[s[0]], 0 if s[1] is None else len(s[1]), s[0], _vkey(s)),
+        )
+        self.index = {s: k for k, s in enumerate(self.states)}
+        self.trans = [(self.index[a], self.index[b], i, r) for a, b, i, r in trans]
+        self.trans.sort()
+
+
+def _vkey(s: tuple) -> tuple:
+    return () if s[1] is None else tuple(sorted(s[1]))
+
+
+def _path_count_unbudgeted(n: int, trans: list[tuple[int, int, int, int]], s0: int) -> int:
+    counts = [0] * n
+    counts[s0] = 1
+    for a, b, _, _ in trans:  # sorted by source state, which is a topological order
+        counts[b] += counts[a]
+    return max(counts) if counts else 0
+
+
+def count_sequences(
+    crossings: Sequence[Crossing], start: str, goal: str, bound: int
+) -> SequenceCounts:
+    """Exact number of near-optimal sequences and the usage of every crossing and connection."""
+    if start == goal:
+        return SequenceCounts(total=1, best_cost=0, crossing_usage=[0] * len(crossings))
+    ex = _Expansion(crossings, start, goal, bound)
+    usage = [0] * len(crossings)
+    if not ex.ok:
+        return SequenceCounts(total=0, best_cost=None, crossing_usage=usage)
+    n = len(ex.states)
+    m = ex.slack + 1
+    s0 = ex.index[ex.s0]
+    trans = ex.trans
+    big = _path_count_unbudgeted(n, trans, s0) ** 2 >= _INT64_SAFE
+    dtype = object if big else np.int64
+
+    def zeros() -> np.ndarray:
+        return np.zeros(m, dtype=dtype) if dtype is np.int64 else np.array([0] * m, dtype=object)
+
+    fwd = [None] * n
+    fwd[s0] = zeros()
+    fwd[s0][0] = 1
+    for a, b, _, r in trans:
+        if fwd[a] is None:
+            continue
+        if fwd[b] is None:
+            fwd[b] = zeros()
+        fwd[b][r:] += fwd[a][: m - r]
+    bwd = [None] * n
+    for k, s in enumerate(ex.states):
+        if s[0] == goal:
+            bwd[k] = zeros()
+            bwd[k][0] = 1
+    for a, b, _, r in reversed(trans):
+        if bwd[b] is None:
+            continue
+        if bwd[a] is None:
+            bwd[a] = zeros()
+        bwd[a][r:] += bwd[b][: m - r]
+    if bwd[s0] is None:
+        return SequenceCounts(total=0, best_cost=None, crossing_usage=usage)
+    total = int(bwd[s0].sum())
+    nz = np.nonzero(bwd[s0])[0]
+    best = ex.h[start] + int(nz[0]) if nz.size else None
+    cum = [None if x is None else np.cumsum(x) for x in bwd]
+    conn: dict[tuple[int, int], int] = {}
+    for a, b, i, r in trans:
+        if fwd[a] is None or cum[b] is None:
+            continue
+        # sequences through this transition: sum_{x + r + y <= slack} fwd[a][x] * bwd[b][y]
+        lim = m - r
+        u = int(np.dot(fwd[a][:lim], cum[b][lim - 1 :: -1])) if lim > 0 else 0
+        if u:
+            usage[i] += u
+    # connections: consecutive crossings (arriving at state s, leaving from state s)
+    by_src: dict[int, list[tuple[int, int, int]]] = {}
+    for a, b, i, r in trans:
+        by_src.setdefault(a, []).append((b, i, r))
+    incoming: dict[int, list[tuple[int, int, int]]] = {}
+    for a, b, i, r in trans:
+        incoming.setdefault(b, []).append((a, i, r))
+    for s, ins in incoming.items():
+        outs = by_src.get(s)
+        if not outs:
+            continue
+        for a, i1, r1 in ins:
+            if fwd[a] is None:
+                continue
+            for b, i2, r2 in outs:
+                if cum[b] is None:
+                    continue
+                lim = m - r1 - r2
+                if lim <= 0:
+                    continue
+                u = int(np.dot(fwd[a][:lim], cum[b][lim - 1 :: -1]))
+                if u:
+                    conn[(i1, i2)] = conn.get((i1, i2), 0) + u
+    return SequenceCounts(total=total, best_cost=best, crossing_usage=usage, connection_usage=conn)
+
+
+def iter_sequences(
+    crossings: Sequence[Crossing], start: str, goal: str, bound: int
+) -> Iterator[tuple[list[int], int]]:
+    """Yield (crossing indices, cost) of near-optimal sequences in non-decreasing cost.
+
+    Ties are broken by the crossing indices, so the order is deterministic.
+    """
+    if start == goal:
+        yield [], 0
+        return
+    h = min_cost_to(crossings, goal)
+    if start not in h or h[start] > bound:
+        return
+    out: dict[str, list[int]] = {}
+    for i, c in enumerate(crossings):
+        if c.dst in h and c.src != goal:
+            out.setdefault(c.src, []).append(i)
+    tie = itertools.count()
+    heap: list[tuple[int, tuple[int, ...], int, int, str, frozenset[str]]] = [
+        (h[start], (), next(tie), 0, start, frozenset([start]))
+    ]
+    while heap:
+        f, path, _, g, place, visited = heapq.heappop(heap)
+        if place == goal:
+            yield list(path), g
+            continue
+        for i in out.get(place, ()):
+            c = crossings[i]
+            if c.dst in visited:
+                continue
+            g2 = g + c.cost
+            f2 = g2 + h[c.dst]
+            if f2 > bound:
+                continue
+            heapq.heappush(heap, (f2, path + (i,), next(tie), g2, c.dst, visited | {c.dst}))
