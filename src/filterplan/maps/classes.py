@@ -248,7 +248,8 @@ def load_class_raster(
         shown = ", ".join(f"{v} ({n} cells)" for v, n in missing[:5])
         more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
         raise InputError(
-            f"{p.name}: {len(missing)} greyscale value(s) not in {table_name}: {shown}{more}"
+            f"{p.name}: {len(missing)} greyscale value(s) not in {table_name}: {shown}{more} "
+            "(is it the right table? choose one with --classes)"
         )
     rows = [by_grey[int(v)] for v in values]
     is_unknown = np.array([c.is_unknown for c in rows])

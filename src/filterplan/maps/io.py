@@ -1,0 +1,150 @@
+"""``load_map`` / ``save_map``: choose the reader or writer from the file suffix.
+
+``.map`` MovingAI, ``.tif/.tiff/.png/.pgm`` class raster (with a class table), ``.yaml/.yml`` ROS
+map_server, ``.npy`` NumPy cost array.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+from filterplan.errors import InputError
+from filterplan.maps.classes import RASTER_SUFFIXES, _check_file
+from filterplan.maps.grid import DEFAULT_MAX_CELLS, ClassTable, CostGrid
+
+__all__ = ["load_map", "save_map", "find_class_table", "MAP_SUFFIXES"]
+
+#: Suffixes load_map and save_map understand.
+MAP_SUFFIXES = (".map", *RASTER_SUFFIXES, ".yaml", ".yml", ".npy")
+
+# Keyword options each reader accepts besides path, resolution and max_cells.
+_OPTIONS = {
+    "movingai": ("water_passable",),
+    "raster": ("unknown_cost",),
+    "ros": ("free_cost", "unknown_cost", "max_cost"),
+    "npy": (),
+}
+
+
+def _kind(p: Path) -> str:
+    suffix = p.suffix.lower()
+    if suffix == ".map":
+        return "movingai"
+    if suffix in RASTER_SUFFIXES:
+        return "raster"
+    if suffix in (".yaml", ".yml"):
+        return "ros"
+    if suffix == ".npy":
+        return "npy"
+    raise InputError(
+        f"{p.name}: unknown map format {p.suffix or '(no suffix)'!r}; "
+        f"expected one of {', '.join(MAP_SUFFIXES)}"
+    )
+
+
+def find_class_table(raster: str | os.PathLike[str]) -> Path | None:
+    """The class table next to a raster: ``<stem>.classes.txt``, ``<stem>_classes.txt`` or
+    ``terrain_classes.txt`` in its directory, the first that exists; None if none does."""
+    p = Path(raster)
+    for name in (f"{p.stem}.classes.txt", f"{p.stem}_classes.txt", "terrain_classes.txt"):
+        candidate = p.with_name(name)
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def load_map(
+    path: str | os.PathLike[str],
+    *,
+    classes: ClassTable | str | os.PathLike[str] | None = None,
+    resolution: float | None = None,
+    max_cells: int = DEFAULT_MAX_CELLS,
+    **options: Any,
+) -> CostGrid:
+    """Load any supported map as a CostGrid, the reader chosen by suffix.
+
+    ``resolution`` (m/cell) overrides the file's; options set to None are ignored, others must
+    apply to the format (``water_passable``; ``unknown_cost``; ``free_cost``, ``max_cost``).
+    """
+    p = Path(path)
+    kind = _kind(p)
+    _check_file(p, "map")
+    if resolution is not None:
+        try:
+            res = float(resolution)
+        except (TypeError, ValueError):
+            raise InputError(f"resolution must be a number, got {resolution!r}") from None
+        if not math.isfinite(res) or res <= 0:
+            raise InputError(f"resolution must be > 0 metres per cell, got {resolution!r}")
+    opts = {k: v for k, v in options.items() if v is not None}
+    unknown = sorted(set(opts) - set(_OPTIONS[kind]))
+    if unknown:
+        allowed = ", ".join(_OPTIONS[kind]) or "none"
+        raise InputError(
+            f"{p.name}: option(s) {', '.join(unknown)} do not apply to {p.suffix} maps "
+            f"(options for this format: {allowed})"
+        )
+    if classes is not None and kind != "raster":
+        raise InputError(f"{p.name}: a class table only applies to class rasters, not {p.suffix}")
+
+    if kind == "raster":
+        from filterplan.maps.classes import load_class_raster
+
+        table = classes if classes is not None else find_class_table(p)
+        if table is None:
+            raise InputError(
+                f"{p.name} is a class raster and needs a class table: pass --classes TABLE "
+                f"(none found next to it as {p.stem}.classes.txt, {p.stem}_classes.txt or "
+                "terrain_classes.txt; for a ROS map load its .yaml)"
+            )
+        return load_class_raster(p, table, resolution=resolution, max_cells=max_cells, **opts)
+    if kind == "npy":
+        from filterplan.maps.npy import load_npy
+
+        return load_npy(
+            p, resolution=1.0 if resolution is None else resolution, max_cells=max_cells
+        )
+    if kind == "ros":
+        from filterplan.maps.ros import load_ros_map
+
+        grid = load_ros_map(p, max_cells=max_cells, **opts)
+    else:
+        from filterplan.maps.movingai import read_movingai_map
+
+        grid = read_movingai_map(p, max_cells=max_cells, **opts)
+    if resolution is not None:
+        grid.resolution = res
+    return grid
+
+
+def save_map(grid: CostGrid, path: str | os.PathLike[str]) -> list[Path]:
+    """Write ``grid`` in the format its suffix names; returns the files written.
+
+    Class rasters also write their table as ``<stem>.classes.txt``; ROS maps a ``.pgm`` image.
+    """
+    p = Path(path)
+    kind = _kind(p)
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"cannot write {p}: directory {parent} does not exist")
+    if p.is_dir():
+        raise InputError(f"cannot write {p}: it is a directory")
+    if kind == "raster":
+        from filterplan.maps.classes import write_class_raster
+
+        return list(write_class_raster(grid, p))
+    if kind == "ros":
+        from filterplan.maps.ros import write_ros_map
+
+        return list(write_ros_map(grid, p))
+    if kind == "npy":
+        from filterplan.maps.npy import save_npy
+
+        return [save_npy(grid, p)]
+    from filterplan.maps.movingai import write_movingai_map
+
+    write_movingai_map(grid, p)
+    return [p]
