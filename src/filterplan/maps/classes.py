@@ -369,11 +369,8 @@ def _write_image(p: Path, arr: np.ndarray) -> None:
         else:
             from PIL import Image
 
-            if arr.dtype == np.uint8:
-                img = Image.fromarray(arr, mode="L")
-            else:
-                img = Image.fromarray(arr.astype(np.uint16), mode="I;16")
-            img.save(p)
+            # uint8 arrays become mode "L", uint16 ones "I;16" (16-bit PNG / PGM).
+            Image.fromarray(np.ascontiguousarray(arr)).save(p)
     except OSError as e:
         raise InputError(f"cannot write {p}: {_short(e)}") from None
 

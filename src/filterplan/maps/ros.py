@@ -170,7 +170,7 @@ def write_ros_map(grid: CostGrid, yaml_path: str | os.PathLike[str]) -> tuple[Pa
     from PIL import Image
 
     try:
-        Image.fromarray(img, mode="L").save(ip)
+        Image.fromarray(img).save(ip)
         yp.write_text(yaml.safe_dump(meta, sort_keys=False, default_flow_style=None))
     except OSError as e:
         raise InputError(f"cannot write ROS map {yp}: {_short(e)}") from None
