@@ -91,8 +91,7 @@ class _Expansion:
         keep = [
             i
             for i, c in enumerate(self.crossings)
-            if c.src != goal
-            and self.d.get(c.src, inf) + c.cost + self.h.get(c.dst, inf) <= bound
+            if c.src != goal and self.d.get(c.src, inf) + c.cost + self.h.get(c.dst, inf) <= bound
         ]
         places = nx.DiGraph()
         places.add_nodes_from([start, goal])

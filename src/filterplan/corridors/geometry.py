@@ -1,0 +1,172 @@
+"""Corridor geometry along a median: repair, monotonic split, width, boundaries, cost."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import ndimage
+
+from filterplan.maps.grid import CostGrid
+
+__all__ = [
+    "valid_steps",
+    "repair_median",
+    "turning_points",
+    "width_profile",
+    "boundaries",
+    "median_cost",
+]
+
+
+def valid_steps(grid_ok: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """For each step of a cell chain: both cells usable, 8-neighbours, no corner cutting."""
+    a, b = cells[:-1], cells[1:]
+    d = b - a
+    ok = (np.abs(d).max(axis=1) == 1) & grid_ok[a[:, 1], a[:, 0]] & grid_ok[b[:, 1], b[:, 0]]
+    diag = (d[:, 0] != 0) & (d[:, 1] != 0)
+    corner1 = grid_ok[a[:, 1], b[:, 0]]
+    corner2 = grid_ok[b[:, 1], a[:, 0]]
+    return ok & (~diag | (corner1 & corner2))
+
+
+def _local_path(
+    grid: CostGrid, usable: np.ndarray, p: np.ndarray, q: np.ndarray, pad: int
+) -> np.ndarray | None:
+    from filterplan.errors import FilterplanError
+    from filterplan.navigation import extract_path, navigation_function
+
+    h, w = usable.shape
+    x0 = max(0, min(p[0], q[0]) - pad)
+    x1 = min(w, max(p[0], q[0]) + pad + 1)
+    y0 = max(0, min(p[1], q[1]) - pad)
+    y1 = min(h, max(p[1], q[1]) + pad + 1)
+    cost = np.where(usable[y0:y1, x0:x1], grid.cost[y0:y1, x0:x1], np.inf)
+    sub = CostGrid(cost, resolution=grid.resolution)
+    src = (int(p[0] - x0), int(p[1] - y0))
+    dst = (int(q[0] - x0), int(q[1] - y0))
+    try:
+        nav = navigation_function(sub, src, stop_at=dst)
+        path = extract_path(sub, nav, dst)
+    except FilterplanError:
+        return None
+    cells = np.asarray(path.cells, dtype=np.int64)
+    cells[:, 0] += x0
+    cells[:, 1] += y0
+    return cells
+
+
+def repair_median(grid: CostGrid, usable: np.ndarray, cells: np.ndarray) -> np.ndarray | None:
+    """Replace runs of unusable median cells or invalid steps by a shortest detour in the region.
+
+    Skeletons run through filled holes (which may hold obstacles) and may cut corners; a
+    median must be drivable for its cost to mean anything. None if no detour exists.
+    """
+    good = usable[cells[:, 1], cells[:, 0]]
+    steps = valid_steps(usable, cells)
+    if good.all() and steps.all():
+        return cells
+    if not good[0] or not good[-1]:
+        return None
+    out = [cells[:1]]
+    i = 0
+    n = len(cells)
+    while i < n - 1:
+        if steps[i]:
+            out.append(cells[i + 1 : i + 2])
+            i += 1
+            continue
+        j = i + 1
+        while not good[j]:  # terminates: the last cell is good
+            j += 1
+        detour = None
+        for pad in (8, 32, max(usable.shape)):
+            detour = _local_path(grid, usable, cells[i], cells[j], pad)
+            if detour is not None:
+                break
+        if detour is None:
+            return None
+        out.append(detour[1:])
+        i = j
+    return np.concatenate(out)
+
+
+def turning_points(values: np.ndarray, tol: float) -> list[int]:
+    """Indices of the local extrema of a profile whose prominence exceeds ``tol`` (hysteresis)."""
+    n = len(values)
+    out: list[int] = []
+    if n < 3:
+        return out
+    trend = 0
+    i_min = i_max = 0
+    ext = 0
+    for i in range(1, n):
+        v = values[i]
+        if trend == 0:
+            if v < values[i_min]:
+                i_min = i
+            if v > values[i_max]:
+                i_max = i
+            if v - values[i_min] > tol:
+                if i_min > 0 and values[0] - values[i_min] > tol:
+                    out.append(i_min)
+                trend, ext = 1, i
+            elif values[i_max] - v > tol:
+                if i_max > 0 and values[i_max] - values[0] > tol:
+                    out.append(i_max)
+                trend, ext = -1, i
+        elif trend == 1:
+            if v >= values[ext]:
+                ext = i
+            elif values[ext] - v > tol:
+                out.append(ext)
+                trend, ext = -1, i
+        else:
+            if v <= values[ext]:
+                ext = i
+            elif v - values[ext] > tol:
+                out.append(ext)
+                trend, ext = 1, i
+    return [k for k in out if 0 < k < n - 1]
+
+
+def width_profile(distance: np.ndarray, cells: np.ndarray, resolution: float) -> np.ndarray:
+    """Full width in metres at each median cell, from the distance to the region's border.
+
+    A cell at distance d (cells, centre to the nearest outside cell's centre) lies in a band
+    2 d - 1 cells wide.
+    """
+    d = distance[cells[:, 1], cells[:, 0]]
+    return np.maximum(2.0 * d - 1.0, 1.0) * resolution
+
+
+def boundaries(
+    world: np.ndarray, width: np.ndarray, smooth: float = 2.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Left and right boundary curves (world metres) relative to the median's direction."""
+    if len(world) < 2:
+        return world.copy(), world.copy()
+    sm = (
+        ndimage.gaussian_filter1d(world, smooth, axis=0, mode="nearest")
+        if len(world) > 3
+        else world
+    )
+    t = np.gradient(sm, axis=0)
+    norm = np.linalg.norm(t, axis=1, keepdims=True)
+    norm[norm == 0] = 1.0
+    t = t / norm
+    normal = np.stack([-t[:, 1], t[:, 0]], axis=1)  # +90 degrees in a y-up frame: the left
+    half = (width / 2.0)[:, None]
+    return world + normal * half, world - normal * half
+
+
+def median_cost(grid: CostGrid, cells: np.ndarray) -> tuple[float, float]:
+    """(travel time in seconds, length in metres) along a valid cell chain."""
+    if len(cells) < 2:
+        return 0.0, 0.0
+    a, b = cells[:-1], cells[1:]
+    diag = np.abs(b - a).sum(axis=1) == 2
+    step = np.where(diag, math.sqrt(2.0), 1.0) * grid.resolution
+    c = grid.cost
+    cost = step * (c[a[:, 1], a[:, 0]] + c[b[:, 1], b[:, 0]]) / 2.0
+    return float(cost.sum()), float(step.sum())

@@ -1,0 +1,405 @@
+"""The corridor plan: corridors, end regions, the topological plan and its sequences.
+
+All costs are travel time in seconds; widths are *full* widths in metres; cells are (x, y).
+Sequence costs are counted in integer *plan units* (``cost_scale`` units per second, recorded in
+the plan) so that counting is exact and a symbolic planner sees exactly the same costs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterator
+from functools import cached_property
+from typing import Any, Literal
+
+import networkx as nx
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from filterplan.corridors.enumeration import Crossing, count_sequences, iter_sequences
+from filterplan.errors import InputError
+
+__all__ = [
+    "EndRegion",
+    "Corridor",
+    "Connection",
+    "Sequence",
+    "MapInfo",
+    "CorridorPlan",
+    "choose_cost_scale",
+    "FORWARD",
+    "BACKWARD",
+    "rle_encode",
+    "rle_decode",
+]
+
+FORWARD = 1  #: entry -> exit: down the cost-to-goal
+BACKWARD = -1  #: exit -> entry
+
+Cell = tuple[int, int]
+Point = tuple[float, float]
+
+
+def choose_cost_scale(margin_s: float, max_units: int = 2000) -> int | float:
+    """Plan units per second: the largest power of ten (<= 1000) keeping the margin <= max_units.
+
+    Counting is a dynamic programme over the margin in units, so this caps its size while
+    resolving costs far below the margin (the margin is at least max_units / 10 units).
+    """
+    if margin_s <= 0 or not math.isfinite(margin_s):
+        return 1000
+    k = math.floor(math.log10(max_units / margin_s))
+    k = max(-6, min(3, k))
+    return 10**k if k >= 0 else 10.0**k
+
+
+def rle_encode(mask: np.ndarray) -> list[int]:
+    """Run lengths of a boolean mask in row-major order, starting with a run of False."""
+    flat = np.asarray(mask, dtype=bool).ravel()
+    change = np.flatnonzero(np.diff(flat.astype(np.int8))) + 1
+    bounds = np.concatenate([[0], change, [flat.size]])
+    runs = np.diff(bounds).tolist()
+    if flat.size and flat[0]:
+        runs = [0, *runs]
+    return [int(r) for r in runs]
+
+
+def rle_decode(runs: list[int], shape: tuple[int, int]) -> np.ndarray:
+    """Inverse of :func:`rle_encode`."""
+    values = np.arange(len(runs)) % 2 == 1
+    flat = np.repeat(values, runs)
+    if flat.size != shape[0] * shape[1]:
+        raise InputError(f"region encoding has {flat.size} cells, expected {shape[0] * shape[1]}")
+    return flat.reshape(shape)
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class EndRegion(_Model):
+    """Where corridors meet (a crossroad), a corridor split point, the start or the goal."""
+
+    id: str
+    kind: Literal["start", "goal", "crossroad", "split", "dead_end"]
+    cell: Cell = Field(description="representative cell (x, y)")
+    world: Point = Field(description="world position of the representative cell, metres")
+    cells: list[Cell] = Field(description="the skeleton cells of the region")
+    cost_to_goal: float = Field(description="seconds, at the representative cell")
+    corridors: list[str] = Field(description="ids of the corridors ending here")
+
+
+class Corridor(_Model):
+    """A virtual tunnel crossed from one end region to the other as one atomic action."""
+
+    id: str = Field(description="short PDDL-safe name, e.g. c12")
+    entry: str = Field(description="end region at the end with the higher cost to goal")
+    exit: str = Field(description="end region at the other end")
+    median: list[Cell] = Field(description="median line, cells (x, y), entry to exit")
+    median_world: list[Point] = Field(description="median line, world metres")
+    left: list[Point] = Field(description="left boundary (entry->exit direction), metres")
+    right: list[Point] = Field(description="right boundary (entry->exit direction), metres")
+    width: list[float] = Field(description="full width at each median point, metres")
+    length: float = Field(description="median length, metres")
+    cost: float = Field(description="travel time along the median, seconds")
+    cost_units: int = Field(description="cost in plan units (cost_scale per second), >= 1")
+    cost_to_goal_entry: float
+    cost_to_goal_exit: float
+    directions: list[int] = Field(description="directions used by near-optimal sequences")
+    min_width: float = Field(description="metres, full width")
+    mean_width: float = Field(description="metres, full width")
+    unknown_fraction: float = Field(description="share of the corridor's cells that are unknown")
+    terrain: dict[str, float] = Field(
+        default_factory=dict, description="terrain class name -> share of the corridor's cells"
+    )
+    redundancy: int = Field(description="number of near-optimal sequences crossing it")
+    critical: bool = Field(description="crossed by every near-optimal sequence")
+
+    @property
+    def bidirectional(self) -> bool:
+        return len(self.directions) == 2
+
+    def ends(self, direction: int) -> tuple[str, str]:
+        """(from, to) end regions when crossed in ``direction``."""
+        return (self.entry, self.exit) if direction == FORWARD else (self.exit, self.entry)
+
+
+class Connection(_Model):
+    """Two corridor crossings chained in an end region by some near-optimal sequence."""
+
+    region: str
+    from_corridor: str
+    from_direction: int
+    to_corridor: str
+    to_direction: int
+    usage: int
+    turn_angle: float = Field(description="degrees between arriving and leaving directions")
+
+
+class Sequence(_Model):
+    """One near-optimal corridor sequence."""
+
+    corridors: list[str]
+    directions: list[int]
+    places: list[str] = Field(description="end regions visited, start to goal")
+    cost: float = Field(description="seconds, the sum of crossing costs in plan units")
+    cost_units: int
+    travel_cost: float = Field(description="seconds, the sum of the exact median costs")
+
+
+class MapInfo(_Model):
+    name: str
+    width: int
+    height: int
+    resolution: float
+    origin: Point
+
+
+class CorridorPlan(_Model):
+    """The set of near-optimal corridor sequences from start to goal, as a topological plan."""
+
+    format_version: int = 1
+    map: MapInfo
+    start: Cell
+    goal: Cell
+    start_region: str
+    goal_region: str
+    margin: str
+    margin_s: float = Field(description="the margin in seconds")
+    optimal_cost: float = Field(description="grid optimum, seconds")
+    bound: float = Field(description="optimal_cost + margin: the navigation region's bound")
+    cost_scale: float = Field(description="plan units per second")
+    best_cost_units: int = Field(description="cheapest corridor sequence, plan units")
+    sequence_bound_units: int = Field(
+        description="best_cost_units + margin in units: the sequences' admission bound"
+    )
+    num_sequences: int
+    corridors: list[Corridor]
+    end_regions: list[EndRegion]
+    connections: list[Connection]
+    region_rle: list[int] = Field(description="navigation region mask, run lengths")
+    options: dict[str, Any] = Field(default_factory=dict)
+
+    # -- derived views --------------------------------------------------------------------
+    @cached_property
+    def corridor(self) -> dict[str, Corridor]:
+        """Corridors by id."""
+        return {c.id: c for c in self.corridors}
+
+    @cached_property
+    def end_region(self) -> dict[str, EndRegion]:
+        return {r.id: r for r in self.end_regions}
+
+    @property
+    def best_cost(self) -> float:
+        """Cost of the cheapest corridor sequence, seconds (plan units / cost_scale)."""
+        return self.best_cost_units / self.cost_scale
+
+    @property
+    def sequence_bound(self) -> float:
+        return self.sequence_bound_units / self.cost_scale
+
+    @cached_property
+    def crossings(self) -> list[Crossing]:
+        """Every used crossing, in a fixed order (corridor order, forward first)."""
+        out = []
+        for c in self.corridors:
+            for d in sorted(c.directions, reverse=True):
+                src, dst = c.ends(d)
+                out.append(Crossing(c.id, d, src, dst, c.cost_units))
+        return out
+
+    def region_mask(self) -> np.ndarray:
+        """The navigation region as a boolean (H, W) array."""
+        return rle_decode(self.region_rle, (self.map.height, self.map.width))
+
+    @cached_property
+    def graph(self) -> nx.DiGraph:
+        """The topological plan: nodes are corridor ends (plus ``start`` and ``goal``).
+
+        Intra-corridor edges (kind ``intra``) cross a corridor in a used direction, weight = its
+        cost; inter-corridor edges (kind ``inter``) join two corridor ends in an end region that
+        some near-optimal sequence chains, weight 0. Paths alternate the two kinds.
+        """
+        g = nx.DiGraph(start_region=self.start_region, goal_region=self.goal_region)
+        g.add_node("start", region=self.start_region, kind="start")
+        g.add_node("goal", region=self.goal_region, kind="goal")
+        for c in self.corridors:
+            g.add_node(f"{c.id}.entry", corridor=c.id, end="entry", region=c.entry, kind="end")
+            g.add_node(f"{c.id}.exit", corridor=c.id, end="exit", region=c.exit, kind="end")
+            for d in c.directions:
+                a, b = _end_nodes(c.id, d)
+                g.add_edge(
+                    a,
+                    b,
+                    kind="intra",
+                    corridor=c.id,
+                    direction=d,
+                    weight=c.cost,
+                    cost_units=c.cost_units,
+                )
+        for k in self.connections:
+            g.add_edge(
+                _end_nodes(k.from_corridor, k.from_direction)[1],
+                _end_nodes(k.to_corridor, k.to_direction)[0],
+                kind="inter",
+                region=k.region,
+                weight=0.0,
+                usage=k.usage,
+            )
+        firsts, lasts = self._first_last()
+        for cid, d in sorted(firsts):
+            g.add_edge(
+                "start", _end_nodes(cid, d)[0], kind="inter", region=self.start_region, weight=0.0
+            )
+        for cid, d in sorted(lasts):
+            g.add_edge(
+                _end_nodes(cid, d)[1], "goal", kind="inter", region=self.goal_region, weight=0.0
+            )
+        return g
+
+    def _first_last(self) -> tuple[set[tuple[str, int]], set[tuple[str, int]]]:
+        firsts, lasts = set(), set()
+        for c in self.corridors:
+            for d in c.directions:
+                src, dst = c.ends(d)
+                if src == self.start_region:
+                    firsts.add((c.id, d))
+                if dst == self.goal_region:
+                    lasts.add((c.id, d))
+        return firsts, lasts
+
+    # -- sequences --------------------------------------------------------------------------
+    def sequences(self, limit: int | None = None) -> Iterator[Sequence]:
+        """Near-optimal sequences, lazily, in non-decreasing cost (``limit`` caps how many)."""
+        if limit is not None and limit < 0:
+            raise InputError(f"limit must be >= 0, got {limit}")
+        cs = self.crossings
+        it = iter_sequences(cs, self.start_region, self.goal_region, self.sequence_bound_units)
+        for n, (idx, units) in enumerate(it):
+            if limit is not None and n >= limit:
+                return
+            seq = [cs[i] for i in idx]
+            yield Sequence(
+                corridors=[c.corridor for c in seq],
+                directions=[c.direction for c in seq],
+                places=[self.start_region, *[c.dst for c in seq]],
+                cost=units / self.cost_scale,
+                cost_units=units,
+                travel_cost=float(sum(self.corridor[c.corridor].cost for c in seq)),
+            )
+
+    def k_best(self, k: int) -> list[Sequence]:
+        """The k cheapest near-optimal sequences (fewer if the plan has fewer)."""
+        return list(self.sequences(limit=k))
+
+    def best(self) -> Sequence | None:
+        """The cheapest sequence, or None for a plan without any."""
+        return next(self.sequences(limit=1), None)
+
+    def recount(self) -> int:
+        """Count the sequences again from the corridors (a consistency check)."""
+        return count_sequences(
+            self.crossings, self.start_region, self.goal_region, self.sequence_bound_units
+        ).total
+
+    # -- files ------------------------------------------------------------------------------
+    def to_json(self, *, indent: int | None = None) -> str:
+        """The plan as JSON; the same plan always gives the same bytes."""
+        data = self.model_dump(mode="json")
+        return json.dumps(data, indent=indent, sort_keys=True, allow_nan=False)
+
+    @classmethod
+    def from_json(cls, text: str | bytes) -> CorridorPlan:
+        """Read a plan written by :meth:`to_json`; InputError naming the problem otherwise."""
+        from pydantic import ValidationError
+
+        try:
+            return cls.model_validate_json(text)
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            loc = ".".join(str(p) for p in err["loc"])
+            raise InputError(f"invalid corridor plan: {loc}: {err['msg']}") from None
+
+    @classmethod
+    def load(cls, path: Any) -> CorridorPlan:
+        """Read a plan JSON file."""
+        from pathlib import Path
+
+        p = Path(path)
+        try:
+            text = p.read_text()
+        except OSError as exc:
+            raise InputError(f"cannot read plan {p}: {exc.strerror or exc}") from None
+        return cls.from_json(text)
+
+    def save(self, path: Any) -> None:
+        from pathlib import Path
+
+        Path(path).write_text(self.to_json(indent=1) + "\n")
+
+    def to_geojson(self) -> dict[str, Any]:
+        """Medians (LineString) and corridor outlines (Polygon) in world metres, plus regions."""
+        feats: list[dict[str, Any]] = []
+        for c in self.corridors:
+            props = {
+                "id": c.id,
+                "entry": c.entry,
+                "exit": c.exit,
+                "cost_s": c.cost,
+                "length_m": c.length,
+                "min_width_m": c.min_width,
+                "mean_width_m": c.mean_width,
+                "bidirectional": c.bidirectional,
+                "redundancy": c.redundancy,
+                "critical": c.critical,
+                "unknown_fraction": c.unknown_fraction,
+            }
+            feats.append(
+                {
+                    "type": "Feature",
+                    "geometry": {
+                        "type": "LineString",
+                        "coordinates": [list(p) for p in c.median_world],
+                    },
+                    "properties": {**props, "feature": "median"},
+                }
+            )
+            ring = [list(p) for p in c.left] + [list(p) for p in reversed(c.right)]
+            ring.append(ring[0])
+            feats.append(
+                {
+                    "type": "Feature",
+                    "geometry": {"type": "Polygon", "coordinates": [ring]},
+                    "properties": {**props, "feature": "corridor"},
+                }
+            )
+        for r in self.end_regions:
+            feats.append(
+                {
+                    "type": "Feature",
+                    "geometry": {"type": "Point", "coordinates": list(r.world)},
+                    "properties": {"id": r.id, "kind": r.kind, "feature": "end_region"},
+                }
+            )
+        return {"type": "FeatureCollection", "features": feats}
+
+    def summary(self) -> dict[str, Any]:
+        """The short report of ``filterplan plan --json`` (without timing)."""
+        best = self.best()
+        return {
+            "optimal_cost": self.optimal_cost,
+            "bound": self.bound,
+            "corridors": len(self.corridors),
+            "end_regions": len(self.end_regions),
+            "sequences": self.num_sequences,
+            "best": [] if best is None else best.corridors,
+            "best_cost": None if best is None else best.cost,
+        }
+
+
+def _end_nodes(cid: str, direction: int) -> tuple[str, str]:
+    if direction == FORWARD:
+        return f"{cid}.entry", f"{cid}.exit"
+    return f"{cid}.exit", f"{cid}.entry"

@@ -1,0 +1,475 @@
+"""`plan_corridors`: from a cost grid to a corridor plan.
+
+region (two bounded navigation functions) -> skeleton -> corridors (repaired medians, split where
+the cost to goal is not monotonic) -> exact count of the near-optimal sequences -> removal of
+everything no sequence uses -> simplification to a fixed point -> annotations.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from filterplan.corridors.enumeration import Crossing, SequenceCounts, count_sequences, min_cost_to
+from filterplan.corridors.geometry import (
+    boundaries,
+    median_cost,
+    repair_median,
+    turning_points,
+    width_profile,
+)
+from filterplan.corridors.model import (
+    BACKWARD,
+    FORWARD,
+    Connection,
+    Corridor,
+    CorridorPlan,
+    EndRegion,
+    MapInfo,
+    choose_cost_scale,
+    rle_encode,
+)
+from filterplan.corridors.region import DEFAULT_MIN_HOLE_AREA, NavigationRegion, navigation_region
+from filterplan.corridors.skeleton import attach_to_skeleton, medial_skeleton, skeleton_graph
+from filterplan.errors import FilterplanError, InputError
+from filterplan.maps.grid import CostGrid
+
+__all__ = ["plan_corridors", "PlanningResult"]
+
+
+@dataclass
+class _Region:
+    cells: np.ndarray
+    kind: str
+    rep: tuple[int, int]
+
+
+@dataclass
+class _Corr:
+    a: int
+    b: int
+    cells: np.ndarray  # a -> b
+    cost: float = 0.0
+    length: float = 0.0
+    units: int = 0
+    directions: list[int] = field(default_factory=list)
+
+
+@dataclass
+class PlanningResult:
+    """A plan with the intermediate arrays, for figures and analyses."""
+
+    plan: CorridorPlan
+    region: NavigationRegion
+    skeleton: np.ndarray
+    corridor_of_cell: np.ndarray  # int (H, W): index into plan.corridors, -1 outside
+
+
+def plan_corridors(
+    grid: CostGrid,
+    start: Any,
+    goal: Any,
+    margin: str | float = "10%",
+    **options: Any,
+) -> CorridorPlan:
+    """The corridor plan of every near-optimal path from ``start`` to ``goal`` (cells (x, y)).
+
+    ``margin``: seconds (``25.0``), a share of the optimum (``"10%"``) or ``"2sigma"``. Options:
+    ``min_hole_area`` (cells, default 13), ``monotonic_tolerance`` (seconds),
+    ``simplify`` (default True), ``cost_scale`` (plan units per second).
+    """
+    return plan_corridors_full(grid, start, goal, margin, **options).plan
+
+
+def plan_corridors_full(
+    grid: CostGrid,
+    start: Any,
+    goal: Any,
+    margin: str | float = "10%",
+    *,
+    min_hole_area: int = DEFAULT_MIN_HOLE_AREA,
+    monotonic_tolerance: float | None = None,
+    simplify: bool = True,
+    cost_scale: float | None = None,
+) -> PlanningResult:
+    """:func:`plan_corridors`, also returning the region, skeleton and cell-to-corridor map."""
+    from filterplan.navigation import extract_path
+
+    if not isinstance(grid, CostGrid):
+        raise InputError(f"grid must be a CostGrid, got {type(grid).__name__}")
+    if min_hole_area < 0:
+        raise InputError(f"min_hole_area must be >= 0, got {min_hole_area}")
+    start = grid.check_cell(start, "start")
+    goal = grid.check_cell(goal, "goal")
+    reg = navigation_region(grid, start, goal, margin, min_hole_area=min_hole_area)
+    options = {
+        "min_hole_area": min_hole_area,
+        "monotonic_tolerance": monotonic_tolerance,
+        "simplify": simplify,
+    }
+    scale = cost_scale if cost_scale is not None else choose_cost_scale(reg.margin_s)
+    if not (scale > 0 and math.isfinite(scale)):
+        raise InputError(f"cost_scale must be > 0, got {cost_scale!r}")
+    h = reg.to_goal
+
+    if start == goal:
+        regions = [_Region(np.array([start]), "start", start)]
+        return _finish(
+            grid,
+            reg,
+            start,
+            goal,
+            regions,
+            [],
+            0,
+            0,
+            scale,
+            options,
+            np.zeros(grid.shape, bool),
+            SequenceCounts(1, 0, []),
+            np.zeros(grid.shape),
+        )
+
+    path = np.asarray(extract_path(grid, h, start).cells, dtype=np.int64)[::-1]
+    usable = reg.mask & grid.passable & np.isfinite(h) & np.isfinite(reg.from_start)
+    skel, dist = medial_skeleton(reg.mask)
+    skel = attach_to_skeleton(skel, path)
+    sg = skeleton_graph(skel, dist, [start, goal])
+
+    regions: list[_Region] = []
+    for cells in sg.clusters:
+        cs = {tuple(c) for c in cells.tolist()}
+        if start in cs:
+            regions.append(_Region(cells, "start", start))
+        elif goal in cs:
+            regions.append(_Region(cells, "goal", goal))
+        else:
+            k = int(np.argmax(dist[cells[:, 1], cells[:, 0]]))
+            regions.append(_Region(cells, "crossroad", tuple(cells[k].tolist())))
+    si = next((i for i, r in enumerate(regions) if r.kind == "start"), None)
+    gi = next((i for i, r in enumerate(regions) if r.kind == "goal"), None)
+    if si is None or gi is None:  # pragma: no cover - forced nodes guarantee both
+        raise FilterplanError("internal error: start or goal not on the skeleton")
+
+    tol = monotonic_tolerance
+    if tol is None:
+        finite = grid.cost[usable]
+        tol = 1.5 * grid.resolution * float(np.median(finite)) if finite.size else 0.0
+    corrs: list[_Corr] = []
+    for br in sg.branches:
+        cells = repair_median(grid, usable, br.cells)
+        if cells is None or len(cells) < 2:
+            continue
+        cuts = turning_points(h[cells[:, 1], cells[:, 0]], tol)
+        a = br.a
+        prev = 0
+        for k in [*cuts, len(cells) - 1]:
+            if k == len(cells) - 1:
+                b = br.b
+            else:
+                b = len(regions)
+                regions.append(_Region(cells[k : k + 1], "split", tuple(cells[k].tolist())))
+            piece = cells[prev : k + 1]
+            if len(piece) >= 2 and a != b:
+                corrs.append(_Corr(a, b, piece))
+            a, prev = b, k
+
+    for c in corrs:
+        c.cost, c.length = median_cost(grid, c.cells)
+        c.units = max(1, int(round(c.cost * scale)))
+    margin_units = int(math.floor(reg.margin_s * scale + 1e-9))
+
+    counts, best, bound_units = _count(corrs, si, gi, margin_units)
+    corrs = _prune(corrs, counts)
+    if simplify:
+        while True:
+            merged = _merge_pass(corrs, regions, h, si, gi)
+            if merged is None:
+                break
+            before = counts.total
+            corrs = merged
+            counts, best, bound_units = _count(corrs, si, gi, margin_units, bound_units)
+            if counts.total != before:  # pragma: no cover - merging never changes routes
+                raise FilterplanError(
+                    f"internal error: simplification changed the count {before} -> {counts.total}"
+                )
+            corrs = _prune(corrs, counts)
+    counts, best, bound_units = _count(corrs, si, gi, margin_units, bound_units)
+    return _finish(
+        grid,
+        reg,
+        start,
+        goal,
+        regions,
+        corrs,
+        best,
+        bound_units,
+        scale,
+        options,
+        skel,
+        counts,
+        dist,
+        si=si,
+        gi=gi,
+    )
+
+
+def _crossings(corrs: list[_Corr]) -> list[Crossing]:
+    out = []
+    for k, c in enumerate(corrs):
+        out.append(Crossing(str(k), FORWARD, f"R{c.a}", f"R{c.b}", c.units))
+        out.append(Crossing(str(k), BACKWARD, f"R{c.b}", f"R{c.a}", c.units))
+    return out
+
+
+def _count(
+    corrs: list[_Corr], si: int, gi: int, margin_units: int, bound_units: int | None = None
+) -> tuple[SequenceCounts, int, int]:
+    cs = _crossings(corrs)
+    s, g = f"R{si}", f"R{gi}"
+    if bound_units is None:
+        h = min_cost_to(cs, g)
+        if s not in h:
+            raise FilterplanError("internal error: the corridor graph does not join start and goal")
+        best = h[s]
+        bound_units = best + margin_units
+    counts = count_sequences(cs, s, g, bound_units)
+    if counts.best_cost is None:  # pragma: no cover
+        raise FilterplanError("internal error: no corridor sequence within the bound")
+    for k, c in enumerate(corrs):
+        c.directions = [
+            d for j, d in ((2 * k, FORWARD), (2 * k + 1, BACKWARD)) if counts.crossing_usage[j]
+        ]
+    return counts, counts.best_cost, bound_units
+
+
+def _prune(corrs: list[_Corr], counts: SequenceCounts) -> list[_Corr]:
+    return [c for c in corrs if c.directions]
+
+
+def _merge_pass(
+    corrs: list[_Corr], regions: list[_Region], h: np.ndarray, si: int, gi: int
+) -> list[_Corr] | None:
+    """Merge one end region joining exactly two corridors, if the result stays monotonic."""
+    ends: dict[int, list[int]] = {}
+    for k, c in enumerate(corrs):
+        ends.setdefault(c.a, []).append(k)
+        ends.setdefault(c.b, []).append(k)
+
+    def hv(r: int) -> float:
+        x, y = regions[r].rep
+        return float(h[y, x])
+
+    for r in sorted(ends):
+        ks = ends[r]
+        if r in (si, gi) or len(ks) != 2 or ks[0] == ks[1]:
+            continue
+        c1, c2 = corrs[ks[0]], corrs[ks[1]]
+        far1 = c1.a if c1.b == r else c1.b
+        far2 = c2.a if c2.b == r else c2.b
+        if far1 in (far2, r) or far2 == r:
+            continue
+        if not (hv(far1) - hv(r)) * (hv(r) - hv(far2)) > 0:
+            continue  # r is an extremum of the cost to goal: merging would undo the split
+        p1 = c1.cells if c1.b == r else c1.cells[::-1]
+        p2 = c2.cells if c2.a == r else c2.cells[::-1]
+        m = _Corr(far1, far2, np.concatenate([p1, p2[1:]]))
+        m.cost = c1.cost + c2.cost
+        m.length = c1.length + c2.length
+        m.units = c1.units + c2.units
+        rest = [c for k, c in enumerate(corrs) if k not in ks]
+        return [*rest, m]
+    return None
+
+
+def _finish(
+    grid: CostGrid,
+    reg: NavigationRegion,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    regions: list[_Region],
+    corrs: list[_Corr],
+    best_units: int,
+    bound_units: int,
+    scale: float,
+    options: dict[str, Any],
+    skel: np.ndarray,
+    counts: SequenceCounts,
+    dist: np.ndarray,
+    si: int = 0,
+    gi: int = 0,
+) -> PlanningResult:
+    h = reg.to_goal
+
+    def hv(r: int) -> float:
+        x, y = regions[r].rep
+        v = float(h[y, x])
+        return v if math.isfinite(v) else float(reg.bound)
+
+    # orient every corridor: entry = the end with the higher cost to goal
+    oriented = []
+    for k, c in enumerate(corrs):
+        flip = hv(c.b) > hv(c.a)
+        dirs = c.directions
+        if flip:
+            oriented.append((k, c.b, c.a, c.cells[::-1], [-d for d in dirs]))
+        else:
+            oriented.append((k, c.a, c.b, c.cells, list(dirs)))
+    used = sorted({r for _, a, b, _, _ in oriented for r in (a, b)} | {si, gi})
+    others = sorted(
+        (r for r in used if r not in (si, gi)), key=lambda r: (-hv(r), regions[r].rep[::-1])
+    )
+    rid = {si: "rstart", gi: "rgoal"}
+    for n, r in enumerate(others, start=1):
+        rid[r] = f"r{n}"
+    order = sorted(oriented, key=lambda o: (-hv(o[1]), -hv(o[2]), tuple(o[3][0]), tuple(o[3][-1])))
+    cid = {o[0]: f"c{n}" for n, o in enumerate(order, start=1)}
+
+    # cells of each corridor: region cells nearest to its median (a discrete Voronoi partition)
+    lab = np.zeros(grid.shape, dtype=np.int32)
+    for n, (_, _, _, cells, _) in enumerate(order, start=1):
+        lab[cells[:, 1], cells[:, 0]] = n
+    corridor_of_cell = np.full(grid.shape, -1, dtype=np.int32)
+    if order:
+        _, idx = ndimage.distance_transform_edt(lab == 0, return_indices=True)
+        nearest = lab[idx[0], idx[1]] - 1
+        corridor_of_cell = np.where(reg.mask, nearest, -1).astype(np.int32)
+    unknown = grid.unknown_mask
+    names = grid.class_table.names() if grid.class_table is not None else None
+    flat_lab = corridor_of_cell.ravel()
+    inside = flat_lab >= 0
+    area = np.bincount(flat_lab[inside], minlength=len(order))
+    unk = np.bincount(flat_lab[inside], weights=unknown.ravel()[inside], minlength=len(order))
+
+    total = counts.total
+    usage_of = {}
+    for j, u in enumerate(counts.crossing_usage):
+        k, d = divmod(j, 2)
+        usage_of[(k, FORWARD if d == 0 else BACKWARD)] = u
+    corridors: list[Corridor] = []
+    for n, (k, a, b, cells, dirs) in enumerate(order):
+        world = grid.cell_to_world(cells)
+        width = width_profile(dist, cells, grid.resolution)
+        left, right = boundaries(world, width)
+        terrain: dict[str, float] = {}
+        if names is not None and area[n]:
+            vals, cnt = np.unique(grid.classes[corridor_of_cell == n], return_counts=True)
+            for v, cn in zip(vals.tolist(), cnt.tolist(), strict=True):
+                name = names.get(v, str(v))
+                terrain[name] = terrain.get(name, 0.0) + cn / float(area[n])
+        c = corrs[k]
+        red = sum(usage_of.get((k, d), 0) for d in (FORWARD, BACKWARD))
+        corridors.append(
+            Corridor(
+                id=cid[k],
+                entry=rid[a],
+                exit=rid[b],
+                median=[tuple(p) for p in cells.tolist()],
+                median_world=[tuple(p) for p in world.tolist()],
+                left=[tuple(p) for p in left.tolist()],
+                right=[tuple(p) for p in right.tolist()],
+                width=width.tolist(),
+                length=c.length,
+                cost=c.cost,
+                cost_units=c.units,
+                cost_to_goal_entry=hv(a),
+                cost_to_goal_exit=hv(b),
+                directions=sorted(dirs, reverse=True),
+                min_width=float(width.min()),
+                mean_width=float(width.mean()),
+                unknown_fraction=float(unk[n] / area[n]) if area[n] else 0.0,
+                terrain=dict(sorted(terrain.items())),
+                redundancy=int(red),
+                critical=bool(total and red == total),
+            )
+        )
+    # direction as seen in the final, oriented corridor
+    flip_of = {k: (hv(corrs[k].b) > hv(corrs[k].a)) for k, *_ in order}
+    by_k = {k: corridors[n] for n, (k, *_rest) in enumerate(order)}
+    connections = []
+    for (i1, i2), u in sorted(counts.connection_usage.items()):
+        k1, d1 = divmod(i1, 2)
+        k2, d2 = divmod(i2, 2)
+        dir1 = (FORWARD if d1 == 0 else BACKWARD) * (-1 if flip_of[k1] else 1)
+        dir2 = (FORWARD if d2 == 0 else BACKWARD) * (-1 if flip_of[k2] else 1)
+        c1, c2 = by_k[k1], by_k[k2]
+        connections.append(
+            Connection(
+                region=c1.ends(dir1)[1],
+                from_corridor=c1.id,
+                from_direction=dir1,
+                to_corridor=c2.id,
+                to_direction=dir2,
+                usage=int(u),
+                turn_angle=_turn_angle(c1, dir1, c2, dir2),
+            )
+        )
+    connections.sort(key=lambda k: (k.region, k.from_corridor, k.to_corridor))
+    end_regions = []
+    for r in used:
+        x, y = regions[r].rep
+        touching = sorted(
+            {c.id for c in corridors if rid[r] in (c.entry, c.exit)}, key=lambda s: int(s[1:])
+        )
+        kind = regions[r].kind
+        if kind == "crossroad" and len(touching) <= 1:
+            kind = "dead_end"
+        end_regions.append(
+            EndRegion(
+                id=rid[r],
+                kind=kind,
+                cell=(int(x), int(y)),
+                world=tuple(grid.cell_to_world((x, y)).tolist()),
+                cells=[tuple(p) for p in regions[r].cells.tolist()],
+                cost_to_goal=hv(r),
+                corridors=touching,
+            )
+        )
+    end_regions.sort(key=lambda e: (e.id != "rstart", e.id != "rgoal", len(e.id), e.id))
+    corridors.sort(key=lambda c: int(c.id[1:]))
+    plan = CorridorPlan(
+        map=MapInfo(
+            name=grid.name,
+            width=grid.width,
+            height=grid.height,
+            resolution=grid.resolution,
+            origin=grid.origin,
+        ),
+        start=start,
+        goal=goal,
+        start_region=rid.get(si, "rstart") if start != goal else "rstart",
+        goal_region=rid.get(gi, "rgoal") if start != goal else "rstart",
+        margin=str(reg.margin),
+        margin_s=reg.margin_s,
+        optimal_cost=reg.optimal,
+        bound=reg.bound,
+        cost_scale=float(scale),
+        best_cost_units=int(best_units),
+        sequence_bound_units=int(bound_units),
+        num_sequences=int(total),
+        corridors=corridors,
+        end_regions=end_regions,
+        connections=connections,
+        region_rle=rle_encode(reg.mask),
+        options=options,
+    )
+    return PlanningResult(plan=plan, region=reg, skeleton=skel, corridor_of_cell=corridor_of_cell)
+
+
+def _turn_angle(c1: Corridor, d1: int, c2: Corridor, d2: int) -> float:
+    """Angle (degrees) between the direction of arrival and the direction of departure."""
+    p1 = np.asarray(c1.median_world if d1 == FORWARD else c1.median_world[::-1])
+    p2 = np.asarray(c2.median_world if d2 == FORWARD else c2.median_world[::-1])
+    k1 = max(0, len(p1) - 6)
+    k2 = min(len(p2) - 1, 5)
+    v1 = p1[-1] - p1[k1]
+    v2 = p2[k2] - p2[0]
+    n1, n2 = np.linalg.norm(v1), np.linalg.norm(v2)
+    if n1 == 0 or n2 == 0:
+        return 0.0
+    cos = float(np.clip(np.dot(v1, v2) / (n1 * n2), -1.0, 1.0))
+    return round(math.degrees(math.acos(cos)), 6)

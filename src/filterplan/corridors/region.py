@@ -1,0 +1,177 @@
+"""The navigation region: every cell on some near-optimal path.
+
+T(p) = cost_from_start(p) + cost_to_goal(p) is the cost of the best path forced through p; the
+region is the set of cells with T(p) <= bound, bound = optimal + margin.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+from scipy import ndimage
+
+from filterplan.errors import InputError, NoPathError
+from filterplan.maps.grid import CostGrid
+
+__all__ = [
+    "Margin",
+    "parse_margin",
+    "NavigationRegion",
+    "navigation_region",
+    "path_cost_sigma",
+    "DEFAULT_MIN_HOLE_AREA",
+]
+
+#: Holes in the region smaller than this many cells are filled. 13 cells is a disc of radius 2,
+#: the original's setting: smaller islands are map noise, not real alternatives.
+DEFAULT_MIN_HOLE_AREA = 13
+
+_SIGMA = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(?:sigma|σ)\s*$")
+
+
+class Margin(BaseModel):
+    """How far above the optimum a path may be: seconds, a ratio of the optimum, or k sigma."""
+
+    model_config = ConfigDict(frozen=True)
+
+    kind: Literal["absolute", "ratio", "sigma"]
+    value: float
+
+    def seconds(self, optimal: float, sigma: float | None = None) -> float:
+        """The margin in seconds for a given optimal cost (and its standard deviation)."""
+        if self.kind == "absolute":
+            return self.value
+        if self.kind == "ratio":
+            return self.value * optimal
+        if sigma is None:
+            raise InputError("a sigma margin needs a map with per-cell cost standard deviations")
+        return self.value * sigma
+
+    def __str__(self) -> str:
+        if self.kind == "ratio":
+            return f"{self.value * 100:g}%"
+        if self.kind == "sigma":
+            return f"{self.value:g}sigma"
+        return f"{self.value:g}"
+
+
+def parse_margin(value: str | float | int | Margin) -> Margin:
+    """Parse ``25.0`` (seconds), ``"10%"`` (of the optimum) or ``"2sigma"``; InputError if bad."""
+    if isinstance(value, Margin):
+        return value
+    if isinstance(value, bool):
+        raise InputError(f"margin must be seconds, a percentage or k sigma, got {value!r}")
+    if isinstance(value, int | float):
+        kind, v = "absolute", float(value)
+    else:
+        text = str(value).strip()
+        m = _SIGMA.match(text)
+        try:
+            if text.endswith("%"):
+                kind, v = "ratio", float(text[:-1]) / 100.0
+            elif m:
+                kind, v = "sigma", float(m.group(1))
+            else:
+                kind, v = "absolute", float(text)
+        except ValueError:
+            raise InputError(
+                f"margin {value!r} does not parse: use seconds (25.0), a percentage (10%) "
+                "or k sigma (2sigma)"
+            ) from None
+    if not math.isfinite(v) or v <= 0:
+        raise InputError(f"margin must be > 0 and finite, got {value!r}")
+    return Margin(kind=kind, value=v)
+
+
+def path_cost_sigma(grid: CostGrid, cells: np.ndarray) -> float:
+    """Standard deviation of a path's cost, cells' cost errors taken as independent.
+
+    A step's cost is L (c_a + c_b) / 2, so its variance is L^2 (s_a^2 + s_b^2) / 4.
+    """
+    if grid.cost_std is None:
+        raise InputError("a sigma margin needs a map with per-cell cost standard deviations")
+    c = np.asarray(cells, dtype=np.int64)
+    if len(c) < 2:
+        return 0.0
+    s = grid.cost_std[c[:, 1], c[:, 0]]
+    d = np.abs(np.diff(c, axis=0)).sum(axis=1)
+    length = np.where(d == 2, math.sqrt(2.0), 1.0) * grid.resolution
+    var = (length**2) * (s[:-1] ** 2 + s[1:] ** 2) / 4.0
+    return float(math.sqrt(var.sum()))
+
+
+class NavigationRegion:
+    """The two navigation functions, the optimum, the bound and the region mask."""
+
+    __slots__ = ("from_start", "to_goal", "optimal", "margin", "margin_s", "bound", "mask")
+
+    def __init__(self, from_start, to_goal, optimal, margin, margin_s, bound, mask) -> None:
+        self.from_start: np.ndarray = from_start
+        self.to_goal: np.ndarray = to_goal
+        self.optimal: float = optimal
+        self.margin: Margin = margin
+        self.margin_s: float = margin_s
+        self.bound: float = bound
+        self.mask: np.ndarray = mask
+
+    @property
+    def total(self) -> np.ndarray:
+        """T(p): the cost of the best start-goal path through each cell."""
+        return self.from_start + self.to_goal
+
+
+def fill_small_holes(mask: np.ndarray, min_hole_area: int) -> np.ndarray:
+    """Fill 4-connected holes (not touching the border) of fewer than ``min_hole_area`` cells."""
+    if min_hole_area <= 0:
+        return mask
+    holes, n = ndimage.label(~mask)
+    if n == 0:
+        return mask
+    sizes = np.bincount(holes.ravel())
+    border = np.unique(np.concatenate([holes[0], holes[-1], holes[:, 0], holes[:, -1]]))
+    small = sizes < min_hole_area
+    small[0] = False
+    small[border] = False
+    return mask | small[holes]
+
+
+def navigation_region(
+    grid: CostGrid,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    margin: str | float | Margin = "10%",
+    *,
+    min_hole_area: int = DEFAULT_MIN_HOLE_AREA,
+) -> NavigationRegion:
+    """Both navigation functions (bounded), the bound and the near-optimal region's mask."""
+    from filterplan.navigation import extract_path, navigation_function
+
+    m = parse_margin(margin)
+    start = grid.check_cell(start, "start")
+    goal = grid.check_cell(goal, "goal")
+    to_goal = navigation_function(grid, goal, stop_at=start)
+    optimal = float(to_goal[start[1], start[0]])
+    if not math.isfinite(optimal):
+        raise NoPathError(f"no path from start {start} to goal {goal}")
+    sigma = None
+    if m.kind == "sigma":
+        path = extract_path(grid, to_goal, start)
+        sigma = path_cost_sigma(grid, np.asarray(path.cells))
+    margin_s = m.seconds(optimal, sigma)
+    if optimal > 0 and margin_s <= 0:
+        raise InputError(f"margin {m} gives a zero margin for this path")
+    bound = optimal + margin_s
+    # T(p) <= bound implies both terms <= bound: bounded sweeps never leave the region's ellipse
+    to_goal = navigation_function(grid, goal, bound=bound)
+    from_start = navigation_function(grid, start, bound=bound)
+    total = from_start + to_goal
+    # a relative tolerance so that cells on the optimal path are never lost to rounding
+    mask = total <= bound * (1 + 1e-9) + 1e-12
+    mask = fill_small_holes(mask, min_hole_area)
+    labels, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    mask = labels == labels[start[1], start[0]]
+    return NavigationRegion(from_start, to_goal, optimal, m, margin_s, bound, mask)

@@ -1,0 +1,266 @@
+"""Corridor plans on designed maps with known answers, and the plan's invariants."""
+
+from __future__ import annotations
+
+import itertools
+import json
+
+import numpy as np
+import pytest
+
+from filterplan import CorridorPlan, CostGrid, plan_corridors
+from filterplan.corridors.model import BACKWARD, FORWARD
+from filterplan.corridors.plan import plan_corridors_full
+from filterplan.errors import InputError, NoPathError
+from filterplan.navigation import navigation_function
+
+ROOM_COST = 0.05
+H = 31
+TUNNELS_Y = [(3, 8), (23, 28)]
+WALL = 20
+ROOM = 12
+
+
+def staged_map(tunnel_costs: list[list[float]]) -> tuple[np.ndarray, list[list[tuple]]]:
+    """Rooms joined, stage after stage, by parallel tunnels through thick walls.
+
+    Returns the cost array and, per wall, the (x0, x1, y0, y1) box of each tunnel.
+    """
+    n = len(tunnel_costs)
+    w = ROOM + n * (WALL + ROOM)
+    cost = np.full((H, w), ROOM_COST)
+    boxes = []
+    x = ROOM
+    for costs in tunnel_costs:
+        cost[:, x : x + WALL] = np.inf
+        wall_boxes = []
+        for (y0, y1), c in zip(TUNNELS_Y, costs, strict=False):
+            cost[y0:y1, x : x + WALL] = c
+            wall_boxes.append((x, x + WALL, y0, y1))
+        boxes.append(wall_boxes)
+        x += WALL + ROOM
+    return cost, boxes
+
+
+def combo_costs(cost, boxes, start, goal):
+    """True optimum of each tunnel combination: every other tunnel closed, then Dijkstra."""
+    out = {}
+    for combo in itertools.product(*[range(len(b)) for b in boxes]):
+        c = cost.copy()
+        for wall, pick in zip(boxes, combo, strict=True):
+            for k, (x0, x1, y0, y1) in enumerate(wall):
+                if k != pick:
+                    c[y0:y1, x0:x1] = np.inf
+        nav = navigation_function(CostGrid(c), start)
+        out[combo] = float(nav[goal[1], goal[0]])
+    return out
+
+
+def tunnel_of(plan: CorridorPlan, boxes, seq) -> tuple[int, ...]:
+    """Which tunnel of each wall a sequence's corridors go through (by their median cells)."""
+    picks = []
+    for wall in boxes:
+        hit = set()
+        for cid in seq.corridors:
+            for x, y in plan.corridor[cid].median:
+                for k, (x0, x1, y0, y1) in enumerate(wall):
+                    if x0 <= x < x1 and y0 <= y < y1:
+                        hit.add(k)
+        assert len(hit) == 1, f"sequence {seq.corridors} crosses wall via {hit}"
+        picks.append(hit.pop())
+    return tuple(picks)
+
+
+@pytest.mark.parametrize(
+    ("tunnel_costs", "margin"),
+    [
+        ([[1.0, 1.5], [1.0, 2.0], [1.0, 1.0]], 15.0),
+        ([[1.0, 1.5], [1.0, 2.0], [1.0, 1.0]], 5.0),
+        ([[1.0, 1.5], [1.0, 2.0], [1.0, 1.0]], 45.0),
+        ([[1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0]], 6.0),
+        ([[1.0, 3.0], [2.0, 1.0]], 10.0),
+    ],
+)
+def test_staged_tunnels_count_matches_independent_dijkstra(tunnel_costs, margin):
+    cost, boxes = staged_map(tunnel_costs)
+    start, goal = (2, H // 2), (cost.shape[1] - 3, H // 2)
+    truth = combo_costs(cost, boxes, start, goal)
+    best = min(truth.values())
+    within = {k for k, v in truth.items() if v <= best + margin}
+    # the design keeps every combination clearly inside or outside the bound
+    assert all(abs(v - (best + margin)) > 2.0 for v in truth.values())
+    plan = plan_corridors(CostGrid(cost), start, goal, margin)
+    seqs = list(plan.sequences())
+    assert plan.num_sequences == len(within) == len(seqs)
+    assert {tunnel_of(plan, boxes, s) for s in seqs} == within
+    assert plan.optimal_cost == pytest.approx(best, rel=1e-9)
+
+
+def test_sequences_well_formed_bounded_and_ordered():
+    cost, _ = staged_map([[1.0, 1.2], [1.0, 1.1], [1.0, 1.3]])
+    start, goal = (2, H // 2), (cost.shape[1] - 3, H // 2)
+    plan = plan_corridors(CostGrid(cost), start, goal, "20%")
+    seqs = list(plan.sequences())
+    assert len(seqs) == plan.num_sequences == plan.recount() == 8
+    costs = [s.cost_units for s in seqs]
+    assert costs == sorted(costs)
+    assert costs[0] == plan.best_cost_units
+    g = plan.graph
+    for s in seqs:
+        assert s.cost_units <= plan.sequence_bound_units
+        assert s.places[0] == plan.start_region and s.places[-1] == plan.goal_region
+        assert len(set(s.places)) == len(s.places)
+        assert len(set(s.corridors)) == len(s.corridors)
+        # the sequence is a path of the topological plan, alternating intra and inter edges
+        nodes = ["start"]
+        for cid, d in zip(s.corridors, s.directions, strict=True):
+            a, b = (
+                (f"{cid}.entry", f"{cid}.exit") if d == FORWARD else (f"{cid}.exit", f"{cid}.entry")
+            )
+            nodes += [a, b]
+        nodes.append("goal")
+        kinds = [g.edges[u, v]["kind"] for u, v in zip(nodes, nodes[1:], strict=False)]
+        assert kinds == ["inter", "intra"] * len(s.corridors) + ["inter"]
+        assert sum(plan.corridor[c].cost_units for c in s.corridors) == s.cost_units
+    # every corridor and connection is used by some sequence
+    used = {c for s in seqs for c in s.corridors}
+    assert used == {c.id for c in plan.corridors}
+    for c in plan.corridors:
+        assert c.redundancy == sum(c.id in s.corridors for s in seqs)
+        assert c.critical == (c.redundancy == len(seqs))
+        assert c.cost_to_goal_entry >= c.cost_to_goal_exit
+        assert 0 < c.min_width <= c.mean_width
+        assert c.cost_units >= 1 and c.length > 0
+
+
+def test_k_best_and_limit():
+    cost, _ = staged_map([[1.0, 1.2], [1.0, 1.1], [1.0, 1.3]])
+    plan = plan_corridors(CostGrid(cost), (2, 15), (cost.shape[1] - 3, 15), "20%")
+    assert [s.corridors for s in plan.k_best(3)] == [s.corridors for s in plan.sequences(limit=3)]
+    assert len(plan.k_best(100)) == plan.num_sequences
+    with pytest.raises(InputError):
+        list(plan.sequences(limit=-1))
+
+
+def test_json_round_trip_exact_and_byte_stable(tmp_path):
+    cost, _ = staged_map([[1.0, 1.2], [1.0, 1.1]])
+    grid = CostGrid(cost, resolution=0.5, origin=(10.0, -3.0))
+    a = plan_corridors(grid, (2, 15), (cost.shape[1] - 3, 15), "20%")
+    b = plan_corridors(grid, (2, 15), (cost.shape[1] - 3, 15), "20%")
+    assert a.to_json() == b.to_json()
+    back = CorridorPlan.from_json(a.to_json())
+    assert back == a
+    assert back.to_json() == a.to_json()
+    assert [s.corridors for s in back.sequences()] == [s.corridors for s in a.sequences()]
+    p = tmp_path / "plan.json"
+    a.save(p)
+    assert CorridorPlan.load(p) == a
+    with pytest.raises(InputError, match="invalid corridor plan"):
+        CorridorPlan.from_json('{"format_version": 1}')
+    with pytest.raises(InputError, match="cannot read plan"):
+        CorridorPlan.load(tmp_path / "missing.json")
+
+
+def test_geojson_world_coordinates():
+    cost, _ = staged_map([[1.0, 1.2]])
+    grid = CostGrid(cost, resolution=0.5, origin=(100.0, 200.0))
+    plan = plan_corridors(grid, (2, 15), (cost.shape[1] - 3, 15), "30%")
+    gj = json.loads(json.dumps(plan.to_geojson()))
+    lines = [f for f in gj["features"] if f["geometry"]["type"] == "LineString"]
+    polys = [f for f in gj["features"] if f["geometry"]["type"] == "Polygon"]
+    assert len(lines) == len(polys) == len(plan.corridors)
+    for f in lines:
+        c = plan.corridor[f["properties"]["id"]]
+        x, y = c.median[0]
+        wx, wy = f["geometry"]["coordinates"][0]
+        assert wx == pytest.approx(100.0 + (x + 0.5) * 0.5)
+        assert wy == pytest.approx(200.0 + (grid.height - y - 0.5) * 0.5)
+    for f in polys:
+        ring = f["geometry"]["coordinates"][0]
+        assert ring[0] == ring[-1] and len(ring) >= 4
+
+
+def test_bidirectional_rung():
+    # a ladder: two rails joined by a short rung; the rung is crossed both ways (figure 4)
+    cost = np.full((41, 81), np.inf)
+    cost[5:10, 5:76] = 1.0  # top rail
+    cost[31:36, 5:76] = 1.0  # bottom rail
+    cost[5:36, 5:10] = 1.0  # left post
+    cost[5:36, 71:76] = 1.0  # right post
+    cost[5:36, 38:43] = 1.0  # rung in the middle
+    start, goal = (7, 20), (73, 20)
+    plan = plan_corridors(CostGrid(cost), start, goal, "60%")
+    seqs = list(plan.sequences())
+    assert len(seqs) == plan.num_sequences
+    rung = [c for c in plan.corridors if all(38 <= x < 43 for x, _ in c.median[3:-3])]
+    assert rung, "the rung should be a corridor"
+    assert rung[0].bidirectional
+    dirs = {
+        d
+        for s in seqs
+        for cid, d in zip(s.corridors, s.directions, strict=True)
+        if cid == rung[0].id
+    }
+    assert dirs == {FORWARD, BACKWARD}
+
+
+def test_start_equals_goal_is_trivial():
+    plan = plan_corridors(CostGrid(np.ones((10, 10))), (3, 3), (3, 3))
+    assert plan.num_sequences == 1
+    assert plan.optimal_cost == 0
+    assert [s.corridors for s in plan.sequences()] == [[]]
+
+
+def test_single_corridor_map_has_one_sequence():
+    cost = np.full((9, 60), np.inf)
+    cost[2:7, :] = 1.0
+    plan = plan_corridors(CostGrid(cost), (0, 4), (59, 4), "10%")
+    assert plan.num_sequences == 1
+    assert len(plan.corridors) == 1
+    assert plan.corridors[0].critical
+    assert plan.corridors[0].cost == pytest.approx(59.0, rel=0.05)
+
+
+def test_start_and_goal_on_the_border():
+    cost, _ = staged_map([[1.0, 1.2]])
+    plan = plan_corridors(CostGrid(cost), (0, 0), (cost.shape[1] - 1, H - 1), "30%")
+    assert plan.num_sequences == 2
+
+
+@pytest.mark.parametrize("margin", [0, -1, "0%", "-5%", "nan", "abc", "2 sigmas", float("nan")])
+def test_bad_margins(margin):
+    with pytest.raises(InputError, match="margin"):
+        plan_corridors(CostGrid(np.ones((10, 10))), (0, 0), (9, 9), margin)
+
+
+def test_sigma_margin_needs_std_and_uses_it():
+    with pytest.raises(InputError, match="standard deviation"):
+        plan_corridors(CostGrid(np.ones((10, 10))), (0, 0), (9, 9), "2sigma")
+    cost, _ = staged_map([[1.0, 1.2]])
+    grid = CostGrid(cost, cost_std=np.full(cost.shape, 0.2))
+    res = plan_corridors_full(grid, (2, 15), (cost.shape[1] - 3, 15), "2sigma")
+    assert res.region.margin_s > 0
+    assert res.plan.margin == "2sigma"
+
+
+def test_unreachable_goal():
+    cost = np.ones((10, 10))
+    cost[:, 5] = np.inf
+    with pytest.raises(NoPathError):
+        plan_corridors(CostGrid(cost), (0, 0), (9, 9))
+
+
+@pytest.mark.parametrize(
+    ("start", "goal", "match"),
+    [
+        ((-1, 0), (5, 5), "outside"),
+        ((0, 0), (10, 3), "outside"),
+        ((5, 5), (0, 0), "obstacle"),
+        ("a,b", (0, 0), "X,Y"),
+    ],
+)
+def test_bad_cells(start, goal, match):
+    cost = np.ones((10, 10))
+    cost[5, 5] = np.inf
+    with pytest.raises(InputError, match=match):
+        plan_corridors(CostGrid(cost), start, goal)
