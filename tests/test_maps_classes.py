@@ -194,7 +194,7 @@ def test_unknown_without_any_passable_class(tmp_path):
     assert load_class_raster(img, table, unknown_cost=4.0).cost.tolist() == [[4.0, np.inf]]
 
 
-@pytest.mark.parametrize("bad", [0, -1.0, float("nan"), float("inf"), "2"])
+@pytest.mark.parametrize("bad", [0, -1.0, float("nan"), float("inf"), "2", True])
 def test_bad_unknown_cost(tmp_path, bad):
     img = _png(tmp_path, np.array([[0]], np.uint8))
     with pytest.raises(InputError, match="unknown_cost must be a finite number > 0"):

@@ -7,6 +7,7 @@ spaces, ``#`` starts a comment). A raster cell's cost is ``1 / max_speed`` secon
 
 from __future__ import annotations
 
+import numbers
 import os
 import warnings
 from pathlib import Path
@@ -234,7 +235,8 @@ def load_class_raster(
     else:
         table, table_name = read_class_table(classes), Path(classes).name
     if unknown_cost is not None and (
-        not isinstance(unknown_cost, (int, float))
+        isinstance(unknown_cost, bool)
+        or not isinstance(unknown_cost, numbers.Real)
         or not np.isfinite(unknown_cost)
         or unknown_cost <= 0
     ):
