@@ -154,8 +154,6 @@ def _read_pillow(p: Path, max_cells: int, palette_colours: bool) -> np.ndarray:
                 # else: np.asarray gives the palette indices, like tifffile does.
             elif mode not in ("L", "LA", "RGB", "RGBA", "I", "I;16", "I;16B", "I;16L", "F"):
                 raise InputError(f"{p.name}: unsupported image mode {mode!r}")
-            if img.mode == "PA":
-                img = img.convert("RGBA") if palette_colours else img
             arr = np.array(img)
     except InputError:
         raise
