@@ -1,0 +1,23 @@
+"""Exact navigation functions (8-connected Dijkstra in numba) and optimal grid paths."""
+
+from __future__ import annotations
+
+from filterplan.navigation.dijkstra import half_steps, navigation_function, warm_up
+from filterplan.navigation.paths import (
+    GridPath,
+    extract_path,
+    path_cost,
+    shortest_path,
+    step_costs,
+)
+
+__all__ = [
+    "GridPath",
+    "extract_path",
+    "half_steps",
+    "navigation_function",
+    "path_cost",
+    "shortest_path",
+    "step_costs",
+    "warm_up",
+]

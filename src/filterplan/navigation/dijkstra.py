@@ -1,0 +1,130 @@
+"""Navigation functions: exact optimal travel cost from a source to every cell of a `CostGrid`.
+
+8-connected moves; a step from a to b costs step_length * (c_a + c_b) / 2 with step_length the
+resolution or resolution * sqrt(2); a diagonal needs both orthogonal neighbours passable. Costs
+are symmetric, so the cost *from* the source is also the cost *to* it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any, Literal
+
+import numpy as np
+
+from filterplan.errors import InputError
+from filterplan.maps.grid import CostGrid
+from filterplan.navigation import _kernels
+
+__all__ = ["navigation_function", "half_steps", "warm_up", "Queue"]
+
+Queue = Literal["auto", "buckets", "heap"]
+
+#: The bucket queue keeps (dearest step / cheapest step) + 3 buckets, rounded up to a power of
+#: two; above this many buckets the heap is used instead (memory and empty-bucket scans grow
+#: with the cost ratio, the heap does not care).
+MAX_BUCKETS = 256
+
+# Flat cell indices are stored as int32 inside the bucket queue.
+_MAX_KERNEL_CELLS = 2**31 - 1
+
+
+def half_steps(resolution: float) -> tuple[float, float]:
+    """(orthogonal, diagonal) step length / 2; a step costs (c_a + c_b) times this."""
+    # step_length * (c_a + c_b) / 2 == (c_a + c_b) * (step_length / 2) exactly in floating
+    # point (halving is exact), so every module computing step costs this way agrees bit for bit.
+    return resolution / 2.0, resolution * math.sqrt(2.0) / 2.0
+
+
+def _check_bound(bound: Any) -> float:
+    if bound is None:
+        return math.inf
+    try:
+        b = float(bound)
+    except (TypeError, ValueError):
+        raise InputError(f"bound must be a number, got {bound!r}") from None
+    if math.isnan(b) or b < 0:
+        raise InputError(f"bound must be >= 0 (seconds), got {bound!r}")
+    return b
+
+
+def _source_indices(grid: CostGrid, source: Any, sources: Iterable[Any] | None) -> np.ndarray:
+    if (source is None) == (sources is None):
+        raise InputError("give exactly one of source or sources")
+    if source is not None:
+        cells = [grid.check_cell(source, "source")]
+    else:
+        cells = [grid.check_cell(c, f"sources[{i}]") for i, c in enumerate(sources)]  # type: ignore[arg-type]
+        if not cells:
+            raise InputError("sources is empty")
+    return np.array([y * grid.width + x for x, y in cells], dtype=np.int64)
+
+
+def _run(grid: CostGrid, src: np.ndarray, bound: float, target: int, queue: Queue) -> np.ndarray:
+    h, w = grid.shape
+    if h * w > _MAX_KERNEL_CELLS:
+        raise InputError(f"map has {h * w} cells; the navigation kernel supports at most 2**31 - 1")
+    cost = np.ascontiguousarray(grid.cost, dtype=np.float64).reshape(-1)
+    state = np.empty(h * w, dtype=np.uint8)
+    cmin, cmax = _kernels.prepare(cost, w, state)
+    half_orth, half_diag = half_steps(grid.resolution)
+    dist = np.full(h * w, np.inf)
+    width = 2.0 * half_orth * cmin  # the cheapest possible step
+    nbuckets = 1 << max(1, math.ceil(math.log2(2.0 * half_diag * cmax / width + 3.0)))
+    if queue not in ("auto", "buckets", "heap"):
+        raise InputError(f"queue must be 'auto', 'buckets' or 'heap', got {queue!r}")
+    if queue == "buckets" or (queue == "auto" and nbuckets <= MAX_BUCKETS):
+        _kernels.dijkstra_buckets(
+            cost,
+            state,
+            w,
+            src,
+            half_orth,
+            half_diag,
+            bound,
+            int(target),
+            float(width),
+            int(nbuckets),
+            dist,
+        )
+    else:
+        _kernels.dijkstra_heap(cost, state, w, src, half_orth, half_diag, bound, int(target), dist)
+    return dist.reshape(h, w)
+
+
+def navigation_function(
+    grid: CostGrid,
+    source: Any = None,
+    *,
+    sources: Iterable[Any] | None = None,
+    bound: float | None = None,
+    queue: Queue = "auto",
+) -> np.ndarray:
+    """Optimal cost from ``source`` (x, y) — or the nearest of ``sources`` — to every cell.
+
+    Returns a float64 (height, width) array: +inf where unreachable or costlier than ``bound``.
+    ``queue`` picks the priority queue (results are identical; "auto" is fastest).
+    """
+    if not isinstance(grid, CostGrid):
+        raise InputError(f"grid must be a CostGrid, got {type(grid).__name__}")
+    src = _source_indices(grid, source, sources)
+    return _run(grid, src, _check_bound(bound), -1, queue)
+
+
+def _nav_to_target(
+    grid: CostGrid, start: tuple[int, int], goal: tuple[int, int], bound: float
+) -> np.ndarray:
+    # Stops as soon as the goal is settled: exact on every cell the goal's path can use.
+    src = np.array([start[1] * grid.width + start[0]], dtype=np.int64)
+    return _run(grid, src, bound, goal[1] * grid.width + goal[0], "auto")
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) every navigation kernel on a tiny grid."""
+    from filterplan.navigation.paths import shortest_path
+
+    grid = CostGrid([[1.0, 2.0, 1.0], [1.0, np.inf, 1.0], [1.0, 1.0, 3.0]])
+    for queue in ("buckets", "heap"):
+        navigation_function(grid, (0, 0), queue=queue)  # type: ignore[arg-type]
+    shortest_path(grid, (0, 0), (2, 2))
