@@ -102,7 +102,10 @@ class Corridor(_Model):
     right: list[Point] = Field(description="right boundary (entry->exit direction), metres")
     width: list[float] = Field(description="full width at each median point, metres")
     length: float = Field(description="median length, metres")
-    cost: float = Field(description="travel time along the median, seconds")
+    cost: float = Field(
+        description="crossing cost, seconds: the best path from end to end inside the corridor"
+    )
+    median_cost: float = Field(description="travel time along the median line, seconds")
     cost_units: int = Field(description="cost in plan units (cost_scale per second), >= 1")
     cost_to_goal_entry: float
     cost_to_goal_exit: float

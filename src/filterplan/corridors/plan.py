@@ -53,7 +53,8 @@ class _Corr:
     a: int
     b: int
     cells: np.ndarray  # a -> b
-    cost: float = 0.0
+    cost: float = 0.0  # best path from end to end inside the corridor
+    median_cost: float = 0.0
     length: float = 0.0
     units: int = 0
     directions: list[int] = field(default_factory=list)
@@ -179,7 +180,9 @@ def plan_corridors_full(
             a, prev = b, k
 
     for c in corrs:
-        c.cost, c.length = median_cost(grid, c.cells)
+        c.median_cost, c.length = median_cost(grid, c.cells)
+    _crossing_costs(grid, usable, reg.mask, corrs)
+    for c in corrs:
         c.units = max(1, int(round(c.cost * scale)))
     margin_units = int(math.floor(reg.margin_s * scale + 1e-9))
 
@@ -216,6 +219,54 @@ def plan_corridors_full(
         si=si,
         gi=gi,
     )
+
+
+def voronoi_partition(shape: tuple[int, int], medians: list[np.ndarray], mask: np.ndarray):
+    """Index of the nearest median for every cell of ``mask`` (-1 elsewhere)."""
+    lab = np.zeros(shape, dtype=np.int32)
+    for n, cells in enumerate(medians, start=1):
+        lab[cells[:, 1], cells[:, 0]] = n
+    if not medians:
+        return np.full(shape, -1, dtype=np.int32)
+    _, idx = ndimage.distance_transform_edt(lab == 0, return_indices=True)
+    return np.where(mask, lab[idx[0], idx[1]] - 1, -1).astype(np.int32)
+
+
+def _crossing_costs(grid: CostGrid, usable: np.ndarray, mask: np.ndarray, corrs: list) -> None:
+    """Crossing cost of each corridor: the best path between its ends that stays inside it.
+
+    The median itself wanders through wide areas; the robot does not. Staying inside the
+    corridor's cells (the region cells nearest to its median, plus a 2-cell margin) keeps the
+    cost that of *this* corridor while making sequence costs comparable with the optimum.
+    """
+    from filterplan.errors import FilterplanError
+    from filterplan.navigation import navigation_function
+
+    part = voronoi_partition(grid.shape, [c.cells for c in corrs], mask)
+    boxes = ndimage.find_objects(part + 1)
+    h, w = grid.shape
+    for k, c in enumerate(corrs):
+        c.cost = c.median_cost
+        box = boxes[k] if k < len(boxes) else None
+        if box is None:
+            continue
+        y0, y1 = max(0, box[0].start - 3), min(h, box[0].stop + 3)
+        x0, x1 = max(0, box[1].start - 3), min(w, box[1].stop + 3)
+        own = ndimage.binary_dilation(part[y0:y1, x0:x1] == k, iterations=2)
+        own[c.cells[:, 1] - y0, c.cells[:, 0] - x0] = True
+        allowed = own & usable[y0:y1, x0:x1]
+        sub = CostGrid(
+            np.where(allowed, grid.cost[y0:y1, x0:x1], np.inf), resolution=grid.resolution
+        )
+        a = (int(c.cells[0, 0] - x0), int(c.cells[0, 1] - y0))
+        b = (int(c.cells[-1, 0] - x0), int(c.cells[-1, 1] - y0))
+        try:
+            nav = navigation_function(sub, a, stop_at=b)
+        except FilterplanError:
+            continue
+        v = float(nav[b[1], b[0]])
+        if math.isfinite(v):
+            c.cost = min(v, c.median_cost)
 
 
 def _crossings(corrs: list[_Corr]) -> list[Crossing]:
@@ -279,6 +330,7 @@ def _merge_pass(
         p2 = c2.cells if c2.a == r else c2.cells[::-1]
         m = _Corr(far1, far2, np.concatenate([p1, p2[1:]]))
         m.cost = c1.cost + c2.cost
+        m.median_cost = c1.median_cost + c2.median_cost
         m.length = c1.length + c2.length
         m.units = c1.units + c2.units
         rest = [c for k, c in enumerate(corrs) if k not in ks]
@@ -330,14 +382,7 @@ def _finish(
     cid = {o[0]: f"c{n}" for n, o in enumerate(order, start=1)}
 
     # cells of each corridor: region cells nearest to its median (a discrete Voronoi partition)
-    lab = np.zeros(grid.shape, dtype=np.int32)
-    for n, (_, _, _, cells, _) in enumerate(order, start=1):
-        lab[cells[:, 1], cells[:, 0]] = n
-    corridor_of_cell = np.full(grid.shape, -1, dtype=np.int32)
-    if order:
-        _, idx = ndimage.distance_transform_edt(lab == 0, return_indices=True)
-        nearest = lab[idx[0], idx[1]] - 1
-        corridor_of_cell = np.where(reg.mask, nearest, -1).astype(np.int32)
+    corridor_of_cell = voronoi_partition(grid.shape, [o[3] for o in order], reg.mask)
     unknown = grid.unknown_mask
     names = grid.class_table.names() if grid.class_table is not None else None
     flat_lab = corridor_of_cell.ravel()
@@ -375,6 +420,7 @@ def _finish(
                 width=width.tolist(),
                 length=c.length,
                 cost=c.cost,
+                median_cost=c.median_cost,
                 cost_units=c.units,
                 cost_to_goal_entry=hv(a),
                 cost_to_goal_exit=hv(b),
