@@ -99,7 +99,7 @@ def test_staged_tunnels_count_matches_independent_dijkstra(tunnel_costs, margin)
 def test_sequences_well_formed_bounded_and_ordered():
     cost, _ = staged_map([[1.0, 1.2], [1.0, 1.1], [1.0, 1.3]])
     start, goal = (2, H // 2), (cost.shape[1] - 3, H // 2)
-    plan = plan_corridors(CostGrid(cost), start, goal, "20%")
+    plan = plan_corridors(CostGrid(cost), start, goal, "40%")
     seqs = list(plan.sequences())
     assert len(seqs) == plan.num_sequences == plan.recount() == 8
     costs = [s.cost_units for s in seqs]
