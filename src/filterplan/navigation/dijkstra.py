@@ -99,17 +99,24 @@ def navigation_function(
     *,
     sources: Iterable[Any] | None = None,
     bound: float | None = None,
+    stop_at: Any = None,
     queue: Queue = "auto",
 ) -> np.ndarray:
     """Optimal cost from ``source`` (x, y) — or the nearest of ``sources`` — to every cell.
 
     Returns a float64 (height, width) array: +inf where unreachable or costlier than ``bound``.
-    ``queue`` picks the priority queue (results are identical; "auto" is fastest).
+    With ``stop_at`` (a cell), expansion ends once that cell is settled: every finite value is
+    still exact, cells not settled by then are +inf. ``queue`` picks the priority queue
+    (results are identical; "auto" is fastest).
     """
     if not isinstance(grid, CostGrid):
         raise InputError(f"grid must be a CostGrid, got {type(grid).__name__}")
     src = _source_indices(grid, source, sources)
-    return _run(grid, src, _check_bound(bound), -1, queue)
+    target = -1
+    if stop_at is not None:
+        tx, ty = grid.check_cell(stop_at, "stop_at")
+        target = ty * grid.width + tx
+    return _run(grid, src, _check_bound(bound), target, queue)
 
 
 def _nav_to_target(
