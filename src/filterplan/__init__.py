@@ -27,7 +27,18 @@ _EXPORTS = {
     "NoPathError": "filterplan.errors",
 }
 
-__all__ = sorted(_EXPORTS) + ["__version__"]
+__all__ = [
+    "CorridorPlan",
+    "CostGrid",
+    "FilterplanError",
+    "InputError",
+    "NoPathError",
+    "__version__",
+    "load_map",
+    "navigation_function",
+    "plan_corridors",
+    "shortest_path",
+]
 
 if TYPE_CHECKING:  # pragma: no cover
     from filterplan.corridors.model import CorridorPlan

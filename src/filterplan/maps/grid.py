@@ -89,8 +89,8 @@ class CostGrid:
 
     ``CostGrid(array)`` builds one from a float array. Optional layers: an obstacle mask (ORed
     into the costs), an unknown mask with the prior cost used for unknown cells, a per-cell cost
-    standard deviation and, for maps made from terrain classes, the class raster (the raw greyscale
-value of every cell) and its table.
+    standard deviation and, for maps made from terrain classes, the class raster (the raw
+    greyscale value of every cell) and its table.
     """
 
     __slots__ = (
@@ -134,7 +134,7 @@ value of every cell) and its table.
         if (arr <= 0).any():
             bad = np.argwhere(arr <= 0)[0]
             raise InputError(
-                f"cost grid has non-positive cost {arr[bad[0], bad[1]]!r} at cell "
+                f"cost grid has non-positive cost {float(arr[bad[0], bad[1]])!r} at cell "
                 f"({bad[1]}, {bad[0]}); costs are seconds per metre and must be > 0"
             )
         try:
