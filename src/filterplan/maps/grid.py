@@ -234,7 +234,7 @@ class CostGrid:
 
     # -- world coordinates -----------------------------------------------------------------
     def cell_to_world(self, cells: Any) -> np.ndarray:
-        """World coordinates (metres, y up) of cell centres; ``cells`` is (x, y) or an (n, 2) array."""
+        """World coordinates (metres, y up) of cell centres; ``cells``: (x, y) or (n, 2)."""
         c = np.asarray(cells, dtype=np.float64)
         wx = self.origin[0] + (c[..., 0] + 0.5) * self.resolution
         wy = self.origin[1] + (self.height - c[..., 1] - 0.5) * self.resolution
