@@ -14,7 +14,7 @@ from typing import Any
 
 import typer
 
-from filterplan.errors import FilterplanError
+from filterplan.errors import FilterplanError, NoPathError
 
 __all__ = ["app", "main"]
 
@@ -109,8 +109,11 @@ def path(
     s = grid.check_cell(start, "start")
     g = grid.check_cell(goal, "goal")
     t0 = time.perf_counter()
-    nav = navigation_function(grid, s)
-    p = extract_path(grid, nav, g)
+    nav = navigation_function(grid, s, stop_at=g)
+    try:
+        p = extract_path(grid, nav, g)
+    except NoPathError:
+        raise NoPathError(f"no path from start {s} to goal {g}") from None
     elapsed = time.perf_counter() - t0
     if plot is not None:
         from filterplan.plotting import plot_navigation
@@ -202,25 +205,17 @@ def plan(
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit code (errors are one line on stderr)."""
     try:
-        app(args=argv, standalone_mode=False)
+        # standalone mode: click reports usage errors itself (exit 2); ours propagate
+        app(args=argv, prog_name="filterplan", standalone_mode=True)
+    except SystemExit as exc:
+        code = exc.code
+        return code if isinstance(code, int) else (0 if code is None else 2)
     except FilterplanError as exc:
         sys.stderr.write(f"error: {exc}\n")
         return exc.exit_code
-    except typer.Exit as exc:
-        return exc.exit_code
-    except typer.Abort:
-        sys.stderr.write("aborted\n")
-        return 130
-    except Exception as exc:  # click usage errors and the like
-        import click
-
-        if isinstance(exc, click.ClickException):
-            exc.show()
-            return 2
-        if isinstance(exc, FileNotFoundError | PermissionError | IsADirectoryError):
-            sys.stderr.write(f"error: {exc}\n")
-            return 2
-        raise
+    except (FileNotFoundError, PermissionError, IsADirectoryError) as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return 2
     return 0
 
 

@@ -34,8 +34,7 @@ def draw_map(ax, grid, *, alpha: float = 1.0) -> None:
     shown = np.where(finite, cost, np.nan)
     import matplotlib.colors as mcolors
 
-    cmap = _plt().get_cmap("Greys").copy()
-    cmap.set_bad("black")
+    cmap = _plt().get_cmap("Greys").with_extremes(bad="black")
     vmax = np.nanmax(shown) if finite.any() else 1.0
     vmin = np.nanmin(shown) if finite.any() else 0.0
     ax.imshow(
