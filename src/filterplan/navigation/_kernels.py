@@ -1,15 +1,17 @@
 """Compiled kernels: exact 8-connected Dijkstra on flat cell indices and descent along its result.
 
 Cells are flat indices ``y * w + x`` of the unpadded grid, so the distance array *is* the result
-(no copy). Instead of padding, every cell carries flag bits in ``state`` saying which of its four
-sides are the map edge, plus BLOCKED (obstacle) and DONE (distance final).
+(no copy, no padding). The kernels keep no per-cell state besides ``dist``: a queue entry carries
+the key it was pushed with and is stale once ``dist`` of its cell differs from that key, and
+blocked cells (cost +inf) and settled cells (dist below any new offer) reject offers by plain
+comparison. The only per-call O(map) work is allocating ``dist``.
 
 Two exact priority queues share the relaxation code:
 
-* ``dijkstra_buckets``: Dinitz's bucket queue. Buckets are ``width`` = the smallest possible
-  step cost wide, so no cell can improve another cell of the same bucket and a bucket can be
-  settled in any order. O(1) per operation; used while max step / min step is moderate.
-* ``dijkstra_heap``: indexed 4-ary heap with decrease-key, for any cost range.
+* ``dijkstra_buckets``: Dinitz's bucket queue. Buckets are ``width`` = the cheapest possible step
+  wide, so no cell can improve another cell of the same bucket and a bucket can be settled in
+  any order. O(1) per operation; used while dearest step / cheapest step is moderate.
+* ``dijkstra_heap``: a lazy 4-ary heap (stale entries skipped), for any cost range.
 """
 
 from __future__ import annotations
@@ -17,55 +19,27 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = [
-    "DONE",
-    "prepare",
-    "dijkstra_buckets",
-    "dijkstra_heap",
-    "descend",
-]
-
-DONE = np.uint8(1)
-EDGE = np.uint8(2)
-NO_N = np.uint8(4)
-NO_W = np.uint8(8)
-NO_E = np.uint8(16)
-NO_S = np.uint8(32)
+__all__ = ["cost_range", "dijkstra_buckets", "dijkstra_heap", "descend"]
 
 
 @njit(cache=True)
-def prepare(cost: np.ndarray, w: int, state: np.ndarray) -> tuple[float, float]:
-    """Fill ``state`` with the map-edge flags of each flat cell; return (min, max) finite cost."""
-    n = cost.shape[0]
-    h = n // w
+def cost_range(cost: np.ndarray) -> tuple[float, float]:
+    """(min, max) of the finite costs; (inf, 0) when every cell is blocked."""
     cmin = np.inf
     cmax = 0.0
-    for y in range(h):
-        fy = np.uint8(0)
-        if y == 0:
-            fy |= NO_N | EDGE
-        if y == h - 1:
-            fy |= NO_S | EDGE
-        row = y * w
-        for x in range(w):
-            f = fy
-            if x == 0:
-                f |= NO_W | EDGE
-            if x == w - 1:
-                f |= NO_E | EDGE
-            c = cost[row + x]
-            if c < np.inf:
-                cmin = min(cmin, c)
-                cmax = max(cmax, c)
-            state[row + x] = f
+    for i in range(cost.shape[0]):
+        c = cost[i]
+        if c < np.inf:
+            cmin = min(cmin, c)
+            cmax = max(cmax, c)
     return cmin, cmax
 
 
 @njit(cache=True, inline="always")
 def _offer(v, nd, dist, out_v, out_d, m):
     # Branch-free on purpose: with random obstacles the comparison is unpredictable and a
-    # branch here costs several times the whole relaxation. Blocked cells have nd = +inf and
-    # settled cells a dist below nd, so neither is ever lowered.
+    # branch here costs several times the whole relaxation. Blocked cells get nd = +inf and
+    # settled cells have a dist below nd, so neither is ever lowered.
     dv = dist[v]
     better = nd < dv
     dist[v] = min(nd, dv)
@@ -75,11 +49,13 @@ def _offer(v, nd, dist, out_v, out_d, m):
 
 
 @njit(cache=True, inline="always")
-def _relax_all(u, d, cost, state, w, half_orth, half_diag, dist, out_v, out_d):
+def _relax_all(u, d, cost, w, h, inv_w, half_orth, half_diag, dist, out_v, out_d):
     # Lower dist of every neighbour reachable from u through d; the improved ones go to out_*.
-    f = state[u]
+    # Row by multiplication, not division: exact for (u + 0.5) / w while h * w < 2**51.
+    y = np.int64((u + 0.5) * inv_w)
+    x = u - y * w
     cu = cost[u]
-    if not f & EDGE:
+    if 0 < x < w - 1 and 0 < y < h - 1:
         vn = u - w
         vs = u + w
         cn = cost[vn]
@@ -114,19 +90,19 @@ def _relax_all(u, d, cost, state, w, half_orth, half_diag, dist, out_v, out_d):
     pw = False
     pe = False
     ps = False
-    if not f & NO_N:
+    if y > 0:
         v = u - w
         pn = cost[v] < np.inf
         m = _offer(v, d + (cu + cost[v]) * half_orth, dist, out_v, out_d, m)
-    if not f & NO_W:
+    if x > 0:
         v = u - 1
         pw = cost[v] < np.inf
         m = _offer(v, d + (cu + cost[v]) * half_orth, dist, out_v, out_d, m)
-    if not f & NO_E:
+    if x < w - 1:
         v = u + 1
         pe = cost[v] < np.inf
         m = _offer(v, d + (cu + cost[v]) * half_orth, dist, out_v, out_d, m)
-    if not f & NO_S:
+    if y < h - 1:
         v = u + w
         ps = cost[v] < np.inf
         m = _offer(v, d + (cu + cost[v]) * half_orth, dist, out_v, out_d, m)
@@ -146,15 +122,17 @@ def _relax_all(u, d, cost, state, w, half_orth, half_diag, dist, out_v, out_d):
 
 
 @njit(cache=True)
-def _bucket_pass(cost, state, w, half_orth, half_diag, target, width, dist, buf, cnt, reg, fb):
-    # The hot loop of dijkstra_buckets. `buf` is never reallocated in here (that would slow
-    # every access down); when a bucket might overflow it saves its position in `reg`
+def _bucket_pass(cost, w, half_orth, half_diag, target, width, dist, buf_u, buf_k, cnt, reg, fb):
+    # The hot loop of dijkstra_buckets. The buffers are never reallocated in here (that slows
+    # every access down); when a bucket might overflow this saves its position in `reg`
     # (bucket, index in bucket, live entries, fullest-bucket bound) and returns False.
     # fb[0] is the bound, lowered to the target's cost once the target is settled.
+    h = cost.shape[0] // w
+    inv_w = 1.0 / w
     bound = fb[0]
     inv = 1.0 / width
     mask = cnt.shape[0] - 1
-    cap = buf.shape[1] - 8
+    cap = buf_u.shape[1] - 8
     out_v = np.empty(8, dtype=np.int64)
     out_d = np.empty(8, dtype=np.float64)
     b = reg[0]
@@ -175,25 +153,26 @@ def _bucket_pass(cost, state, w, half_orth, half_diag, target, width, dist, buf,
                     reg[3] = hi
                     fb[0] = bound
                     return False
-            u = buf[slot, i]
+            u = buf_u[slot, i]
+            key = buf_k[slot, i]
             i += 1
-            if state[u] & DONE:
-                continue
             d = dist[u]
+            if key != d:
+                continue  # stale: the cell improved after this entry was queued
             if d > bound:
                 # Dropped unless a cell within the bound lowers it again.
                 dist[u] = np.inf
                 continue
-            state[u] |= DONE
             if u == target:
                 bound = d
-            m = _relax_all(u, d, cost, state, w, half_orth, half_diag, dist, out_v, out_d)
+            m = _relax_all(u, d, cost, w, h, inv_w, half_orth, half_diag, dist, out_v, out_d)
             for j in range(m):
                 # Rounding may put a neighbour in the current bucket; it is then taken later
                 # in this same pass.
                 t = max(np.int64(out_d[j] * inv), b) & mask
                 c = cnt[t]
-                buf[t, c] = out_v[j]
+                buf_u[t, c] = out_v[j]
+                buf_k[t, c] = out_d[j]
                 cnt[t] = c + 1
                 hi = max(hi, c + 1)
             live += m
@@ -201,13 +180,13 @@ def _bucket_pass(cost, state, w, half_orth, half_diag, target, width, dist, buf,
         cnt[slot] = 0
         i = 0
         b += 1
+    fb[0] = bound
     return True
 
 
 @njit(cache=True)
 def dijkstra_buckets(
     cost: np.ndarray,
-    state: np.ndarray,
     w: int,
     sources: np.ndarray,
     half_orth: float,
@@ -220,63 +199,64 @@ def dijkstra_buckets(
 ) -> None:
     """Fill ``dist`` (all +inf on entry) with costs from the sources; > bound stays +inf.
 
-    With ``target`` >= 0 the search stops once that cell is settled (the bound becomes its
-    cost), which is all a single path needs.
-
-    ``width`` must not exceed the cheapest step; ``nbuckets`` is a power of two and
-    ``nbuckets * width`` exceeds the dearest step plus two widths. Buckets form a ring of
-    arrays filled and emptied in FIFO order (good locality along the wavefront); a cell that
-    improves again leaves a stale entry behind, skipped once the cell is DONE.
+    A step a->b costs (c_a + c_b) * half_step (half_step = step length / 2). ``width`` must not
+    exceed the cheapest step; ``nbuckets`` is a power of two with ``nbuckets * width`` above
+    the dearest step plus two widths. With ``target`` >= 0 the search stops once that cell is
+    settled, which is all one path needs (cells beyond it may then keep finite values).
+    Buckets are a ring of arrays filled and emptied in FIFO order, which keeps the work local
+    along the wavefront.
     """
-    cap = 4096
-    while cap < sources.shape[0] + 8:
-        cap *= 2
-    buf = np.empty((nbuckets, cap), dtype=np.int32)
+    # Small rows when there are many buckets; rows grow on demand.
+    cap = max(16, min(1024, (1 << 18) // nbuckets), sources.shape[0] + 9)
+    buf_u = np.empty((nbuckets, cap), dtype=np.int32)
+    buf_k = np.empty((nbuckets, cap), dtype=np.float64)
     cnt = np.zeros(nbuckets, dtype=np.int64)
     for k in range(sources.shape[0]):
         s = sources[k]
         if dist[s] != 0.0:
             dist[s] = 0.0
-            buf[0, cnt[0]] = s
+            buf_u[0, cnt[0]] = s
+            buf_k[0, cnt[0]] = 0.0
             cnt[0] += 1
     reg = np.array([0, 0, cnt[0], cnt[0]], dtype=np.int64)
     fb = np.array([bound])
     while not _bucket_pass(
-        cost, state, w, half_orth, half_diag, target, width, dist, buf, cnt, reg, fb
+        cost, w, half_orth, half_diag, target, width, dist, buf_u, buf_k, cnt, reg, fb
     ):
-        grown = np.empty((nbuckets, 2 * buf.shape[1]), dtype=np.int32)
-        grown[:, : buf.shape[1]] = buf
-        buf = grown
-    # Early stop: cells still waiting have tentative costs above the bound.
+        c2 = 2 * buf_u.shape[1]
+        grown_u = np.empty((nbuckets, c2), dtype=np.int32)
+        grown_k = np.empty((nbuckets, c2), dtype=np.float64)
+        grown_u[:, : buf_u.shape[1]] = buf_u
+        grown_k[:, : buf_k.shape[1]] = buf_k
+        buf_u = grown_u
+        buf_k = grown_k
+    # Early stop: cells still queued above the bound were never settled.
+    bound = fb[0]
     for t in range(nbuckets):
         for i in range(cnt[t]):
-            u = buf[t, i]
-            if not state[u] & DONE:
+            u = buf_u[t, i]
+            if dist[u] > bound:
                 dist[u] = np.inf
 
 
 @njit(cache=True, inline="always")
-def _sift_up(keys, nodes, pos, i, key, node):
-    # Move the hole at i up until `key` fits, then store (key, node) there.
+def _heap_push(keys, nodes, size, key, node):
+    i = size
     while i > 0:
         parent = (i - 1) >> 2
         pk = keys[parent]
         if pk <= key:
             break
-        pn = nodes[parent]
         keys[i] = pk
-        nodes[i] = pn
-        pos[pn] = i
+        nodes[i] = nodes[parent]
         i = parent
     keys[i] = key
     nodes[i] = node
-    pos[node] = i
 
 
 @njit(cache=True)
 def dijkstra_heap(
     cost: np.ndarray,
-    state: np.ndarray,
     w: int,
     sources: np.ndarray,
     half_orth: float,
@@ -285,10 +265,12 @@ def dijkstra_heap(
     target: int,
     dist: np.ndarray,
 ) -> None:
-    """Same contract as ``dijkstra_buckets`` with an indexed 4-ary heap (any cost range)."""
-    n = cost.shape[0]
-    pos = np.full(n, -1, dtype=np.int64)
+    """Same contract as ``dijkstra_buckets`` with a lazy 4-ary heap (any cost range)."""
+    h = cost.shape[0] // w
+    inv_w = 1.0 / w
     cap = 1024
+    while cap < sources.shape[0] + 8:
+        cap *= 2
     keys = np.empty(cap, dtype=np.float64)
     nodes = np.empty(cap, dtype=np.int64)
     size = 0
@@ -296,24 +278,15 @@ def dijkstra_heap(
     out_d = np.empty(8, dtype=np.float64)
     for k in range(sources.shape[0]):
         s = sources[k]
-        if dist[s] == 0.0:
-            continue
-        dist[s] = 0.0
-        if size == cap:
-            keys = np.concatenate((keys, np.empty(cap, dtype=np.float64)))
-            nodes = np.concatenate((nodes, np.empty(cap, dtype=np.int64)))
-            cap *= 2
-        _sift_up(keys, nodes, pos, size, 0.0, s)
-        size += 1
+        if dist[s] != 0.0:
+            dist[s] = 0.0
+            _heap_push(keys, nodes, size, 0.0, s)
+            size += 1
     while size > 0:
         d = keys[0]
         if d > bound:
             break
         u = nodes[0]
-        pos[u] = -1
-        state[u] |= DONE
-        if u == target:
-            bound = d
         size -= 1
         if size > 0:
             # Sift the last entry down from the root through the hole.
@@ -334,29 +307,27 @@ def dijkstra_heap(
                         best = j
                 if bk >= key:
                     break
-                bn = nodes[best]
                 keys[i] = bk
-                nodes[i] = bn
-                pos[bn] = i
+                nodes[i] = nodes[best]
                 i = best
             keys[i] = key
             nodes[i] = node
-            pos[node] = i
+        if d != dist[u]:
+            continue  # stale entry
+        if u == target:
+            bound = d
         if size + 8 > cap:
             keys = np.concatenate((keys, np.empty(cap, dtype=np.float64)))
             nodes = np.concatenate((nodes, np.empty(cap, dtype=np.int64)))
             cap *= 2
-        m = _relax_all(u, d, cost, state, w, half_orth, half_diag, dist, out_v, out_d)
+        m = _relax_all(u, d, cost, w, h, inv_w, half_orth, half_diag, dist, out_v, out_d)
         for j in range(m):
-            v = out_v[j]
-            p = pos[v]
-            if p < 0:
-                _sift_up(keys, nodes, pos, size, out_d[j], v)
-                size += 1
-            else:
-                _sift_up(keys, nodes, pos, p, out_d[j], v)
+            _heap_push(keys, nodes, size, out_d[j], out_v[j])
+            size += 1
     for i in range(size):
-        dist[nodes[i]] = np.inf
+        u = nodes[i]
+        if dist[u] > bound:
+            dist[u] = np.inf
 
 
 @njit(cache=True)

@@ -25,6 +25,8 @@ Queue = Literal["auto", "buckets", "heap"]
 #: two; above this many buckets the heap is used instead (memory and empty-bucket scans grow
 #: with the cost ratio, the heap does not care).
 MAX_BUCKETS = 256
+#: Even on request, the bucket queue refuses cost ranges needing more buckets than this.
+HARD_MAX_BUCKETS = 1 << 16
 
 # Flat cell indices are stored as int32 inside the bucket queue.
 _MAX_KERNEL_CELLS = 2**31 - 1
@@ -62,22 +64,25 @@ def _source_indices(grid: CostGrid, source: Any, sources: Iterable[Any] | None) 
 
 
 def _run(grid: CostGrid, src: np.ndarray, bound: float, target: int, queue: Queue) -> np.ndarray:
+    if queue not in ("auto", "buckets", "heap"):
+        raise InputError(f"queue must be 'auto', 'buckets' or 'heap', got {queue!r}")
     h, w = grid.shape
     if h * w > _MAX_KERNEL_CELLS:
         raise InputError(f"map has {h * w} cells; the navigation kernel supports at most 2**31 - 1")
     cost = np.ascontiguousarray(grid.cost, dtype=np.float64).reshape(-1)
-    state = np.empty(h * w, dtype=np.uint8)
-    cmin, cmax = _kernels.prepare(cost, w, state)
+    cmin, cmax = _kernels.cost_range(cost)
     half_orth, half_diag = half_steps(grid.resolution)
     dist = np.full(h * w, np.inf)
     width = 2.0 * half_orth * cmin  # the cheapest possible step
     nbuckets = 1 << max(1, math.ceil(math.log2(2.0 * half_diag * cmax / width + 3.0)))
-    if queue not in ("auto", "buckets", "heap"):
-        raise InputError(f"queue must be 'auto', 'buckets' or 'heap', got {queue!r}")
+    if queue == "buckets" and nbuckets > HARD_MAX_BUCKETS:
+        raise InputError(
+            f"cost range {cmin:g}..{cmax:g} is too wide for the bucket queue "
+            f"({nbuckets} buckets); use queue='heap' or 'auto'"
+        )
     if queue == "buckets" or (queue == "auto" and nbuckets <= MAX_BUCKETS):
         _kernels.dijkstra_buckets(
             cost,
-            state,
             w,
             src,
             half_orth,
@@ -89,7 +94,7 @@ def _run(grid: CostGrid, src: np.ndarray, bound: float, target: int, queue: Queu
             dist,
         )
     else:
-        _kernels.dijkstra_heap(cost, state, w, src, half_orth, half_diag, bound, int(target), dist)
+        _kernels.dijkstra_heap(cost, w, src, half_orth, half_diag, bound, int(target), dist)
     return dist.reshape(h, w)
 
 
