@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
+from filterplan.errors import InputError
+
 __all__ = [
     "Crossing",
     "SequenceCounts",
@@ -35,6 +37,10 @@ __all__ = [
 ]
 
 _INT64_SAFE = 2**62
+
+#: Exact counting expands each strongly connected group of end regions into its simple paths;
+#: past this many states the region is too cluttered for exact answers and we say so.
+MAX_STATES = 500_000
 
 
 @dataclass(frozen=True)
@@ -141,6 +147,17 @@ class _Expansion:
                 if t not in states:
                     states.add(t)
                     stack.append(t)
+                    if len(states) > MAX_STATES:
+                        biggest = max(
+                            (sum(1 for p in self.cyclic if self.comp_of[p] == k)
+                             for k in {self.comp_of[p] for p in self.cyclic}),
+                            default=0,
+                        )
+                        raise InputError(
+                            f"the near-optimal region is too cluttered to count its sequences "
+                            f"exactly ({biggest} end regions reachable from each other in both "
+                            f"directions); use a smaller margin or a larger min_hole_area"
+                        )
         self.states = sorted(
             states,
             key=lambda s: (self.comp_of[s[0]], 0 if s[1] is None else len(s[1]), s[0], _vkey(s)),

@@ -305,7 +305,7 @@ def _prune(corrs: list[_Corr], counts: SequenceCounts) -> list[_Corr]:
 def _merge_pass(
     corrs: list[_Corr], regions: list[_Region], h: np.ndarray, si: int, gi: int
 ) -> list[_Corr] | None:
-    """Merge one end region joining exactly two corridors, if the result stays monotonic."""
+    """Merge end regions joining exactly two corridors, where the result stays monotonic."""
     ends: dict[int, list[int]] = {}
     for k, c in enumerate(corrs):
         ends.setdefault(c.a, []).append(k)
@@ -315,9 +315,11 @@ def _merge_pass(
         x, y = regions[r].rep
         return float(h[y, x])
 
+    taken: set[int] = set()
+    merged: list[_Corr] = []
     for r in sorted(ends):
         ks = ends[r]
-        if r in (si, gi) or len(ks) != 2 or ks[0] == ks[1]:
+        if r in (si, gi) or len(ks) != 2 or ks[0] == ks[1] or taken & set(ks):
             continue
         c1, c2 = corrs[ks[0]], corrs[ks[1]]
         far1 = c1.a if c1.b == r else c1.b
@@ -333,9 +335,12 @@ def _merge_pass(
         m.median_cost = c1.median_cost + c2.median_cost
         m.length = c1.length + c2.length
         m.units = c1.units + c2.units
-        rest = [c for k, c in enumerate(corrs) if k not in ks]
-        return [*rest, m]
-    return None
+        taken.update(ks)
+        merged.append(m)
+    if not merged:
+        return None
+    # merges in one pass touch disjoint corridors, so they are independent of each other
+    return [c for k, c in enumerate(corrs) if k not in taken] + merged
 
 
 def _finish(
