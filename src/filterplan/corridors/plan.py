@@ -140,6 +140,7 @@ def plan_corridors_full(
     skel, dist = medial_skeleton(reg.mask)
     skel = attach_to_skeleton(skel, path)
     sg = skeleton_graph(skel, dist, [start, goal])
+    near = nearest_skeleton(skel)
 
     regions: list[_Region] = []
     for cells in sg.clusters:
@@ -181,7 +182,7 @@ def plan_corridors_full(
 
     for c in corrs:
         c.median_cost, c.length = median_cost(grid, c.cells)
-    _crossing_costs(grid, usable, reg.mask, corrs)
+    _crossing_costs(grid, usable, reg.mask, near, corrs)
     for c in corrs:
         c.units = max(1, int(round(c.cost * scale)))
     margin_units = int(math.floor(reg.margin_s * scale + 1e-9))
@@ -221,18 +222,30 @@ def plan_corridors_full(
     )
 
 
-def voronoi_partition(shape: tuple[int, int], medians: list[np.ndarray], mask: np.ndarray):
-    """Index of the nearest median for every cell of ``mask`` (-1 elsewhere)."""
-    lab = np.zeros(shape, dtype=np.int32)
+def nearest_skeleton(skel: np.ndarray) -> np.ndarray:
+    """Flat index of the nearest skeleton cell for every cell (one feature transform)."""
+    _, idx = ndimage.distance_transform_edt(~skel, return_indices=True)
+    return (idx[0].astype(np.int64) * skel.shape[1] + idx[1]).astype(np.int64)
+
+
+def voronoi_partition(
+    near: np.ndarray, medians: list[np.ndarray], mask: np.ndarray
+) -> np.ndarray:
+    """Index of the median owning each cell of ``mask`` (-1 elsewhere).
+
+    A cell belongs to the median that holds its nearest skeleton cell; cells whose nearest
+    skeleton cell is on no median (a pruned spur) belong to no corridor.
+    """
+    h, w = mask.shape
+    lab = np.zeros(h * w, dtype=np.int32)
     for n, cells in enumerate(medians, start=1):
-        lab[cells[:, 1], cells[:, 0]] = n
-    if not medians:
-        return np.full(shape, -1, dtype=np.int32)
-    _, idx = ndimage.distance_transform_edt(lab == 0, return_indices=True)
-    return np.where(mask, lab[idx[0], idx[1]] - 1, -1).astype(np.int32)
+        lab[cells[:, 1] * w + cells[:, 0]] = n
+    return np.where(mask, lab[near] - 1, -1).astype(np.int32)
 
 
-def _crossing_costs(grid: CostGrid, usable: np.ndarray, mask: np.ndarray, corrs: list) -> None:
+def _crossing_costs(
+    grid: CostGrid, usable: np.ndarray, mask: np.ndarray, near: np.ndarray, corrs: list
+) -> None:
     """Crossing cost of each corridor: the best path between its ends that stays inside it.
 
     The median itself wanders through wide areas; the robot does not. Staying inside the
@@ -242,16 +255,20 @@ def _crossing_costs(grid: CostGrid, usable: np.ndarray, mask: np.ndarray, corrs:
     from filterplan.errors import FilterplanError
     from filterplan.navigation import navigation_function
 
-    part = voronoi_partition(grid.shape, [c.cells for c in corrs], mask)
+    part = voronoi_partition(near, [c.cells for c in corrs], mask)
     boxes = ndimage.find_objects(part + 1)
     h, w = grid.shape
     for k, c in enumerate(corrs):
         c.cost = c.median_cost
         box = boxes[k] if k < len(boxes) else None
-        if box is None:
-            continue
-        y0, y1 = max(0, box[0].start - 3), min(h, box[0].stop + 3)
-        x0, x1 = max(0, box[1].start - 3), min(w, box[1].stop + 3)
+        cx, cy = c.cells[:, 0], c.cells[:, 1]
+        ys = [int(cy.min()), int(cy.max()) + 1]
+        xs = [int(cx.min()), int(cx.max()) + 1]
+        if box is not None:
+            ys += [box[0].start, box[0].stop]
+            xs += [box[1].start, box[1].stop]
+        y0, y1 = max(0, min(ys) - 3), min(h, max(ys) + 3)
+        x0, x1 = max(0, min(xs) - 3), min(w, max(xs) + 3)
         own = ndimage.binary_dilation(part[y0:y1, x0:x1] == k, iterations=2)
         own[c.cells[:, 1] - y0, c.cells[:, 0] - x0] = True
         allowed = own & usable[y0:y1, x0:x1]
@@ -357,6 +374,7 @@ def _finish(
     skel: np.ndarray,
     counts: SequenceCounts,
     dist: np.ndarray,
+    near: np.ndarray | None = None,
     si: int = 0,
     gi: int = 0,
 ) -> PlanningResult:
@@ -387,7 +405,10 @@ def _finish(
     cid = {o[0]: f"c{n}" for n, o in enumerate(order, start=1)}
 
     # cells of each corridor: region cells nearest to its median (a discrete Voronoi partition)
-    corridor_of_cell = voronoi_partition(grid.shape, [o[3] for o in order], reg.mask)
+    if near is None:
+        corridor_of_cell = np.full(grid.shape, -1, dtype=np.int32)
+    else:
+        corridor_of_cell = voronoi_partition(near, [o[3] for o in order], reg.mask)
     unknown = grid.unknown_mask
     names = grid.class_table.names() if grid.class_table is not None else None
     flat_lab = corridor_of_cell.ravel()
