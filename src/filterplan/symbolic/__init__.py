@@ -1,0 +1,53 @@
+"""Symbolic export of corridor plans (unified-planning) and solving them with real planners.
+
+Names load lazily: ``import filterplan.symbolic`` does not import unified-planning; the first use
+of :func:`to_problem`, :func:`solve` and the like does.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+_EXPORTS = {
+    "ExportedProblem": "filterplan.symbolic.problems",
+    "to_problem": "filterplan.symbolic.problems",
+    "write_pddl": "filterplan.symbolic.problems",
+    "export_demo": "filterplan.symbolic.problems",
+    "PLANNERS": "filterplan.symbolic.engines",
+    "SolveResult": "filterplan.symbolic.engines",
+    "TopKPlan": "filterplan.symbolic.engines",
+    "PlannerError": "filterplan.symbolic.engines",
+    "solve": "filterplan.symbolic.engines",
+    "top_k": "filterplan.symbolic.engines",
+    "read_problem": "filterplan.symbolic.engines",
+    "register": "filterplan.symbolic.commands",
+}
+
+__all__ = sorted(_EXPORTS)
+
+if TYPE_CHECKING:  # pragma: no cover
+    from filterplan.symbolic.commands import register
+    from filterplan.symbolic.engines import (
+        PLANNERS,
+        PlannerError,
+        SolveResult,
+        TopKPlan,
+        read_problem,
+        solve,
+        top_k,
+    )
+    from filterplan.symbolic.problems import ExportedProblem, export_demo, to_problem, write_pddl
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'filterplan.symbolic' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__
