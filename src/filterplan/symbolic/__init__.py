@@ -24,7 +24,20 @@ _EXPORTS = {
     "register": "filterplan.symbolic.commands",
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = [
+    "PLANNERS",
+    "ExportedProblem",
+    "PlannerError",
+    "SolveResult",
+    "TopKPlan",
+    "export_demo",
+    "read_problem",
+    "register",
+    "solve",
+    "to_problem",
+    "top_k",
+    "write_pddl",
+]
 
 if TYPE_CHECKING:  # pragma: no cover
     from filterplan.symbolic.commands import register

@@ -587,7 +587,9 @@ def read_problem(path: str | Path, problem_file: str | Path | None = None) -> An
         pairs = [(p / f"domain.{e}", p / f"problem.{e}") for e in ("pddl", "hddl")]
         found = [(d, q) for d, q in pairs if d.is_file() and q.is_file()]
         if not found:
-            raise InputError(f"{p} holds neither domain.pddl+problem.pddl nor domain.hddl+problem.hddl")
+            raise InputError(
+                f"{p} holds neither domain.pddl+problem.pddl nor domain.hddl+problem.hddl"
+            )
         dom, prob = found[0]
     else:
         dom, prob = p, Path(problem_file)

@@ -13,9 +13,8 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
-
 import unified_planning.model.htn as htn
+from pydantic import BaseModel, ConfigDict, Field
 from unified_planning.exceptions import UPException
 from unified_planning.io import PDDLWriter
 from unified_planning.model import (
@@ -52,11 +51,16 @@ NAME_PATTERN = re.compile(r"^[a-z][a-z0-9_-]*$")
 
 #: Names of the encoding itself and PDDL/HDDL keywords; objects must not take them.
 _RESERVED = frozenset(
-    """robot corridor place object at link visited idle crossing_cost crossing_time cross reach
-    m_done total-cost total-time either and or not imply exists forall when start end over all
-    define domain problem number increase decrease assign scale-up scale-down minimize maximize
-    preference is-violated sometime always within at-most-once sometime-after sometime-before
-    always-within hold-during hold-after task method subtasks ordered-subtasks""".split()
+    {
+        "robot", "corridor", "place", "object", "at", "link", "visited", "idle", "crossing_cost",
+        "crossing_time", "cross", "reach", "m_done", "total-cost", "total-time", "either", "and",
+        "or", "not", "imply", "exists", "forall", "when", "start", "end", "over", "all", "define",
+        "domain", "problem", "number", "increase", "decrease", "assign", "scale-up", "scale-down",
+        "minimize", "maximize", "preference", "is-violated", "sometime", "always", "within",
+        "at-most-once", "sometime-after", "sometime-before", "always-within", "hold-during",
+        "hold-after",
+        "task", "method", "subtasks", "ordered-subtasks",
+    }
 )
 _METHOD_PREFIX = re.compile(r"^m_(done|step_|seq_)")
 
@@ -265,7 +269,8 @@ def to_problem(
             raise InputError(f"max_sequence_methods must be >= 0, got {max_sequence_methods}")
         used_methods = methods
         if methods == "auto":
-            used_methods = "sequences" if plan.num_sequences <= max_sequence_methods else "recursive"
+            few = plan.num_sequences <= max_sequence_methods
+            used_methods = "sequences" if few else "recursive"
         _add_methods(problem, plan, used_methods, act, at, places, corrs, rover, robot_t, place_t)
 
     return ExportedProblem(
