@@ -149,8 +149,10 @@ class _Expansion:
                     stack.append(t)
                     if len(states) > MAX_STATES:
                         biggest = max(
-                            (sum(1 for p in self.cyclic if self.comp_of[p] == k)
-                             for k in {self.comp_of[p] for p in self.cyclic}),
+                            (
+                                sum(1 for p in self.cyclic if self.comp_of[p] == k)
+                                for k in {self.comp_of[p] for p in self.cyclic}
+                            ),
                             default=0,
                         )
                         raise InputError(

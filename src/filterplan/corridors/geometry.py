@@ -66,8 +66,17 @@ def repair_median(grid: CostGrid, usable: np.ndarray, cells: np.ndarray) -> np.n
     steps = valid_steps(usable, cells)
     if good.all() and steps.all():
         return cells
+    # an end on an undrivable cell (an end region over a filled hole) moves to the nearest
+    # drivable cell; the stretch in between is then repaired like any other
     if not good[0] or not good[-1]:
-        return None
+        first = cells[0] if good[0] else _nearest_usable(usable, cells[0])
+        last = cells[-1] if good[-1] else _nearest_usable(usable, cells[-1])
+        if first is None or last is None:
+            return None
+        cells = np.concatenate([first[None, :], cells, last[None, :]])
+        good = usable[cells[:, 1], cells[:, 0]]
+        good[0] = good[-1] = True
+        steps = valid_steps(usable, cells)
     out = [cells[:1]]
     i = 0
     n = len(cells)
@@ -89,6 +98,22 @@ def repair_median(grid: CostGrid, usable: np.ndarray, cells: np.ndarray) -> np.n
         out.append(detour[1:])
         i = j
     return np.concatenate(out)
+
+
+def _nearest_usable(usable: np.ndarray, cell: np.ndarray, max_r: int = 32) -> np.ndarray | None:
+    """The usable cell nearest to ``cell`` (Euclidean), searched in growing windows."""
+    h, w = usable.shape
+    x, y = int(cell[0]), int(cell[1])
+    r = 2
+    while r <= max_r:
+        y0, y1, x0, x1 = max(0, y - r), min(h, y + r + 1), max(0, x - r), min(w, x + r + 1)
+        ys, xs = np.nonzero(usable[y0:y1, x0:x1])
+        if len(xs):
+            d = (xs + x0 - x) ** 2 + (ys + y0 - y) ** 2
+            k = int(np.argmin(d))
+            return np.array([xs[k] + x0, ys[k] + y0], dtype=np.int64)
+        r *= 2
+    return None
 
 
 def turning_points(values: np.ndarray, tol: float) -> list[int]:

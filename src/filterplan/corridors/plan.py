@@ -191,7 +191,7 @@ def plan_corridors_full(
     corrs = _prune(corrs, counts)
     if simplify:
         while True:
-            merged = _merge_pass(corrs, regions, h, si, gi)
+            merged = _merge_pass(corrs, regions, h, si, gi, grid, usable)
             if merged is None:
                 break
             before = counts.total
@@ -228,9 +228,7 @@ def nearest_skeleton(skel: np.ndarray) -> np.ndarray:
     return (idx[0].astype(np.int64) * skel.shape[1] + idx[1]).astype(np.int64)
 
 
-def voronoi_partition(
-    near: np.ndarray, medians: list[np.ndarray], mask: np.ndarray
-) -> np.ndarray:
+def voronoi_partition(near: np.ndarray, medians: list[np.ndarray], mask: np.ndarray) -> np.ndarray:
     """Index of the median owning each cell of ``mask`` (-1 elsewhere).
 
     A cell belongs to the median that holds its nearest skeleton cell; cells whose nearest
@@ -320,7 +318,13 @@ def _prune(corrs: list[_Corr], counts: SequenceCounts) -> list[_Corr]:
 
 
 def _merge_pass(
-    corrs: list[_Corr], regions: list[_Region], h: np.ndarray, si: int, gi: int
+    corrs: list[_Corr],
+    regions: list[_Region],
+    h: np.ndarray,
+    si: int,
+    gi: int,
+    grid: CostGrid,
+    usable: np.ndarray,
 ) -> list[_Corr] | None:
     """Merge end regions joining exactly two corridors, where the result stays monotonic."""
     ends: dict[int, list[int]] = {}
@@ -347,7 +351,15 @@ def _merge_pass(
             continue  # r is an extremum of the cost to goal: merging would undo the split
         p1 = c1.cells if c1.b == r else c1.cells[::-1]
         p2 = c2.cells if c2.a == r else c2.cells[::-1]
-        m = _Corr(far1, far2, np.concatenate([p1, p2[1:]]))
+        # both pieces end on a cell of end region r, not always the same one
+        bridge = _bridge(regions[r].cells, tuple(p1[-1]), tuple(p2[0]))
+        if bridge is None:  # an end moved off the region's cells: join the gap by a detour
+            joined = repair_median(grid, usable, np.concatenate([p1, p2]))
+            if joined is None:
+                continue
+        else:
+            joined = np.concatenate([p1[:-1], bridge, p2[1:]])
+        m = _Corr(far1, far2, joined)
         m.cost = c1.cost + c2.cost
         m.median_cost = c1.median_cost + c2.median_cost
         m.length = c1.length + c2.length
@@ -358,6 +370,33 @@ def _merge_pass(
         return None
     # merges in one pass touch disjoint corridors, so they are independent of each other
     return [c for k, c in enumerate(corrs) if k not in taken] + merged
+
+
+def _bridge(cells: np.ndarray, a: tuple, b: tuple) -> np.ndarray | None:
+    """Shortest 8-connected chain of an end region's cells from cell a to cell b."""
+    a = (int(a[0]), int(a[1]))
+    b = (int(b[0]), int(b[1]))
+    if a == b:
+        return np.asarray([a], dtype=np.int64)
+    inside = {(int(x), int(y)) for x, y in cells.tolist()} | {a, b}
+    prev = {a: None}
+    queue = [a]
+    for cur in queue:
+        if cur == b:
+            break
+        x, y = cur
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                nxt = (x + dx, y + dy)
+                if nxt in inside and nxt not in prev:
+                    prev[nxt] = cur
+                    queue.append(nxt)
+    if b not in prev:
+        return None
+    chain = [b]
+    while prev[chain[-1]] is not None:
+        chain.append(prev[chain[-1]])
+    return np.asarray(chain[::-1], dtype=np.int64)
 
 
 def _finish(
@@ -409,12 +448,24 @@ def _finish(
         corridor_of_cell = np.full(grid.shape, -1, dtype=np.int32)
     else:
         corridor_of_cell = voronoi_partition(near, [o[3] for o in order], reg.mask)
+    for n, o in enumerate(order):  # a median's own cells always belong to its corridor
+        corridor_of_cell[o[3][:, 1], o[3][:, 0]] = n
     unknown = grid.unknown_mask
     names = grid.class_table.names() if grid.class_table is not None else None
     flat_lab = corridor_of_cell.ravel()
     inside = flat_lab >= 0
     area = np.bincount(flat_lab[inside], minlength=len(order))
     unk = np.bincount(flat_lab[inside], weights=unknown.ravel()[inside], minlength=len(order))
+    shares: dict[int, dict[str, float]] = {}
+    if names is not None and grid.classes is not None and order:
+        values, cls = np.unique(grid.classes.ravel()[inside], return_inverse=True)
+        key = flat_lab[inside].astype(np.int64) * len(values) + cls
+        keys, cnt = np.unique(key, return_counts=True)
+        for kk, cn in zip(keys.tolist(), cnt.tolist(), strict=True):
+            n, ci = divmod(kk, len(values))
+            name = names.get(int(values[ci]), str(values[ci]))
+            d = shares.setdefault(n, {})
+            d[name] = d.get(name, 0.0) + cn / float(area[n])
 
     total = counts.total
     usage_of = {}
@@ -426,12 +477,13 @@ def _finish(
         world = grid.cell_to_world(cells)
         width = width_profile(dist, cells, grid.resolution)
         left, right = boundaries(world, width)
-        terrain: dict[str, float] = {}
-        if names is not None and area[n]:
-            vals, cnt = np.unique(grid.classes[corridor_of_cell == n], return_counts=True)
-            for v, cn in zip(vals.tolist(), cnt.tolist(), strict=True):
-                name = names.get(v, str(v))
-                terrain[name] = terrain.get(name, 0.0) + cn / float(area[n])
+        terrain = shares.get(n, {})
+        if not terrain and names is not None and grid.classes is not None:
+            # a tiny corridor whose every cell is shared with its neighbours: use its median
+            vals, cnt = np.unique(grid.classes[cells[:, 1], cells[:, 0]], return_counts=True)
+            terrain = {
+                names.get(int(v), str(v)): c / len(cells) for v, c in zip(vals, cnt, strict=True)
+            }
         c = corrs[k]
         red = sum(usage_of.get((k, d), 0) for d in (FORWARD, BACKWARD))
         corridors.append(
@@ -453,7 +505,9 @@ def _finish(
                 directions=sorted(dirs, reverse=True),
                 min_width=float(width.min()),
                 mean_width=float(width.mean()),
-                unknown_fraction=float(unk[n] / area[n]) if area[n] else 0.0,
+                unknown_fraction=float(unk[n] / area[n])
+                if area[n]
+                else float(unknown[cells[:, 1], cells[:, 0]].mean()),
                 terrain=dict(sorted(terrain.items())),
                 redundancy=int(red),
                 critical=bool(total and red == total),

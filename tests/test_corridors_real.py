@@ -1,0 +1,158 @@
+"""Corridor plans on real and random maps: coverage of independent near-optimal paths,
+properties on random maps, and the DFKI track at several margins."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy import ndimage
+
+from filterplan import CostGrid
+from filterplan.corridors.plan import plan_corridors_full
+from filterplan.errors import InputError
+from filterplan.maps.generate import DEFAULT_GOAL, DEFAULT_START, load_default_map
+from filterplan.navigation import path_cost, shortest_path
+
+
+def route_of(corridor_of_cell: np.ndarray, cells, min_run: int = 3) -> list[int]:
+    """Corridor indices a path passes through, in order (short brushes with a corridor dropped)."""
+    labels = [int(corridor_of_cell[y, x]) for x, y in cells]
+    runs: list[list[int]] = []
+    for lab in labels:
+        if runs and runs[-1][0] == lab:
+            runs[-1][1] += 1
+        else:
+            runs.append([lab, 1])
+    kept = [lab for lab, n in runs if lab >= 0 and n >= min_run]
+    out: list[int] = []
+    for lab in kept:
+        if not out or out[-1] != lab:
+            out.append(lab)
+    return out
+
+
+def test_independent_near_optimal_paths_follow_plan_sequences():
+    grid = load_default_map()
+    res = plan_corridors_full(grid, DEFAULT_START, DEFAULT_GOAL, "10%")
+    plan = res.plan
+    index = {c.id: k for k, c in enumerate(plan.corridors)}
+    seqs = {tuple(index[c] for c in s.corridors) for s in plan.sequences()}
+    rng = np.random.default_rng(7)
+    checked = covered = 0
+    for _ in range(25):
+        noisy = grid.cost * rng.uniform(0.85, 1.15, grid.shape)
+        p = shortest_path(CostGrid(noisy, resolution=grid.resolution), DEFAULT_START, DEFAULT_GOAL)
+        true_cost = path_cost(grid, p.cells)
+        if true_cost > plan.bound:
+            continue
+        checked += 1
+        mask = res.region.mask
+        assert all(mask[y, x] for x, y in p.cells), "a near-optimal path left the region"
+        r = route_of(res.corridor_of_cell, p.cells)
+        # the corridors it passes through, in order, are those of some sequence of the plan
+        if any(_is_subsequence(r, s) or _is_subsequence(s, r) for s in seqs):
+            covered += 1
+    assert checked >= 10
+    assert covered / checked >= 0.8, f"only {covered} of {checked} paths follow a plan sequence"
+
+
+def _is_subsequence(a, b) -> bool:
+    it = iter(b)
+    return all(x in it for x in a)
+
+
+@st.composite
+def random_map(draw):
+    seed = draw(st.integers(0, 10_000))
+    rng = np.random.default_rng(seed)
+    n = draw(st.integers(30, 70))
+    cost = ndimage.gaussian_filter(rng.random((n, n)), 3)
+    cost = 1.0 + 2.0 * (cost - cost.min()) / (np.ptp(cost) or 1)
+    blobs = ndimage.gaussian_filter(rng.random((n, n)), 2.5)
+    cost[blobs > np.quantile(blobs, draw(st.sampled_from([0.8, 0.9, 0.95])))] = np.inf
+    cost[:3, :3] = 1.0
+    cost[-3:, -3:] = 1.0
+    margin = draw(st.sampled_from(["3%", "8%", "15%", 5.0]))
+    return cost, margin
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_map())
+def test_properties_on_random_maps(case):
+    cost, margin = case
+    grid = CostGrid(cost)
+    n = cost.shape[0]
+    try:
+        res = plan_corridors_full(grid, (1, 1), (n - 2, n - 2), margin)
+    except InputError as exc:  # too cluttered to count exactly is an honest answer
+        assert "cluttered" in str(exc)
+        return
+    except Exception as exc:  # noqa: BLE001
+        from filterplan.errors import NoPathError
+
+        if isinstance(exc, NoPathError):
+            return
+        raise
+    plan = res.plan
+    assert plan.num_sequences >= 1
+    assert plan.recount() == plan.num_sequences
+    seqs = list(plan.sequences(limit=500))
+    if plan.num_sequences <= 500:
+        assert len(seqs) == plan.num_sequences
+    costs = [s.cost_units for s in seqs]
+    assert costs == sorted(costs) and costs[0] == plan.best_cost_units
+    for s in seqs:
+        assert s.cost_units <= plan.sequence_bound_units
+        assert len(set(s.places)) == len(s.places)
+    for c in plan.corridors:
+        med = np.asarray(c.median)
+        assert np.isfinite(cost[med[:, 1], med[:, 0]]).all(), "a median crosses an obstacle"
+        steps = np.abs(np.diff(med, axis=0)).max(axis=1)
+        assert (steps == 1).all(), "a median is not 8-connected"
+    assert res.region.mask[plan.start[1], plan.start[0]]
+    assert res.region.mask[plan.goal[1], plan.goal[0]]
+
+
+@pytest.mark.parametrize("margin", ["2%", "5%", "10%", "20%"])
+def test_dfki_track_margins(shared_data, margin):
+    from filterplan.maps.io import load_map
+
+    d = shared_data / "dfki_test_track"
+    grid = load_map(d / "terrain.tif", classes=d / "terrain_classes.txt", resolution=0.1)
+    res = plan_corridors_full(grid, (865, 285), (76, 71), margin)
+    plan = res.plan
+    assert plan.optimal_cost == pytest.approx(shortest_path(grid, (865, 285), (76, 71)).cost)
+    assert plan.bound == pytest.approx(plan.optimal_cost * (1 + float(margin[:-1]) / 100))
+    assert plan.num_sequences >= 1 and plan.recount() == plan.num_sequences
+    # the best sequence costs more than the grid optimum: it passes through every end region's
+    # skeleton cells, which lie off the optimal line in wide areas (docs/corridors.md)
+    assert plan.optimal_cost < plan.best_cost <= plan.optimal_cost * 1.6
+    assert all(c.terrain for c in plan.corridors)
+    assert all(abs(sum(c.terrain.values()) - 1) < 1e-9 for c in plan.corridors)
+    assert plan.to_json() == type(plan).from_json(plan.to_json()).to_json()
+
+
+def test_dfki_more_margin_more_alternatives(shared_data):
+    from filterplan.maps.io import load_map
+
+    d = shared_data / "dfki_test_track"
+    grid = load_map(d / "terrain.tif", classes=d / "terrain_classes.txt", resolution=0.1)
+    counts = [
+        plan_corridors_full(grid, (865, 285), (76, 71), m).region.mask.sum()
+        for m in ("2%", "10%", "20%")
+    ]
+    assert counts[0] < counts[1] < counts[2]
+
+
+def test_schema_file_is_current():
+    import json
+    from pathlib import Path
+
+    from filterplan import CorridorPlan
+
+    p = Path(__file__).resolve().parents[1] / "docs" / "plan-schema.json"
+    assert json.loads(p.read_text()) == json.loads(
+        json.dumps(CorridorPlan.model_json_schema(), sort_keys=True)
+    )
