@@ -202,6 +202,27 @@ def plan(
     con.print(f"best: {' '.join(summary['best']) or '(start = goal)'}")
 
 
+def _register_stages() -> None:
+    # each later stage adds its commands; their modules import nothing heavy at import time
+    import importlib
+
+    for module in (
+        "filterplan.symbolic.commands",
+        "filterplan.manager.commands",
+        "filterplan.bench.commands",
+    ):
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name != module:
+                raise
+            continue
+        mod.register(app)
+
+
+_register_stages()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit code (errors are one line on stderr)."""
     try:
