@@ -1,0 +1,53 @@
+"""The ``filterplan bench`` command; ``register(app)`` adds it to the main typer app."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import typer
+
+__all__ = ["register", "bench"]
+
+
+def bench(
+    experiment: str = typer.Argument(..., help="alternatives, stability or missions"),
+    out: Path = typer.Option(..., "--out", help="Folder for results.csv, summary.md, figures"),
+    quick: bool = typer.Option(False, "--quick", help="Small maps and few seeds (a smoke run)"),
+    seeds: int | None = typer.Option(None, "--seeds", help="Number of seeds (0..N-1)"),
+    scheduler: str | None = typer.Option(
+        None, "--scheduler", help="Address of an existing Dask scheduler (tcp://host:8786)"
+    ),
+    workers: int | None = typer.Option(
+        None, "--workers", help="Workers of the local Dask cluster (default 2)"
+    ),
+    as_json: bool = typer.Option(False, "--json", help="Print machine-readable JSON on stdout"),
+) -> None:
+    """Planner-comparison experiments on Dask: tidy CSV, markdown summary and figures."""
+    from filterplan.bench.runner import run_experiment
+
+    df = run_experiment(
+        experiment,
+        out,
+        quick=quick,
+        seeds=seeds,
+        scheduler=scheduler,
+        workers=workers,
+        progress=None if not as_json else False,
+    )
+    files = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
+    if as_json:
+        data = {"experiment": experiment, "out": str(out), "rows": len(df), "files": files}
+        sys.stdout.write(json.dumps(data) + "\n")
+        return
+    from rich.console import Console
+
+    con = Console(highlight=False)
+    con.print(f"[bold]{experiment}[/bold]: {len(df)} rows -> {out}/results.csv")
+    con.print(f"summary: {out}/summary.md; figures: {out}/figures/")
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``bench`` command to ``app``."""
+    app.command("bench")(bench)

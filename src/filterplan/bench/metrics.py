@@ -1,0 +1,456 @@
+"""Quality measures for sets of alternative paths and for plan stability.
+
+Admissibility follows the via-node criteria of alternative routes in road networks, relative to
+the optimum P* (costs in seconds, so "length" is travel time):
+
+* limited sharing: the part of P near P* costs at most ``max_sharing`` (80 %) of cost(P*);
+* uniformly bounded stretch: every subpath costs at most ``max_stretch`` (1.25) times the
+  optimum between its ends;
+* local optimality: every subpath costing up to ``local_window`` (25 %) of cost(P*) is a
+  shortest path.
+
+On a grid these need three documented approximations:
+
+* *Sharing* counts the steps of P whose both cells lie within ``share_radius`` cells of P*
+  (default :func:`route_scale`: 2 % of the optimum's length in cells, at least 2). Exact edge
+  sharing is also reported (``sharing_exact``) but is meaningless on grids: 8-connected grids
+  have many equally optimal paths a cell apart that share almost no edge.
+* *Stretch* is checked exactly for every subpath with an end at one of the anchors: start,
+  goal and ``stretch_anchors`` cells spread evenly by cost (one navigation function each).
+* Both subpath tests ignore subpaths costing less than ``share_radius`` cells' worth of the
+  optimum's mean cost per cell: a kink of a few cells (a diagonal replaced by two orthogonal
+  steps has stretch 1.41) is grid noise below the route scale, not a detour; loops and detours
+  longer than that are still caught.
+* *Local optimality* is checked from anchors spaced by half the window: every subpath up to
+  half the window is covered exactly, longer ones up to the full window from each anchor. A
+  subpath counts as shortest if it costs at most ``1 + local_tolerance`` (1 %) times the optimum
+  between its ends: grid paths realised through corridors kink at junctions by a fraction of a
+  cell, which a strict test would reject.
+
+Alternative graphs (Bader et al.): with H the union of the paths' edges, ``d_H`` distances in H
+and ``d`` the optimum,
+
+* totalDistance = sum over edges (u, v) of l(u, v) / (d_H(s, u) + l(u, v) + d_H(v, t))
+  (k disjoint equal routes give k);
+* averageDistance = sum of l(e) / (d * totalDistance) (the mean stretch);
+* decisionEdges = sum over nodes v != t of (outdeg(v) - 1).
+
+They are computed on exact grid edges and on a coarse graph whose nodes are square blocks of
+``route_scale`` cells (a path's steps inside a block are charged to the edge leaving it; an
+edge used by several paths gets their mean cost).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+from scipy import ndimage
+
+from filterplan.errors import InputError
+from filterplan.maps.grid import CostGrid
+from filterplan.navigation import GridPath, navigation_function, shortest_path, step_costs
+
+__all__ = [
+    "PathCheck",
+    "AlternativeEvaluator",
+    "route_scale",
+    "alternative_graph_measures",
+    "distinct_count",
+    "corridor_labels",
+    "route_class",
+    "RouteMatcher",
+    "hausdorff",
+    "jaccard",
+    "inside_share",
+]
+
+
+def route_scale(optimum: GridPath) -> int:
+    """Cells within which two paths count as the same route: 2 % of the optimum's length, >= 2."""
+    return max(2, int(round(0.02 * len(optimum.cells))))
+
+
+class PathCheck(BaseModel):
+    """The admissibility measures of one path against the optimum."""
+
+    model_config = ConfigDict(frozen=True)
+
+    cost: float
+    stretch: float
+    sharing: float
+    sharing_exact: float
+    max_subpath_stretch: float
+    local_ratio: float
+    sharing_ok: bool
+    stretch_ok: bool
+    local_ok: bool
+
+    @property
+    def admissible(self) -> bool:
+        """All three via-node criteria hold."""
+        return self.sharing_ok and self.stretch_ok and self.local_ok
+
+
+def _flat(cells: np.ndarray, w: int) -> np.ndarray:
+    return cells[:, 1].astype(np.int64) * w + cells[:, 0]
+
+
+def _edge_keys(cells: np.ndarray, w: int, n: int) -> np.ndarray:
+    f = _flat(cells, w)
+    a, b = np.minimum(f[:-1], f[1:]), np.maximum(f[:-1], f[1:])
+    return a * n + b
+
+
+class AlternativeEvaluator:
+    """Checks paths of one query (grid, start, goal) against its optimum; results are cached."""
+
+    def __init__(
+        self,
+        grid: CostGrid,
+        start: Any,
+        goal: Any,
+        *,
+        max_sharing: float = 0.8,
+        max_stretch: float = 1.25,
+        local_window: float = 0.25,
+        local_tolerance: float = 0.01,
+        share_radius: int | None = None,
+        stretch_anchors: int = 4,
+    ) -> None:
+        if not 0 < max_sharing <= 1:
+            raise InputError(f"max_sharing must be in (0, 1], got {max_sharing}")
+        if not max_stretch >= 1:
+            raise InputError(f"max_stretch must be >= 1, got {max_stretch}")
+        if not 0 < local_window <= 1:
+            raise InputError(f"local_window must be in (0, 1], got {local_window}")
+        self.grid = grid
+        self.start = grid.check_cell(start, "start")
+        self.goal = grid.check_cell(goal, "goal")
+        self.max_sharing = max_sharing
+        self.max_stretch = max_stretch
+        self.local_window = local_window
+        self.local_tolerance = local_tolerance
+        self.stretch_anchors = stretch_anchors
+        self.optimum = shortest_path(grid, self.start, self.goal)
+        self.radius = route_scale(self.optimum) if share_radius is None else int(share_radius)
+        self.nav_start = navigation_function(grid, self.start)
+        self.nav_goal = navigation_function(grid, self.goal)
+        opt = np.asarray(self.optimum.cells, dtype=np.int64)
+        self._near_opt = self.near_mask(opt)
+        # Subpaths shorter than the route scale are below what "a route" means (see above).
+        self.min_subpath = self.radius * self.optimum.cost / max(1, len(self.optimum.cells))
+        n = grid.width * grid.height
+        self._opt_edges = np.unique(_edge_keys(opt, grid.width, n))
+        self._cache: dict[tuple, PathCheck] = {}
+
+    def near_mask(self, cells: np.ndarray) -> np.ndarray:
+        """Cells within ``radius`` cells (Euclidean) of a path."""
+        hit = np.ones(self.grid.shape, dtype=bool)
+        hit[cells[:, 1], cells[:, 0]] = False
+        return ndimage.distance_transform_edt(hit) <= self.radius
+
+    def shared(self, path: GridPath, near: np.ndarray) -> float:
+        """Cost of the steps of ``path`` with both cells in ``near`` (seconds)."""
+        c = np.asarray(path.cells, dtype=np.int64)
+        if len(c) < 2:
+            return 0.0
+        s = step_costs(self.grid, c)
+        inside = near[c[:, 1], c[:, 0]]
+        return float(s[inside[:-1] & inside[1:]].sum())
+
+    def check(self, path: GridPath) -> PathCheck:
+        """The admissibility measures of ``path`` (a start-goal path of this query)."""
+        key = tuple(path.cells)
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        g = self.grid
+        c = np.asarray(path.cells, dtype=np.int64)
+        if tuple(c[0]) != self.start or tuple(c[-1]) != self.goal:
+            raise InputError("the path does not join this query's start and goal")
+        opt = self.optimum.cost
+        steps = step_costs(g, c)
+        cum = np.concatenate([[0.0], np.cumsum(steps)])
+        total = float(cum[-1])
+        n = g.width * g.height
+        exact = 0.0
+        if len(c) > 1:
+            same = np.isin(_edge_keys(c, g.width, n), self._opt_edges)
+            exact = float(steps[same].sum())
+        sharing = self.shared(path, self._near_opt) / opt if opt > 0 else 1.0
+        ubs = self._subpath_stretch(c, cum)
+        local = self._local_ratio(c, cum)
+        out = PathCheck(
+            cost=total,
+            stretch=total / opt if opt > 0 else 1.0,
+            sharing=sharing,
+            sharing_exact=exact / opt if opt > 0 else 1.0,
+            max_subpath_stretch=ubs,
+            local_ratio=local,
+            sharing_ok=sharing <= self.max_sharing,
+            stretch_ok=ubs <= self.max_stretch * (1 + 1e-9),
+            local_ok=local <= 1 + self.local_tolerance,
+        )
+        self._cache[key] = out
+        return out
+
+    def _ratios(self, nav: np.ndarray, c: np.ndarray, cum: np.ndarray, i: int, js: np.ndarray):
+        d = nav[c[js, 1], c[js, 0]]
+        along = np.abs(cum[js] - cum[i])
+        ok = (d > 0) & (along >= self.min_subpath)
+        return along[ok] / d[ok]
+
+    def _subpath_stretch(self, c: np.ndarray, cum: np.ndarray) -> float:
+        n = len(c)
+        if n < 2:
+            return 1.0
+        worst = 1.0
+        anchors = {0: self.nav_start, n - 1: self.nav_goal}
+        for k in range(1, self.stretch_anchors + 1):
+            target = cum[-1] * k / (self.stretch_anchors + 1)
+            i = int(np.searchsorted(cum, target))
+            if 0 < i < n - 1 and i not in anchors:
+                # Subpaths from the anchor reach at most its distance to either end.
+                b = max(cum[i], cum[-1] - cum[i]) * (1 + 1e-9) + 1e-9
+                anchors[i] = navigation_function(self.grid, tuple(c[i]), bound=b)
+        js = np.arange(n)
+        for i, nav in anchors.items():
+            r = self._ratios(nav, c, cum, i, js[js != i])
+            if r.size:
+                worst = max(worst, float(r.max()))
+        return worst
+
+    def _local_ratio(self, c: np.ndarray, cum: np.ndarray) -> float:
+        n = len(c)
+        window = self.local_window * self.optimum.cost
+        if n < 3 or window <= 0:
+            return 1.0
+        worst = 1.0
+        i = 0
+        while i < n - 1:
+            end = int(np.searchsorted(cum, cum[i] + window, side="right"))
+            js = np.arange(i + 1, min(end, n))
+            if js.size:
+                b = window * (1 + self.local_tolerance) + 1e-9
+                nav = navigation_function(self.grid, tuple(c[i]), bound=b)
+                r = self._ratios(nav, c, cum, i, js)
+                if r.size:
+                    worst = max(worst, float(r.max()))
+            if end >= n:
+                break
+            nxt = int(np.searchsorted(cum, cum[i] + window / 2, side="right"))
+            i = max(i + 1, min(nxt, n - 1))
+        return worst
+
+    def distinct(self, paths: list[GridPath]) -> int:
+        """Admissible paths, counted once per route: greedily, in order, a path counts if it is
+        admissible and shares at most ``max_sharing`` of its cost with each path counted before.
+        """
+        kept: list[np.ndarray] = []
+        for p in paths:
+            if not self.check(p).admissible:
+                continue
+            cost = max(p.cost, 1e-12)
+            if all(self.shared(p, near) / cost <= self.max_sharing for near in kept):
+                kept.append(self.near_mask(np.asarray(p.cells, dtype=np.int64)))
+        return len(kept)
+
+
+def distinct_count(evaluator: AlternativeEvaluator, paths: list[GridPath]) -> int:
+    """:meth:`AlternativeEvaluator.distinct` as a function."""
+    return evaluator.distinct(paths)
+
+
+def _coarse(grid: CostGrid, path: GridPath, block: int) -> tuple[list[tuple], list[float]]:
+    c = np.asarray(path.cells, dtype=np.int64)
+    if len(c) < 2:
+        return [(int(c[0, 0]) // block, int(c[0, 1]) // block)], []
+    steps = step_costs(grid, c)
+    nodes = [(int(c[0, 0]) // block, int(c[0, 1]) // block)]
+    weights: list[float] = []
+    pending = 0.0
+    for k in range(1, len(c)):
+        b = (int(c[k, 0]) // block, int(c[k, 1]) // block)
+        pending += float(steps[k - 1])
+        if b != nodes[-1]:
+            nodes.append(b)
+            weights.append(pending)
+            pending = 0.0
+    if weights:
+        weights[-1] += pending
+    return nodes, weights
+
+
+def alternative_graph_measures(
+    grid: CostGrid, paths: list[GridPath], optimal_cost: float, *, block: int = 1
+) -> dict[str, float]:
+    """totalDistance, averageDistance and decisionEdges of the union of ``paths``.
+
+    ``block`` = 1 uses exact grid edges; larger values use a graph of ``block`` x ``block``
+    cell blocks (see the module docstring).
+    """
+    import networkx as nx
+
+    if block < 1:
+        raise InputError(f"block must be >= 1, got {block}")
+    if not paths:
+        return {"total_distance": 0.0, "average_distance": math.nan, "decision_edges": 0.0}
+    uses: dict[tuple, list[float]] = {}
+    s = t = None
+    for p in paths:
+        nodes, weights = _coarse(grid, p, block)
+        s, t = nodes[0], nodes[-1]
+        for a, b, wgt in zip(nodes[:-1], nodes[1:], weights, strict=True):
+            uses.setdefault((a, b), []).append(wgt)
+    h = nx.DiGraph()
+    h.add_node(s)
+    h.add_node(t)
+    for (a, b), ws in uses.items():
+        h.add_edge(a, b, weight=float(np.mean(ws)))
+    if s == t:
+        return {"total_distance": 0.0, "average_distance": math.nan, "decision_edges": 0.0}
+    ds = nx.single_source_dijkstra_path_length(h, s, weight="weight")
+    dt = nx.single_source_dijkstra_path_length(h.reverse(copy=False), t, weight="weight")
+    total = 0.0
+    length = 0.0
+    for a, b, data in h.edges(data=True):
+        wgt = data["weight"]
+        length += wgt
+        through = ds.get(a, math.inf) + wgt + dt.get(b, math.inf)
+        if math.isfinite(through) and through > 0:
+            total += wgt / through
+    decision = sum(max(0, h.out_degree(v) - 1) for v in h.nodes if v != t)
+    avg = length / (optimal_cost * total) if total > 0 and optimal_cost > 0 else math.nan
+    return {"total_distance": total, "average_distance": avg, "decision_edges": float(decision)}
+
+
+# -- stability -------------------------------------------------------------------------------
+def corridor_labels(result: Any) -> tuple[np.ndarray, float]:
+    """(corridor index of every cell, -1 outside the region; share of region cells filled in).
+
+    ``result.corridor_of_cell``, with every region cell it leaves unlabelled (-1) given to the
+    corridor with the nearest median cell, so that each region cell belongs to a corridor and
+    the experiments measure the plan even if the upstream partition leaves gaps.
+    """
+    lab = result.corridor_of_cell
+    mask = result.region.mask
+    corridors = result.plan.corridors
+    gaps = mask & (lab < 0)
+    total = int(np.count_nonzero(mask))
+    if not corridors or not gaps.any():
+        return lab, 0.0
+    owner = np.zeros(mask.shape, dtype=np.int32)
+    for n, c in enumerate(corridors, start=1):
+        m = np.asarray(c.median, dtype=np.int64)
+        owner[m[:, 1], m[:, 0]] = n
+    _, idx = ndimage.distance_transform_edt(owner == 0, return_indices=True)
+    nearest = owner[idx[0], idx[1]] - 1
+    out = np.where(gaps, nearest, lab).astype(np.int32)
+    return out, int(np.count_nonzero(gaps)) / max(1, total)
+
+
+def route_class(
+    cells: Any, corridor_of_cell: np.ndarray, corridor_ids: list[str], *, min_run: int = 3
+) -> tuple[str, ...]:
+    """The corridors a path passes through, in order: its cells mapped through
+    ``corridor_of_cell``, cells outside the plan (-1) dropped, repeats collapsed, runs shorter
+    than ``min_run`` cells dropped and repeats collapsed again.
+
+    This raw label chain is fuzzy at junctions (a path cutting the corner of a neighbouring
+    corridor's cells picks up that corridor); :class:`RouteMatcher` turns it into one of the
+    plan's sequences.
+    """
+    c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    lab = corridor_of_cell[c[:, 1], c[:, 0]]
+    lab = lab[lab >= 0]
+    if lab.size == 0:
+        return ()
+    change = np.flatnonzero(np.diff(lab)) + 1
+    starts = np.concatenate([[0], change])
+    runs = np.diff(np.concatenate([starts, [lab.size]]))
+    vals = lab[starts]
+    long = vals[runs >= min_run] if (runs >= min_run).any() else vals[[int(np.argmax(runs))]]
+    out: list[int] = []
+    for v in long.tolist():
+        if not out or out[-1] != v:
+            out.append(v)
+    return tuple(corridor_ids[v] for v in out)
+
+
+class RouteMatcher:
+    """The route class of a path: the plan sequence whose corridors hold most of its cells.
+
+    A path "follows" sequence S if at least ``threshold`` (80 %, the sharing bound of the
+    admissibility criteria) of its cells lie in cells of
+    S's corridors (``corridor_of_cell``); among the sequences that hold the most, the one whose
+    corridors cover the least area wins (a sequence with extra corridors holds as many cells),
+    then the cheaper one. A path that follows no sequence has the class ``()``.
+    """
+
+    def __init__(
+        self,
+        corridor_of_cell: np.ndarray,
+        corridor_ids: list[str],
+        sequences: list[tuple[str, ...]],
+        *,
+        threshold: float = 0.8,
+    ) -> None:
+        self.labels = corridor_of_cell
+        self.threshold = threshold
+        self.sequences = list(sequences)
+        index = {c: k for k, c in enumerate(corridor_ids)}
+        n = len(corridor_ids)
+        self.member = np.zeros((len(self.sequences), n), dtype=bool)
+        for i, seq in enumerate(self.sequences):
+            self.member[i, [index[c] for c in seq]] = True
+        lab = corridor_of_cell[corridor_of_cell >= 0]
+        self.area = self.member @ np.bincount(lab, minlength=n).astype(np.float64)
+
+    def match(self, cells: Any, *, skip_near: Any = None, skip: int = 0):
+        """(route class, share of the path's cells in it); cells near ``skip_near`` ignored."""
+        c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+        if skip_near is not None and skip > 0:
+            c = c[np.abs(c - np.asarray(skip_near)).max(axis=1) > skip]
+        if c.size == 0 or not self.sequences:
+            return (), 0.0
+        lab = self.labels[c[:, 1], c[:, 0]]
+        counts = np.bincount(lab[lab >= 0], minlength=self.member.shape[1]).astype(np.float64)
+        held = self.member @ counts
+        best = held.max()
+        # ties on cells held -> least area -> first (cheapest) sequence: argmin keeps the first
+        cand = np.flatnonzero(held == best)
+        k = int(cand[np.argmin(self.area[cand])])
+        share = float(best / len(c))
+        if share < self.threshold:
+            return (), share
+        return self.sequences[k], share
+
+
+def hausdorff(a: Any, b: Any) -> float:
+    """Symmetric Hausdorff distance between two cell chains, in cells."""
+    from scipy.spatial.distance import directed_hausdorff
+
+    pa = np.asarray(a, dtype=np.float64).reshape(-1, 2)
+    pb = np.asarray(b, dtype=np.float64).reshape(-1, 2)
+    return float(max(directed_hausdorff(pa, pb)[0], directed_hausdorff(pb, pa)[0]))
+
+
+def jaccard(a: np.ndarray, b: np.ndarray) -> float:
+    """|a & b| / |a | b| of two boolean masks (1 for two empty masks)."""
+    union = int(np.count_nonzero(a | b))
+    return 1.0 if union == 0 else int(np.count_nonzero(a & b)) / union
+
+
+def inside_share(cells: Any, mask: np.ndarray, *, skip_near: Any = None, skip: int = 0) -> float:
+    """Share of a path's cells inside ``mask``; cells within ``skip`` cells (Chebyshev) of
+    ``skip_near`` are ignored (a jittered start may lie outside the unperturbed region)."""
+    c = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    if skip_near is not None and skip > 0:
+        far = np.abs(c - np.asarray(skip_near)).max(axis=1) > skip
+        c = c[far]
+    if c.size == 0:
+        return 1.0
+    return float(mask[c[:, 1], c[:, 0]].mean())
