@@ -77,8 +77,10 @@ def crossroads_grid(n: int = 400, *, radius: float = 0.2, resolution: float = 0.
         raise InputError(f"crossroads map needs n >= 20 cells, got {n}")
     c = np.ones((n, n))
     yy, xx = np.ogrid[:n, :n]
-    mid = (n - 1) / 2.0
-    c[(xx - mid) ** 2 + (yy - mid) ** 2 <= (radius * n) ** 2] = np.inf
+    # Centred on the start-goal row (n // 2) and midway between their columns, so that the
+    # mirror image of a path about that row is a path of exactly the same cost.
+    cx, cy = (n - 1) / 2.0, n // 2
+    c[(xx - cx) ** 2 + (yy - cy) ** 2 <= (radius * n) ** 2] = np.inf
     return CostGrid(c, resolution=resolution, name=f"crossroads-{n}")
 
 
@@ -139,10 +141,14 @@ def long_queries(name: str, count: int) -> list[tuple[tuple[int, int], tuple[int
     return out
 
 
-def _queries(maps: list[tuple[str, int]]) -> list[dict[str, Any]]:
-    """(map name, number of queries) -> query dicts; maps without data are skipped."""
+def _queries(maps: list[tuple]) -> list[dict[str, Any]]:
+    """(map name, number of queries[, margin]) -> query dicts; maps without data are skipped.
+
+    A margin other than :data:`MARGIN` is part of the query's name (``q0@20%``).
+    """
     out = []
-    for name, count in maps:
+    for name, count, *rest in maps:
+        margin = rest[0] if rest else MARGIN
         if name.startswith("crossroads-"):
             s, g = crossroads_query(int(name.split("-", 1)[1]))
             pairs = [(s, g)]
@@ -153,7 +159,10 @@ def _queries(maps: list[tuple[str, int]]) -> list[dict[str, Any]]:
         else:
             pairs = long_queries(name, count)
         for k, (s, g) in enumerate(pairs[:count]):
-            out.append({"map": name, "query": f"q{k}", "start": tuple(s), "goal": tuple(g)})
+            q = f"q{k}" if margin == MARGIN else f"q{k}@{margin}"
+            out.append(
+                {"map": name, "query": q, "start": tuple(s), "goal": tuple(g), "margin": margin}
+            )
     return out
 
 
@@ -218,12 +227,14 @@ _METHODS: dict[str, tuple[str, dict[str, Any]]] = {
     "ksp": ("ksp", {"k": K}),
     "penalty": ("penalty", {"iterations": K, "factor": 1.4}),
     "penalty-wide": ("penalty", {"iterations": K, "factor": 1.4, "radius": "route"}),
-    "homotopy": ("homotopy", {"k": K, "margin": MARGIN}),
-    "corridors": ("corridors", {"k": K, "margin": MARGIN}),
+    "homotopy": ("homotopy", {"k": K, "margin": "query"}),
+    "corridors": ("corridors", {"k": K, "margin": "query"}),
 }
 
 
-def alternatives_task(map: str, query: str, start, goal, method: str) -> dict[str, Any]:
+def alternatives_task(
+    map: str, query: str, start, goal, method: str, margin: str = MARGIN
+) -> dict[str, Any]:
     """Run one method on one query and score its paths."""
     import time
 
@@ -233,7 +244,8 @@ def alternatives_task(map: str, query: str, start, goal, method: str) -> dict[st
     grid = load_grid(map)
     impl, options = _METHODS[method]
     ev = AlternativeEvaluator(grid, start, goal)
-    options = {k: (ev.radius if v == "route" else v) for k, v in options.items()}
+    special = {"route": ev.radius, "query": margin}
+    options = {k: special.get(v, v) if isinstance(v, str) else v for k, v in options.items()}
     row: dict[str, Any] = {"map": map, "query": query, "method": method}
     t0 = time.perf_counter()
     try:
@@ -302,11 +314,12 @@ class Alternatives(Experiment):
     def plan(self, *, quick: bool, seeds: int) -> Plan:
         """Maps x queries x methods."""
         if quick:
-            maps = [("crossroads-40", 1), ("crossroads-80", 1), ("rmtst01", 1)]
+            maps = [("crossroads-32", 1), ("rmtst01", 1)]
         else:
             maps = [
                 ("crossroads-60", 1),
                 ("crossroads-400", 1),
+                ("crossroads-400", 1, "20%"),
                 ("dfki", 1),
                 ("rmtst01", 3),
                 ("AcrosstheCape", 3),
@@ -342,14 +355,14 @@ def _sequence_cells(plan: Any, seq: Any) -> np.ndarray:
     return np.concatenate(parts) if parts else np.zeros((0, 2), dtype=np.int64)
 
 
-def stability_base(map: str, query: str, start, goal) -> dict[str, Any]:
+def stability_base(map: str, query: str, start, goal, margin: str = MARGIN) -> dict[str, Any]:
     """The unperturbed optimum and corridor plan of a query."""
     from filterplan.bench.metrics import RouteMatcher, corridor_labels
     from filterplan.corridors.plan import plan_corridors_full
     from filterplan.navigation import shortest_path
 
     grid = load_grid(map)
-    res = plan_corridors_full(grid, start, goal, MARGIN)
+    res = plan_corridors_full(grid, start, goal, margin)
     labels, filled = corridor_labels(res)
     ids = [c.id for c in res.plan.corridors]
     seqs = [tuple(s.corridors) for s in res.plan.sequences(limit=MAX_SEQUENCES)]
@@ -368,7 +381,15 @@ def stability_base(map: str, query: str, start, goal) -> dict[str, Any]:
 
 
 def stability_task(
-    base: dict[str, Any], map: str, query: str, start, goal, kind: str, level: int, seed: int
+    base: dict[str, Any],
+    map: str,
+    query: str,
+    start,
+    goal,
+    kind: str,
+    level: int,
+    seed: int,
+    margin: str = MARGIN,
 ) -> dict[str, Any]:
     """One perturbed instance: its optimum and its corridor plan against the unperturbed ones."""
     import time
@@ -379,7 +400,7 @@ def stability_task(
     from filterplan.navigation import shortest_path
 
     grid = load_grid(map)
-    rng = _seed(seed, kind, level, map, query)
+    rng = _seed(seed, kind, level, map, query.split("@")[0])
     s = tuple(start)
     skip = 0
     if kind == "noise":
@@ -424,7 +445,7 @@ def stability_task(
     cls, follow = matcher.match(opt.cells, skip_near=s, skip=skip)
     share = inside_share(opt.cells, base["mask"], skip_near=s, skip=skip)
     try:
-        res = plan_corridors_full(pgrid, s, goal, MARGIN)
+        res = plan_corridors_full(pgrid, s, goal, margin)
     except FilterplanError as exc:
         res = None
         row["plan_error"] = str(exc)
@@ -462,7 +483,7 @@ def stability_task(
 class Stability(Experiment):
     name = "stability"
     description = "the single optimal path against the corridor plan under small perturbations"
-    default_seeds = (4, 20)
+    default_seeds = (4, 16)
     group_by = ("map", "query", "kind", "level")
     overall_by = ("kind", "level")
     rates = frozenset({"opt_switch", "plan_best_switch", "contained", "persistent", "opt_in_plan"})
@@ -480,10 +501,16 @@ class Stability(Experiment):
     def plan(self, *, quick: bool, seeds: int) -> Plan:
         """Maps x queries x perturbations x seeds, one base per map and query."""
         if quick:
-            maps = [("crossroads-80", 1), ("rmtst01", 1)]
+            maps = [("crossroads-60", 1, "20%"), ("rmtst01", 1)]
             levels = [("noise", 2), ("jitter", 3)]
         else:
-            maps = [("crossroads-400", 1), ("dfki", 1), ("rmtst01", 2), ("AcrosstheCape", 1)]
+            maps = [
+                ("crossroads-400", 1),
+                ("crossroads-400", 1, "20%"),
+                ("dfki", 1),
+                ("rmtst01", 2),
+                ("AcrosstheCape", 1),
+            ]
             levels = [("noise", p) for p in (1, 2, 3, 4, 5)] + [("jitter", 3)]
         p = Plan(settings={"margin": MARGIN, "levels": levels, "seeds": seeds})
         for q in _queries(maps):
