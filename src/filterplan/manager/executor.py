@@ -300,7 +300,7 @@ class Executor:
         self.max_events = max_events
         self.priors = {r.name: r.p_blocked for r in world.regions}
         self.t = 0.0
-        self._heap: list[tuple[float, int, str, tuple]] = []
+        self._heap: list[tuple[float, int, int, str, tuple]] = []
         self._seq = 0
         self.rover_cell: Cell = tuple(ctx.plan.start)
         self.uav_pos: dict[str, tuple[float, float]] = {
@@ -325,11 +325,14 @@ class Executor:
     # -- driving the simulation -----------------------------------------------------------
     def _at(self, time: float, kind: str, *args: Any) -> None:
         self._seq += 1
-        heapq.heappush(self._heap, (float(time), self._seq, kind, args))
+        # at equal times the UAVs go first: a result due now is known before the rover decides
+        rank = 0 if kind.startswith("uav") else 1
+        heapq.heappush(self._heap, (float(time), rank, self._seq, kind, args))
 
-    def log(self, kind: str, reason: str, **extra: Any) -> None:
+    def log(self, kind: str, reason: str, *, at: float | None = None, **extra: Any) -> None:
         """Record a decision (every choice, wait, switch, replan, sensing, survey result)."""
-        entry = {"time": round(self.t, 3), "kind": kind, "reason": reason, **extra}
+        t = self.t if at is None else at
+        entry = {"time": round(t, 3), "kind": kind, "reason": reason, **extra}
         self.out.decisions.append(entry)
 
     def start(self) -> None:
@@ -362,7 +365,7 @@ class Executor:
         self._events += 1
         if self._events > self.max_events:
             raise FilterplanError(f"execution did not end within {self.max_events} events")
-        t, _, kind, args = heapq.heappop(self._heap)
+        t, _, _, kind, args = heapq.heappop(self._heap)
         self.t = max(self.t, t)
         getattr(self, f"_on_{kind}")(*args)
         self._check()
@@ -547,7 +550,9 @@ class Executor:
             self._wait_token += 1
             self._waiting = (choice, self._wait_token)
             self.log("wait", dec.reason, choice=choice, until=round(until, 3))
-            self._at(until, "rover_wake", choice, self._wait_token)
+            if until > self.t:
+                self._at(until, "rover_wake", choice, self._wait_token)
+            # else the result is overdue: the survey's end wakes the rover
             return
         for o in view.options:
             if o.disabled_by:
@@ -617,6 +622,7 @@ class Executor:
             self.log(
                 "sensed",
                 f"region {name} {'blocked' if blocked else 'clear'}, seen from {cell}",
+                at=float(dr.times[i]),
                 region=name,
                 blocked=blocked,
                 cell=cell,
@@ -901,11 +907,16 @@ def run_moveto(
         cell = (int(dr.cells[-1, 0]), int(dr.cells[-1, 1]))
         for i, name, b in dr.sensed:
             known[name] = b
-            log(
-                "sensed",
-                f"region {name} {'blocked' if b else 'clear'}, seen from {dr.cells[i].tolist()}",
-                region=name,
-                blocked=b,
+            out.decisions.append(
+                {
+                    "time": round(float(dr.times[i]), 3),
+                    "kind": "sensed",
+                    "reason": f"region {name} {'blocked' if b else 'clear'}, "
+                    f"seen from {dr.cells[i].tolist()}",
+                    "region": name,
+                    "blocked": b,
+                    "cell": dr.cells[i].tolist(),
+                }
             )
         if dr.obstructed_by is None:
             out.success = True
