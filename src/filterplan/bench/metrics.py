@@ -17,10 +17,13 @@ On a grid these need three documented approximations:
   have many equally optimal paths a cell apart that share almost no edge.
 * *Stretch* is checked exactly for every subpath with an end at one of the anchors: start,
   goal and ``stretch_anchors`` cells spread evenly by cost (one navigation function each).
-* Both subpath tests ignore subpaths costing less than ``share_radius`` cells' worth of the
-  optimum's mean cost per cell: a kink of a few cells (a diagonal replaced by two orthogonal
-  steps has stretch 1.41) is grid noise below the route scale, not a detour; loops and detours
-  longer than that are still caught.
+* Both subpath tests grant a slack: a subpath of cost a between cells at optimal cost d is
+  scored (a - slack) / d, with slack = (sqrt 2 - 1) * ``share_radius`` cells at the optimum's
+  mean cost per cell, the excess of a kink that steps ``share_radius`` cells aside. Without
+  it, one kink (a diagonal replaced by two orthogonal steps, stretch 1.41 over two cells, and
+  still 1 + 0.83 / L over any L cells round it) would fail every subpath test although it is
+  grid noise below the route scale; detours and loops costing more than that are still
+  caught.
 * *Local optimality* is checked from anchors spaced by half the window: every subpath up to
   half the window is covered exactly, longer ones up to the full window from each anchor. A
   subpath counts as shortest if it costs at most ``1 + local_tolerance`` (1 %) times the optimum
@@ -74,7 +77,11 @@ def route_scale(optimum: GridPath) -> int:
 
 
 class PathCheck(BaseModel):
-    """The admissibility measures of one path against the optimum."""
+    """The admissibility measures of one path against the optimum.
+
+    ``max_subpath_stretch`` and ``local_ratio`` are the worst checked subpath scores, after the
+    slack of the module docstring (1.0 = no detour beyond it).
+    """
 
     model_config = ConfigDict(frozen=True)
 
@@ -140,8 +147,9 @@ class AlternativeEvaluator:
         self.nav_goal = navigation_function(grid, self.goal)
         opt = np.asarray(self.optimum.cells, dtype=np.int64)
         self._near_opt = self.near_mask(opt)
-        # Subpaths shorter than the route scale are below what "a route" means (see above).
-        self.min_subpath = self.radius * self.optimum.cost / max(1, len(self.optimum.cells))
+        # Deviations below the route scale are not detours (see the module docstring).
+        per_cell = self.optimum.cost / max(1, len(self.optimum.cells))
+        self.slack = (math.sqrt(2.0) - 1.0) * self.radius * per_cell * (1 + 1e-9)
         n = grid.width * grid.height
         self._opt_edges = np.unique(_edge_keys(opt, grid.width, n))
         self._cache: dict[tuple, PathCheck] = {}
@@ -200,8 +208,8 @@ class AlternativeEvaluator:
     def _ratios(self, nav: np.ndarray, c: np.ndarray, cum: np.ndarray, i: int, js: np.ndarray):
         d = nav[c[js, 1], c[js, 0]]
         along = np.abs(cum[js] - cum[i])
-        ok = (d > 0) & (along >= self.min_subpath)
-        return along[ok] / d[ok]
+        ok = d > 0
+        return np.maximum(along[ok] - self.slack, d[ok]) / d[ok]
 
     def _subpath_stretch(self, c: np.ndarray, cum: np.ndarray) -> float:
         n = len(c)

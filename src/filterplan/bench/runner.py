@@ -145,7 +145,7 @@ def _client(scheduler: Any, workers: int | None, processes: bool):
         n_workers=n,
         threads_per_worker=1,
         processes=processes,
-        dashboard_address=None,
+        dashboard_address=":0",  # any free port: 8787 may be taken by another cluster
         silence_logs=40,  # logging.ERROR: worker chatter would bury the progress bar
     )
     return Client(cluster), cluster
