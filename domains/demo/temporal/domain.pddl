@@ -1,0 +1,30 @@
+(define (domain corridors-domain)
+ (:requirements :strips :typing :negative-preconditions :durative-actions)
+ (:types robot place corridor)
+ (:predicates 
+             (at_ ?r - robot ?p - place)
+             (link ?c - corridor ?frm - place ?to - place)
+             (visited ?p - place)
+             (idle ?r - robot)
+ )
+ (:functions 
+             (crossing_time ?c - corridor)
+ )
+ (:durative-action cross
+  :parameters ( ?r - robot ?c - corridor ?frm - place ?to - place)
+  :duration (= ?duration (crossing_time ?c))
+  :condition (and 
+                 (at start (at_ ?r ?frm))
+                 (at start (link ?c ?frm ?to))
+                 (at start (not (visited ?to)))
+                 (at start (idle ?r))
+             )
+  :effect (and
+              (at start (not (idle ?r)))
+              (at end (at_ ?r ?to))
+              (at end (not (at_ ?r ?frm)))
+              (at end (visited ?to))
+              (at end (idle ?r))
+          )
+ )
+)

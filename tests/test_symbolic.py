@@ -1,0 +1,299 @@
+"""Symbolic export of corridor plans, solved by the real planners (no mocks).
+
+Plans come from ``plan_corridors`` on designed staged maps (rooms joined by parallel tunnels), so
+the set of near-optimal sequences is known; every planner answer is checked against it.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from filterplan import CorridorPlan, CostGrid, plan_corridors
+from filterplan.errors import InputError, NoPathError
+from filterplan.symbolic.engines import PLANNERS, PlannerError, read_problem, solve, top_k
+from filterplan.symbolic.problems import to_problem, write_pddl
+
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
+
+ROOT = Path(__file__).resolve().parents[1]
+ROOM_COST, WALL, ROOM, H = 0.05, 20, 12, 31
+TWO = ((3, 8), (23, 28))
+THREE = ((2, 7), (13, 18), (24, 29))
+
+
+def staged(tunnel_costs: list[list[float]], margin, ys=TWO) -> CorridorPlan:
+    """Corridor plan across stages of parallel tunnels (s/cell) through thick walls."""
+    w = ROOM + len(tunnel_costs) * (WALL + ROOM)
+    cost = np.full((H, w), ROOM_COST)
+    x = ROOM
+    for costs in tunnel_costs:
+        cost[:, x : x + WALL] = np.inf
+        for (y0, y1), c in zip(ys, costs, strict=False):
+            cost[y0:y1, x : x + WALL] = c
+        x += WALL + ROOM
+    return plan_corridors(CostGrid(cost), (2, H // 2), (w - 3, H // 2), margin)
+
+
+def seqs(plan: CorridorPlan) -> dict[tuple[str, ...], object]:
+    return {tuple(s.corridors): s for s in plan.sequences()}
+
+
+@pytest.fixture(scope="module")
+def small() -> CorridorPlan:
+    return staged([[1.0, 1.2], [1.0, 1.1], [1.0, 1.3]], "20%")
+
+
+@pytest.fixture(scope="module")
+def medium() -> CorridorPlan:
+    # 4 walls of 3 tunnels, margin 10 s: about fifty sequences, and simple paths beyond the bound
+    return staged([[1.0, 1.1, 1.2]] * 4, 10.0, THREE)
+
+
+# -- the encoding ----------------------------------------------------------------------------
+def test_classical_encoding_is_the_plans_crossings(small):
+    ex = to_problem(small)
+    pb = ex.problem
+    link = pb.fluent("link")
+    held = {
+        tuple(str(a) for a in k.args)
+        for k, v in pb.explicit_initial_values.items()
+        if k.fluent() == link and v.bool_constant_value()
+    }
+    assert held == {(x.corridor, x.src, x.dst) for x in small.crossings}
+    cost = pb.fluent("crossing_cost")
+    units = {
+        str(k.args[0]): v.constant_value()
+        for k, v in pb.explicit_initial_values.items()
+        if k.fluent() == cost
+    }
+    assert units == {c.id: c.cost_units for c in small.corridors}
+    assert ex.renamed == {} and ex.corridor_of == {c.id: c.id for c in small.corridors}
+    assert ex.cost_scale == small.cost_scale
+    assert [a.name for a in pb.actions] == ["cross"]
+
+
+def test_fast_downward_opt_returns_a_best_sequence(small):
+    res = solve(to_problem(small), "fast-downward-opt")
+    assert res.status == "solved_optimally" and res.valid is True
+    s = seqs(small)[tuple(res.corridors)]
+    assert s.cost_units == small.best_cost_units == res.cost
+    assert res.plan[0].startswith("(cross rover ")
+
+
+def test_symk_top_k_is_exactly_the_plans_sequences(medium):
+    n = medium.num_sequences
+    assert 20 <= n <= 300
+    ex = to_problem(medium)
+    res = top_k(ex, n + 3, loopless=True)
+    known = seqs(medium)
+    first = [tuple(p.corridors) for p in res.plans[:n]]
+    assert len(set(first)) == n and set(first) == set(known)
+    costs = [p.cost for p in res.plans]
+    assert costs == sorted(costs)
+    assert all(p.cost == known[tuple(p.corridors)].cost_units for p in res.plans[:n])
+    # the design leaves simple paths beyond the bound: they come after, and are no sequences
+    extra = res.plans[n:]
+    assert extra and all(p.cost > medium.sequence_bound_units for p in extra)
+    assert all(tuple(p.corridors) not in known for p in extra)
+    bounded = top_k(ex, n + 3, cost_bound=medium.sequence_bound_units)
+    assert {tuple(p.corridors) for p in bounded.plans} == set(known)
+
+
+def test_pddl_round_trip_solves_the_same(small, tmp_path):
+    dom, prob = write_pddl(to_problem(small), tmp_path)
+    assert (dom.name, prob.name) == ("domain.pddl", "problem.pddl")
+    text = dom.read_text()
+    assert "(increase (total-cost) (crossing_cost ?c))" in text
+    assert "(not (visited ?to))" in text
+    back = read_problem(tmp_path)
+    res = solve(back, "fast-downward-opt")
+    assert res.status == "solved_optimally"
+    assert res.cost == small.best_cost_units and tuple(res.corridors) in seqs(small)
+    # the files are byte-stable: the writer's set-ordered names are sorted
+    write_pddl(to_problem(small), tmp_path / "again")
+    assert (tmp_path / "again" / "problem.pddl").read_text() == prob.read_text()
+
+
+def test_hddl_round_trip_and_aries(small, tmp_path):
+    from unified_planning.model.htn import HierarchicalProblem
+
+    ex = to_problem(small, "hierarchical")
+    assert ex.methods == "sequences"  # few sequences: one method each
+    assert len(ex.problem.methods) == small.num_sequences
+    dom, prob = write_pddl(ex, tmp_path)
+    assert dom.suffix == ".hddl" and "(:method m_seq_0" in dom.read_text()
+    back = read_problem(tmp_path)
+    assert isinstance(back, HierarchicalProblem)
+    assert len(back.methods) == small.num_sequences
+    res = solve(back, "aries", timeout=60)
+    assert res.solved
+    assert tuple(res.corridors) in seqs(small)
+
+
+def test_recursive_methods_follow_the_corridor_graph():
+    plan = staged([[1.0, 1.0], [1.0, 1.0]], "30%")  # every simple path is near-optimal here
+    ex = to_problem(plan, "hierarchical", methods="recursive")
+    assert {m.name for m in ex.problem.methods} == {"m_done", "m_step"}
+    res = solve(ex, "aries", timeout=60)
+    assert res.solved and tuple(res.corridors) in seqs(plan)
+    assert res.cost == seqs(plan)[tuple(res.corridors)].cost_units
+
+
+def test_temporal_tamer_plan_validates_with_travel_time(small, tmp_path):
+    from unified_planning.plans import TimeTriggeredPlan
+    from unified_planning.shortcuts import PlanValidator
+
+    ex = to_problem(small, "temporal")
+    res = solve(ex, "tamer")
+    assert res.solved and res.valid is True and res.metric == "makespan"
+    s = seqs(small)[tuple(res.corridors)]
+    # check the plan again, independently, with unified-planning's time-triggered validator
+    act = ex.problem.action("cross")
+    timed = []
+    for line in res.plan:
+        t, rest = line.split(": ", 1)
+        args, dur = rest.split(" [")
+        names = args.strip("()").split()[1:]
+        objs = [ex.problem.object(n) for n in names]
+        timed.append((Fraction(t), act(*objs), Fraction(dur.rstrip("]"))))
+    plan = TimeTriggeredPlan(timed)
+    with PlanValidator(problem_kind=ex.problem.kind, plan_kind=plan.kind) as v:
+        vr = v.validate(ex.problem, plan)
+    assert vr.status.name == "VALID"
+    makespan = float(next(iter(vr.metric_evaluations.values())))
+    assert makespan == pytest.approx(res.cost, abs=1e-6)
+    durations = sum(float(d) for _, _, d in timed)
+    assert durations == pytest.approx(s.travel_cost, abs=5e-4 * len(timed))
+    # crossings follow each other, only PDDL 2.1's epsilon separation apart (tamer: 0.01 s)
+    gaps = [float(b[0] - a[0] - a[2]) for a, b in zip(timed, timed[1:], strict=False)]
+    assert all(0 <= g <= 0.0100001 for g in gaps)
+    assert makespan == pytest.approx(durations + sum(gaps), abs=1e-9)
+    dom, _ = write_pddl(ex, tmp_path)
+    assert ":durative-action cross" in dom.read_text()
+    assert read_problem(tmp_path).kind.has_continuous_time()
+
+
+def test_temporal_integer_durations_for_aries(small):
+    ex = to_problem(small, "temporal", durations="units")
+    with pytest.raises(InputError, match="durations='units'"):
+        solve(to_problem(small, "temporal"), "aries")
+    res = solve(ex, "aries", timeout=60)
+    assert res.solved and res.valid is True
+    s = seqs(small)[tuple(res.corridors)]
+    assert res.cost >= s.cost_units and res.cost == pytest.approx(s.cost_units, abs=1.0)
+
+
+# -- bad input -------------------------------------------------------------------------------
+def test_plan_without_sequence_is_refused(small):
+    empty = small.model_copy(update={"corridors": [], "num_sequences": 0})
+    with pytest.raises(InputError, match="no corridor sequence"):
+        to_problem(empty)
+
+
+def test_names_are_mapped_or_refused(small):
+    odd = {c.id: f"C {c.id}" for c in small.corridors}  # upper case and a space
+    cors = [c.model_copy(update={"id": odd[c.id]}) for c in small.corridors]
+    plan = small.model_copy(update={"corridors": cors})
+    ex = to_problem(plan)
+    assert ex.renamed == {odd[c.id]: f"c_{c.id}" for c in small.corridors}
+    res = solve(ex, "fast-downward-opt")
+    assert res.cost == small.best_cost_units
+    assert tuple(res.corridors) in {tuple(odd[c] for c in s) for s in seqs(small)}
+    first = cors[0].id
+    clash = cors[1].model_copy(update={"id": first.lower().replace(" ", "_")})
+    with pytest.raises(InputError, match="would both be written as PDDL name"):
+        to_problem(plan.model_copy(update={"corridors": [cors[0], clash, *cors[2:]]}))
+    with pytest.raises(InputError, match="robot name"):
+        to_problem(small, robot="my robot")
+    with pytest.raises(InputError, match="unknown problem kind"):
+        to_problem(small, "contingent")
+
+
+def test_planner_errors_are_one_clear_line(small, monkeypatch):
+    ex = to_problem(small)
+    with pytest.raises(InputError, match="unknown planner 'nope'"):
+        solve(ex, "nope")
+    monkeypatch.setitem(PLANNERS, "symk", ("symk", "up_symk_not_here"))
+    with pytest.raises(InputError, match=r"planner 'symk' is not installed: pip install"):
+        solve(ex, "symk")
+    with pytest.raises(InputError, match="hierarchical"):
+        solve(to_problem(small, "hierarchical"), "fast-downward")
+    with pytest.raises(InputError, match="timeout must be a positive"):
+        solve(ex, "tamer", timeout=-1)
+    with pytest.raises(InputError, match="top-k planning needs a classical problem"):
+        top_k(to_problem(small, "temporal"), 3)
+
+
+def test_unsolvable_and_timeout_are_statuses(small):
+    # cut every corridor into the goal: the goal is unreachable
+    cut = [c for c in small.corridors if small.goal_region not in (c.entry, c.exit)]
+    res = solve(to_problem(small.model_copy(update={"corridors": cut})), "fast-downward-opt")
+    assert res.status == "unsolvable_proven" and res.plan == []
+    with pytest.raises(NoPathError, match="unsolvable"):
+        res.check()
+    slow = solve(to_problem(small), "fast-downward", timeout=0.01)
+    assert slow.status == "timeout"
+    with pytest.raises(PlannerError, match="timed out"):
+        slow.check()
+    # tamer runs in-process: the timeout runs it in a child process that is killed
+    child = solve(to_problem(small), "tamer", timeout=1e-6)
+    assert child.status == "timeout"
+
+
+# -- command line and packaging --------------------------------------------------------------
+def _cli():
+    from filterplan import cli
+    from filterplan.symbolic.commands import register
+
+    if not {c.name for c in cli.app.registered_commands} >= {"export", "solve"}:
+        register(cli.app)
+    return cli.main
+
+
+def test_cli_export_and_solve(small, tmp_path, capsys):
+    main = _cli()
+    plan = tmp_path / "plan.json"
+    small.save(plan)
+    assert main(["export", str(plan), "--format", "hddl", "--out", str(tmp_path / "h")]) == 0
+    assert (tmp_path / "h" / "domain.hddl").is_file()
+    assert main(["export", str(plan), "--kind", "temporal", "--out", str(tmp_path / "t")]) == 0
+    capsys.readouterr()
+    assert main(["solve", str(plan), "--planner", "fast-downward-opt", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "solved_optimally" and out["cost"] == small.best_cost_units
+    t = tmp_path / "t"
+    assert main(["solve", str(t / "domain.pddl"), str(t / "problem.pddl")]) == 0
+    assert "makespan" in capsys.readouterr().out
+    assert main(["export", str(plan), "--kind", "hierarchical", "--out", str(tmp_path)]) == 2
+    assert main(["solve", str(tmp_path / "h"), "--planner", "pyperplan"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 2 and "use --format hddl" in err and "hierarchical" in err
+    cut = [c for c in small.corridors if small.goal_region not in (c.entry, c.exit)]
+    small.model_copy(update={"corridors": cut}).save(tmp_path / "cut.json")
+    assert main(["solve", str(tmp_path / "cut.json"), "--planner", "fast-downward-opt"]) == 1
+    assert main(["solve", str(plan), "--planner", "fast-downward", "--timeout", "0.01"]) == 3
+    assert "timed out" in capsys.readouterr().err
+
+
+def test_import_stays_light():
+    code = (
+        "import sys, filterplan, filterplan.symbolic, filterplan.symbolic.commands;"
+        "assert 'unified_planning' not in sys.modules, 'unified_planning imported'"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_shipped_demo_files_parse_and_solve():
+    demo = ROOT / "domains" / "demo"
+    for kind in ("classical", "temporal", "hierarchical"):
+        problem = read_problem(demo / kind)
+        assert problem.action("cross") is not None
+    res = solve(read_problem(demo / "classical"), "fast-downward-opt", timeout=120)
+    assert res.status == "solved_optimally" and res.valid is True
