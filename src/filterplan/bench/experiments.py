@@ -199,6 +199,8 @@ class Experiment:
     description = ""
     default_seeds = (1, 1)  # (quick, full)
     uses_seeds = True
+    #: False if tasks must not share a process (the runner then always uses processes)
+    thread_safe = True
 
     def plan(self, *, quick: bool, seeds: int) -> Plan:  # pragma: no cover - abstract
         """The tasks of one run."""
@@ -566,14 +568,20 @@ def mission_task(scenario: str, strategy: str, seed: int) -> dict[str, Any]:
     sc = load_scenario(scenario)
     t0 = time.perf_counter()
     r = run_mission(sc, strategy=strategy, seed=seed)
+    blocked = sorted(k for k, v in r.blocked.items() if v)
     row = {
         "scenario": Path(scenario).stem,
         "strategy": strategy,
         "seed": seed,
-        "mission_time": float(r.mission_time),
+        "blocked": "+".join(blocked) if blocked else "none",
+        "success": bool(r.success),
+        # a failed mission has no time: NaN, left out of the time statistics (see success)
+        "mission_time": math.nan if r.mission_time is None else float(r.mission_time),
+        "distance": float(r.distance),
         "replans": int(r.replans),
         "path_switches": int(r.path_switches),
-        "success": bool(r.success),
+        "surveys": int(r.surveys),
+        "choices_informed": int(r.choices_informed),
     }
     return {"row": row, "timing": {"mission_s": time.perf_counter() - t0}}
 
@@ -582,12 +590,16 @@ class Missions(Experiment):
     name = "missions"
     description = "the plan manager keeping corridor choices open (filter) against moveto"
     default_seeds = (3, 50)
+    # unified-planning's global environment is not safe to share between worker threads
+    thread_safe = False
     group_by = ("scenario", "strategy")
     overall_by = ("strategy",)
     rates = frozenset({"success"})
     metrics = {
         "mission_time": ("lower", "mission time (s)"),
         "success": ("higher", "success rate"),
+        "time_vs_moveto": ("lower", "mission time minus moveto's, same seed (s)"),
+        "distance": ("lower", "distance driven (m)"),
         "replans": ("lower", "replans"),
         "path_switches": ("lower", "path switches"),
     }
@@ -616,10 +628,19 @@ class Missions(Experiment):
     def finish(
         self, plan: Plan, results: list[dict[str, Any]], bases: dict[str, Any], out_dir: Path
     ) -> Any:
-        """One row per run; figures of mission time and success by strategy."""
+        """One row per run; figures of mission time and success by strategy.
+
+        ``time_vs_moveto``: the run's mission time minus that of moveto on the same scenario and
+        seed (the seed draws the world, so the pair faces the same blocked regions).
+        """
         import pandas as pd
 
         df = pd.DataFrame([r["row"] for r in results])
+        ref = df[df["strategy"] == "moveto"].set_index(["scenario", "seed"])["mission_time"]
+        keys = list(zip(df["scenario"], df["seed"], strict=True))
+        df["time_vs_moveto"] = [
+            t - ref.get(k, math.nan) for t, k in zip(df["mission_time"], keys, strict=True)
+        ]
         mission_figures(df, out_dir / "figures")
         return df
 

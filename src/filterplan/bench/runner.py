@@ -24,7 +24,14 @@ from typing import Any
 
 from filterplan.errors import InputError
 
-__all__ = ["run_experiment", "summarize", "summary_markdown", "DEFAULT_WORKERS"]
+__all__ = [
+    "DEFAULT_WORKERS",
+    "NOTEBOOK_FULL_ENV",
+    "run_experiment",
+    "run_notebooks",
+    "summarize",
+    "summary_markdown",
+]
 
 #: Workers of the default LocalCluster (this project's machines have 2 cores).
 DEFAULT_WORKERS = 2
@@ -190,8 +197,9 @@ def run_experiment(
     experiment's, smaller with ``quick``). ``scheduler``: address (or Client/Cluster) of an
     existing Dask cluster, whose workers must have filterplan installed; otherwise a
     LocalCluster of ``workers`` (default 2) single-threaded workers, processes unless
-    ``processes=False``. ``progress``: show a progress bar (default: when stderr is a tty).
-    Returns the tidy results as a pandas DataFrame.
+    ``processes=False`` (ignored by experiments whose tasks cannot share a process).
+    ``progress``: show a progress bar (default: when stderr is a tty). Returns the tidy
+    results as a pandas DataFrame.
     """
     import pandas as pd
 
@@ -211,7 +219,7 @@ def run_experiment(
     out.mkdir(parents=True, exist_ok=True)
     show = sys.stderr.isatty() if progress is None else progress
     t0 = time.perf_counter()
-    client, cluster = _client(scheduler, workers, processes)
+    client, cluster = _client(scheduler, workers, processes or not exp.thread_safe)
     try:
         nworkers = len(client.scheduler_info().get("workers", {}))
         base_f = {
@@ -287,3 +295,63 @@ def _meta(name: str, quick: bool, seeds: int, plan: Any) -> dict[str, Any]:
         "python": platform.python_version(),
         "versions": vers,
     }
+
+
+#: Set to 1 to run the notebooks at full size (their parameter cell reads it).
+NOTEBOOK_FULL_ENV = "FILTERPLAN_NOTEBOOK_FULL"
+
+
+def run_notebooks(
+    src_dir: Any,
+    out_dir: Any,
+    *,
+    full: bool = False,
+    names: list[str] | None = None,
+    timeout: int = 3600,
+    kernel_name: str = "python3",
+) -> list[Path]:
+    """Execute the notebooks of ``src_dir`` top to bottom; write executed copies to ``out_dir``.
+
+    ``full`` sets ``FILTERPLAN_NOTEBOOK_FULL=1`` for the kernel (QUICK = False in the parameter
+    cell); the experiments' outputs go under ``out_dir`` (``FILTERPLAN_NOTEBOOK_OUT``). The
+    kernel is ``kernel_name`` as installed for this Python (jupyter_client starts a kernelspec
+    whose command is ``python`` with this interpreter). A failing cell raises
+    ``nbclient.exceptions.CellExecutionError``.
+    """
+    import os
+
+    import nbformat
+    from nbclient import NotebookClient
+
+    src = Path(src_dir)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files = sorted(src.glob("*.ipynb"))
+    if names is not None:
+        files = [f for f in files if f.stem in names or f.name in names]
+    if not files:
+        raise InputError(f"no notebooks to run in {src}")
+    env = {NOTEBOOK_FULL_ENV: "1" if full else "0", "FILTERPLAN_NOTEBOOK_OUT": str(out.resolve())}
+    written = []
+    old = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)  # the kernel inherits this process's environment
+    try:
+        for f in files:
+            nb = nbformat.read(f, as_version=4)
+            client = NotebookClient(
+                nb,
+                timeout=timeout,
+                kernel_name=kernel_name,
+                resources={"metadata": {"path": str(src.resolve())}},
+            )
+            client.execute()
+            target = out / f.name
+            nbformat.write(nb, target)
+            written.append(target)
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    return written
