@@ -188,21 +188,18 @@ def plan_corridors_full(
     margin_units = int(math.floor(reg.margin_s * scale + 1e-9))
 
     counts, best, bound_units = _count(corrs, si, gi, margin_units)
-    corrs = _prune(corrs, counts)
-    if simplify:
-        while True:
-            merged = _merge_pass(corrs, regions, h, si, gi, grid, usable)
-            if merged is None:
-                break
-            before = counts.total
-            corrs = merged
-            counts, best, bound_units = _count(corrs, si, gi, margin_units, bound_units)
-            if counts.total != before:  # pragma: no cover - merging never changes routes
-                raise FilterplanError(
-                    f"internal error: simplification changed the count {before} -> {counts.total}"
-                )
-            corrs = _prune(corrs, counts)
-    counts, best, bound_units = _count(corrs, si, gi, margin_units, bound_units)
+    corrs, counts = _prune(corrs, counts, si, gi, margin_units, bound_units)
+    while simplify:
+        merged = _merge_pass(corrs, regions, h, si, gi, grid, usable)
+        if merged is None:
+            break
+        before = counts.total
+        counts, best, bound_units = _count(merged, si, gi, margin_units, bound_units)
+        if counts.total != before:  # pragma: no cover - merging never changes routes
+            raise FilterplanError(
+                f"internal error: simplification changed the count {before} -> {counts.total}"
+            )
+        corrs, counts = _prune(merged, counts, si, gi, margin_units, bound_units)
     return _finish(
         grid,
         reg,
@@ -313,8 +310,14 @@ def _count(
     return counts, counts.best_cost, bound_units
 
 
-def _prune(corrs: list[_Corr], counts: SequenceCounts) -> list[_Corr]:
-    return [c for c in corrs if c.directions]
+def _prune(
+    corrs: list[_Corr], counts: SequenceCounts, si: int, gi: int, margin_units: int, bound: int
+) -> tuple[list[_Corr], SequenceCounts]:
+    """Drop corridors no sequence uses; counts are re-indexed for the corridors kept."""
+    kept = [c for c in corrs if c.directions]
+    if len(kept) == len(corrs):
+        return corrs, counts
+    return kept, _count(kept, si, gi, margin_units, bound)[0]
 
 
 def _merge_pass(

@@ -165,9 +165,14 @@ def navigation_region(
     if optimal > 0 and margin_s <= 0:
         raise InputError(f"margin {m} gives a zero margin for this path")
     bound = optimal + margin_s
-    # T(p) <= bound implies both terms <= bound: bounded sweeps never leave the region's ellipse
-    to_goal = navigation_function(grid, goal, bound=bound)
-    from_start = navigation_function(grid, start, bound=bound)
+    # T(p) <= bound implies both terms <= bound: bounded sweeps never leave the region's ellipse.
+    # The kernels release the GIL, so the two sweeps run side by side on two cores.
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        f_goal = pool.submit(navigation_function, grid, goal, bound=bound)
+        f_start = pool.submit(navigation_function, grid, start, bound=bound)
+        to_goal, from_start = f_goal.result(), f_start.result()
     total = from_start + to_goal
     # a relative tolerance so that cells on the optimal path are never lost to rounding
     mask = total <= bound * (1 + 1e-9) + 1e-12

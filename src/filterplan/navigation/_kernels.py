@@ -22,7 +22,7 @@ from numba import njit
 __all__ = ["cost_range", "dijkstra_buckets", "dijkstra_heap", "descend"]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cost_range(cost: np.ndarray) -> tuple[float, float]:
     """(min, max) of the finite costs; (inf, 0) when every cell is blocked."""
     cmin = np.inf
@@ -121,7 +121,7 @@ def _relax_all(u, d, cost, w, h, inv_w, half_orth, half_diag, dist, out_v, out_d
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _bucket_pass(cost, w, half_orth, half_diag, target, width, dist, buf_u, buf_k, cnt, reg, fb):
     # The hot loop of dijkstra_buckets. The buffers are never reallocated in here (that slows
     # every access down); when a bucket might overflow this saves its position in `reg`
@@ -184,7 +184,7 @@ def _bucket_pass(cost, w, half_orth, half_diag, target, width, dist, buf_u, buf_
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def dijkstra_buckets(
     cost: np.ndarray,
     w: int,
@@ -254,7 +254,7 @@ def _heap_push(keys, nodes, size, key, node):
     nodes[i] = node
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def dijkstra_heap(
     cost: np.ndarray,
     w: int,
@@ -330,7 +330,7 @@ def dijkstra_heap(
             dist[u] = np.inf
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def descend(
     cost: np.ndarray, nav: np.ndarray, tx: int, ty: int, half_orth: float, half_diag: float
 ) -> np.ndarray:
