@@ -60,13 +60,19 @@ def medium() -> CorridorPlan:
 def test_classical_encoding_is_the_plans_crossings(small):
     ex = to_problem(small)
     pb = ex.problem
-    link = pb.fluent("link")
-    held = {
-        tuple(str(a) for a in k.args)
-        for k, v in pb.explicit_initial_values.items()
-        if k.fluent() == link and v.bool_constant_value()
-    }
-    assert held == {(x.corridor, x.src, x.dst) for x in small.crossings}
+
+    def holds(name):
+        f = pb.fluent(name)
+        return {
+            tuple(str(a) for a in k.args)
+            for k, v in pb.explicit_initial_values.items()
+            if k.fluent() == f and v.bool_constant_value()
+        }
+
+    # crossings allowed: enter_from(c, a), leave_to(c, b), a != b (b unvisited, a visited)
+    enter, leave = holds("enter_from"), holds("leave_to")
+    allowed = {(c, a, b) for c, a in enter for c2, b in leave if c2 == c and a != b}
+    assert allowed == {(x.corridor, x.src, x.dst) for x in small.crossings}
     cost = pb.fluent("crossing_cost")
     units = {
         str(k.args[0]): v.constant_value()

@@ -3,7 +3,8 @@
  (:types robot place corridor)
  (:predicates 
              (at ?r - robot ?p - place)
-             (link ?c - corridor ?frm - place ?to - place)
+             (enter_from ?c - corridor ?p - place)
+             (leave_to ?c - corridor ?p - place)
              (visited ?p - place)
  )
  (:functions 
@@ -12,6 +13,6 @@
  )
  (:action cross
   :parameters ( ?r - robot ?c - corridor ?frm - place ?to - place)
-  :precondition (and (at ?r ?frm) (link ?c ?frm ?to) (not (visited ?to)))
+  :precondition (and (at ?r ?frm) (enter_from ?c ?frm) (leave_to ?c ?to) (not (visited ?to)))
   :effect (and (at ?r ?to) (not (at ?r ?frm)) (visited ?to) (increase (total-cost) (crossing_cost ?c))))
 )

@@ -3,7 +3,8 @@
  (:types robot place corridor)
  (:predicates 
              (at_ ?r - robot ?p - place)
-             (link ?c - corridor ?frm - place ?to - place)
+             (enter_from ?c - corridor ?p - place)
+             (leave_to ?c - corridor ?p - place)
              (visited ?p - place)
              (idle ?r - robot)
  )
@@ -15,7 +16,8 @@
   :duration (= ?duration (crossing_time ?c))
   :condition (and 
                  (at start (at_ ?r ?frm))
-                 (at start (link ?c ?frm ?to))
+                 (at start (enter_from ?c ?frm))
+                 (at start (leave_to ?c ?to))
                  (at start (not (visited ?to)))
                  (at start (idle ?r))
              )

@@ -1,9 +1,10 @@
 """Corridor plans as unified-planning problems: classical, temporal and hierarchical (HTN).
 
 Every plan of an exported problem is a simple corridor sequence of the corridor plan: a robot
-crosses used corridors only (the static ``link`` fluent holds exactly for ``plan.crossings``) and
-never enters a place it has visited. Classical costs are integer plan units (``cost_scale`` per
-second) so that optimal and top-k planners see exactly the costs filterplan counts with.
+crosses used corridors only (``enter_from(?c, ?from)`` and ``leave_to(?c, ?to)`` with ``?to``
+unvisited hold exactly for ``plan.crossings``) and never enters a place it has visited.
+Classical costs are integer plan units (``cost_scale`` per second) so that optimal and top-k
+planners see exactly the costs filterplan counts with.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from unified_planning.model import (
     StartTiming,
 )
 from unified_planning.model.metrics import MinimizeActionCosts, MinimizeMakespan
-from unified_planning.shortcuts import BoolType, Equals, IntType, Not, RealType, UserType
+from unified_planning.shortcuts import And, BoolType, Equals, IntType, Not, RealType, UserType
 
 from filterplan.corridors.model import CorridorPlan
 from filterplan.errors import InputError
@@ -52,7 +53,8 @@ NAME_PATTERN = re.compile(r"^[a-z][a-z0-9_-]*$")
 #: Names of the encoding itself and PDDL/HDDL keywords; objects must not take them.
 _RESERVED = frozenset(
     {
-        "robot", "corridor", "place", "object", "at", "link", "visited", "idle", "crossing_cost",
+        "robot", "corridor", "place", "object", "at", "enter_from", "leave_to", "visited", "idle",
+        "crossing_cost",
         "crossing_time", "cross", "reach", "m_done", "total-cost", "total-time", "either", "and",
         "or", "not", "imply", "exists", "forall", "when", "start", "end", "over", "all", "define",
         "domain", "problem", "number", "increase", "decrease", "assign", "scale-up", "scale-down",
@@ -201,12 +203,21 @@ def to_problem(
 
     robot_t, corr_t, place_t = UserType("robot"), UserType("corridor"), UserType("place")
     at = Fluent("at", BoolType(), r=robot_t, p=place_t)
-    link = Fluent("link", BoolType(), c=corr_t, frm=place_t, to=place_t)
+    # Two binary static fluents instead of a ternary link(?c, ?from, ?to): unified-planning's
+    # writer and kind checker enumerate every grounding (corridors x places^2 = 68k on the demo,
+    # 4 s per write). Both hold for the ends a crossing can start / end at; as a robot stands
+    # on a visited place, "not visited(?to)" excludes ?to = ?from, so the crossings allowed are
+    # exactly plan.crossings.
+    enter_from = Fluent("enter_from", BoolType(), c=corr_t, p=place_t)
+    leave_to = Fluent("leave_to", BoolType(), c=corr_t, p=place_t)
+
+    def link(c: Any, f: Any, t: Any) -> Any:
+        return And(enter_from(c, f), leave_to(c, t))
     visited = Fluent("visited", BoolType(), p=place_t)
 
     hierarchical = kind == "hierarchical"
     problem = htn.HierarchicalProblem("corridors") if hierarchical else Problem("corridors")
-    for f in (at, link, visited):
+    for f in (at, enter_from, leave_to, visited):
         problem.add_fluent(f, default_initial_value=False)
     rover = Object(robot, robot_t)
     problem.add_object(rover)
@@ -215,7 +226,8 @@ def to_problem(
     problem.add_objects(places.values())
     problem.add_objects(corrs.values())
     for x in plan.crossings:
-        problem.set_initial_value(link(corrs[x.corridor], places[x.src], places[x.dst]), True)
+        problem.set_initial_value(enter_from(corrs[x.corridor], places[x.src]), True)
+        problem.set_initial_value(leave_to(corrs[x.corridor], places[x.dst]), True)
     start, goal = places[plan.start_region], places[plan.goal_region]
     problem.set_initial_value(at(rover, start), True)
     problem.set_initial_value(visited(start), True)
@@ -238,7 +250,7 @@ def to_problem(
         act = DurativeAction("cross", r=robot_t, c=corr_t, frm=place_t, to=place_t)
         r, c, f, t = act.parameters
         act.set_fixed_duration(ctime(c))
-        for cond in (at(r, f), link(c, f, t), Not(visited(t)), idle(r)):
+        for cond in (at(r, f), enter_from(c, f), leave_to(c, t), Not(visited(t)), idle(r)):
             act.add_condition(StartTiming(), cond)
         # idle makes crossings sequential: one robot is in one corridor at a time.
         act.add_effect(StartTiming(), idle(r), False)
@@ -252,7 +264,8 @@ def to_problem(
         act = InstantaneousAction("cross", r=robot_t, c=corr_t, frm=place_t, to=place_t)
         r, c, f, t = act.parameters
         act.add_precondition(at(r, f))
-        act.add_precondition(link(c, f, t))
+        act.add_precondition(enter_from(c, f))
+        act.add_precondition(leave_to(c, t))
         act.add_precondition(Not(visited(t)))
         act.add_effect(at(r, t), True)
         act.add_effect(at(r, f), False)
@@ -338,7 +351,7 @@ def _add_methods(
         done.set_task(reach, done.r, done.p)
         done.add_precondition(at(done.r, done.p))
         problem.add_method(done)
-        # One lifted step over the link facts rather than one method per crossing: Aries solves
+        # One lifted step over the corridor facts rather than one method per crossing: Aries solves
         # the lifted form about 17x faster (47-sequence staged map: 3.1 s against 54 s).
         m = htn.Method("m_step", r=robot_t, c=corr_t, frm=place_t, to=place_t, p=place_t)
         m.set_task(reach, m.r, m.p)
