@@ -153,26 +153,37 @@ def navigation_region(
     m = parse_margin(margin)
     start = grid.check_cell(start, "start")
     goal = grid.check_cell(goal, "goal")
-    to_goal = navigation_function(grid, goal, stop_at=start)
-    optimal = float(to_goal[start[1], start[0]])
-    if not math.isfinite(optimal):
-        raise NoPathError(f"no path from start {start} to goal {goal}")
-    sigma = None
     if m.kind == "sigma":
+        to_goal = navigation_function(grid, goal, stop_at=start)
+        optimal = float(to_goal[start[1], start[0]])
+        if not math.isfinite(optimal):
+            raise NoPathError(f"no path from start {start} to goal {goal}")
         path = extract_path(grid, to_goal, start)
-        sigma = path_cost_sigma(grid, np.asarray(path.cells))
-    margin_s = m.seconds(optimal, sigma)
-    if optimal > 0 and margin_s <= 0:
-        raise InputError(f"margin {m} gives a zero margin for this path")
-    bound = optimal + margin_s
-    # T(p) <= bound implies both terms <= bound: bounded sweeps never leave the region's ellipse.
+        margin_s = m.seconds(optimal, path_cost_sigma(grid, np.asarray(path.cells)))
+        if optimal > 0 and margin_s <= 0:
+            raise InputError(f"margin {m} gives a zero margin for this path")
+        sweeps = [(goal, None, optimal + margin_s), (start, None, optimal + margin_s)]
+    else:
+        # each sweep stops at the other end, then goes on to optimal + margin: T(p) <= bound
+        # implies both terms <= bound, so nothing beyond the region's ellipse is expanded
+        then = (1.0 + m.value, 0.0) if m.kind == "ratio" else (1.0, m.value)
+        sweeps = [(goal, start, then), (start, goal, then)]
     # The kernels release the GIL, so the two sweeps run side by side on two cores.
     from concurrent.futures import ThreadPoolExecutor
 
+    def sweep(args):
+        src, stop, b = args
+        if stop is None:
+            return navigation_function(grid, src, bound=b)
+        return navigation_function(grid, src, stop_at=stop, then=b)
+
     with ThreadPoolExecutor(max_workers=2) as pool:
-        f_goal = pool.submit(navigation_function, grid, goal, bound=bound)
-        f_start = pool.submit(navigation_function, grid, start, bound=bound)
-        to_goal, from_start = f_goal.result(), f_start.result()
+        to_goal, from_start = pool.map(sweep, sweeps)
+    optimal = float(to_goal[start[1], start[0]])
+    if not math.isfinite(optimal):
+        raise NoPathError(f"no path from start {start} to goal {goal}")
+    margin_s = m.seconds(optimal, None) if m.kind != "sigma" else margin_s
+    bound = optimal + margin_s
     total = from_start + to_goal
     # a relative tolerance so that cells on the optimal path are never lost to rounding
     mask = total <= bound * (1 + 1e-9) + 1e-12

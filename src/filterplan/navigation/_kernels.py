@@ -126,7 +126,7 @@ def _bucket_pass(cost, w, half_orth, half_diag, target, width, dist, buf_u, buf_
     # The hot loop of dijkstra_buckets. The buffers are never reallocated in here (that slows
     # every access down); when a bucket might overflow this saves its position in `reg`
     # (bucket, index in bucket, live entries, fullest-bucket bound) and returns False.
-    # fb[0] is the bound, lowered to the target's cost once the target is settled.
+    # fb[0] is the bound, lowered to fb[1] * d + fb[2] once the target is settled at cost d.
     h = cost.shape[0] // w
     inv_w = 1.0 / w
     bound = fb[0]
@@ -164,7 +164,7 @@ def _bucket_pass(cost, w, half_orth, half_diag, target, width, dist, buf_u, buf_
                 dist[u] = np.inf
                 continue
             if u == target:
-                bound = d
+                bound = min(bound, fb[1] * d + fb[2])
             m = _relax_all(u, d, cost, w, h, inv_w, half_orth, half_diag, dist, out_v, out_d)
             for j in range(m):
                 # Rounding may put a neighbour in the current bucket; it is then taken later
@@ -196,13 +196,16 @@ def dijkstra_buckets(
     width: float,
     nbuckets: int,
     dist: np.ndarray,
+    then_ratio: float = 1.0,
+    then_add: float = 0.0,
 ) -> None:
     """Fill ``dist`` (all +inf on entry) with costs from the sources; > bound stays +inf.
 
     A step a->b costs (c_a + c_b) * half_step (half_step = step length / 2). ``width`` must not
     exceed the cheapest step; ``nbuckets`` is a power of two with ``nbuckets * width`` above
-    the dearest step plus two widths. With ``target`` >= 0 the search stops once that cell is
-    settled, which is all one path needs (cells beyond it may then keep finite values).
+    the dearest step plus two widths. With ``target`` >= 0 the bound drops to
+    ``then_ratio * d + then_add`` once that cell is settled at cost d (by default the search
+    stops there, which is all one path needs); every finite value left is exact.
     Buckets are a ring of arrays filled and emptied in FIFO order, which keeps the work local
     along the wavefront.
     """
@@ -219,7 +222,7 @@ def dijkstra_buckets(
             buf_k[0, cnt[0]] = 0.0
             cnt[0] += 1
     reg = np.array([0, 0, cnt[0], cnt[0]], dtype=np.int64)
-    fb = np.array([bound])
+    fb = np.array([bound, then_ratio, then_add])
     while not _bucket_pass(
         cost, w, half_orth, half_diag, target, width, dist, buf_u, buf_k, cnt, reg, fb
     ):
@@ -264,6 +267,8 @@ def dijkstra_heap(
     bound: float,
     target: int,
     dist: np.ndarray,
+    then_ratio: float = 1.0,
+    then_add: float = 0.0,
 ) -> None:
     """Same contract as ``dijkstra_buckets`` with a lazy 4-ary heap (any cost range)."""
     h = cost.shape[0] // w
@@ -315,7 +320,7 @@ def dijkstra_heap(
         if d != dist[u]:
             continue  # stale entry
         if u == target:
-            bound = d
+            bound = min(bound, then_ratio * d + then_add)
         if size + 8 > cap:
             keys = np.concatenate((keys, np.empty(cap, dtype=np.float64)))
             nodes = np.concatenate((nodes, np.empty(cap, dtype=np.int64)))

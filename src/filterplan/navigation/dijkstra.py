@@ -63,7 +63,14 @@ def _source_indices(grid: CostGrid, source: Any, sources: Iterable[Any] | None) 
     return np.array([y * grid.width + x for x, y in cells], dtype=np.int64)
 
 
-def _run(grid: CostGrid, src: np.ndarray, bound: float, target: int, queue: Queue) -> np.ndarray:
+def _run(
+    grid: CostGrid,
+    src: np.ndarray,
+    bound: float,
+    target: int,
+    queue: Queue,
+    then: tuple[float, float] = (1.0, 0.0),
+) -> np.ndarray:
     if queue not in ("auto", "buckets", "heap"):
         raise InputError(f"queue must be 'auto', 'buckets' or 'heap', got {queue!r}")
     h, w = grid.shape
@@ -92,9 +99,22 @@ def _run(grid: CostGrid, src: np.ndarray, bound: float, target: int, queue: Queu
             float(width),
             int(nbuckets),
             dist,
+            float(then[0]),
+            float(then[1]),
         )
     else:
-        _kernels.dijkstra_heap(cost, w, src, half_orth, half_diag, bound, int(target), dist)
+        _kernels.dijkstra_heap(
+            cost,
+            w,
+            src,
+            half_orth,
+            half_diag,
+            bound,
+            int(target),
+            dist,
+            float(then[0]),
+            float(then[1]),
+        )
     return dist.reshape(h, w)
 
 
@@ -105,14 +125,16 @@ def navigation_function(
     sources: Iterable[Any] | None = None,
     bound: float | None = None,
     stop_at: Any = None,
+    then: tuple[float, float] = (1.0, 0.0),
     queue: Queue = "auto",
 ) -> np.ndarray:
     """Optimal cost from ``source`` (x, y) — or the nearest of ``sources`` — to every cell.
 
     Returns a float64 (height, width) array: +inf where unreachable or costlier than ``bound``.
-    With ``stop_at`` (a cell), expansion ends once that cell is settled: every finite value is
-    still exact, cells not settled by then are +inf. ``queue`` picks the priority queue
-    (results are identical; "auto" is fastest).
+    With ``stop_at`` (a cell), expansion ends once that cell is settled at cost d — or, with
+    ``then=(ratio, add)``, goes on up to ``ratio * d + add`` (one sweep for "every cell within
+    10 % of the path's cost"): every finite value is exact, cells not settled are +inf.
+    ``queue`` picks the priority queue (results are identical; "auto" is fastest).
     """
     if not isinstance(grid, CostGrid):
         raise InputError(f"grid must be a CostGrid, got {type(grid).__name__}")
@@ -121,7 +143,10 @@ def navigation_function(
     if stop_at is not None:
         tx, ty = grid.check_cell(stop_at, "stop_at")
         target = ty * grid.width + tx
-    return _run(grid, src, _check_bound(bound), target, queue)
+    ratio, add = (float(v) for v in then)
+    if not (ratio >= 1.0 and add >= 0.0 and math.isfinite(ratio) and math.isfinite(add)):
+        raise InputError(f"then must be (ratio >= 1, add >= 0), got {then!r}")
+    return _run(grid, src, _check_bound(bound), target, queue, (ratio, add))
 
 
 def _nav_to_target(
