@@ -186,6 +186,7 @@ def test_multi_source_is_min_of_single_sources():
     for c in cells:
         grid.cost[c[1], c[0]] = 1.0
     multi = navigation_function(grid, sources=cells)
+    assert np.array_equal(navigation_function(grid, sources=np.array(cells)), multi)
     single = np.minimum.reduce([navigation_function(grid, c) for c in cells])
     np.testing.assert_allclose(multi, single, rtol=1e-12)
     ref = reference_dijkstra(grid.cost, grid.resolution, cells)

@@ -57,6 +57,8 @@ def _source_indices(grid: CostGrid, source: Any, sources: Iterable[Any] | None) 
     if source is not None:
         cells = [grid.check_cell(source, "source")]
     else:
+        if isinstance(sources, np.ndarray):
+            sources = sources.tolist()  # rows become lists, which parse_cell accepts
         cells = [grid.check_cell(c, f"sources[{i}]") for i, c in enumerate(sources)]  # type: ignore[arg-type]
         if not cells:
             raise InputError("sources is empty")
