@@ -282,6 +282,7 @@ class Executor:
         max_sequences: int = 256,
         check: bool = True,
         max_events: int = 200_000,
+        max_replans: int = 25,
     ) -> None:
         self.pg = pg
         self.ctx = ctx
@@ -298,6 +299,7 @@ class Executor:
         self.max_sequences = max_sequences
         self.checking = check
         self.max_events = max_events
+        self.max_replans = max_replans
         self.priors = {r.name: r.p_blocked for r in world.regions}
         self.t = 0.0
         self._heap: list[tuple[float, int, int, str, tuple]] = []
@@ -741,6 +743,11 @@ class Executor:
         from filterplan.corridors.plan import plan_corridors_full
 
         pg = self.pg
+        if self.out.replans >= self.max_replans:
+            self._clear_rover_plan()
+            pg.emit(pg.event_of(REACH_GOAL, "failed"), self.t)
+            self._finish(False, f"{reason}; gave up after {self.out.replans} replans")
+            return
         known = self._known_mask()
         grid = self.world.grid.copy(cost=np.where(known, np.inf, self.world.grid.cost))
         try:
