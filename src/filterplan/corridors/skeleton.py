@@ -1,8 +1,9 @@
 """The region's Voronoi skeleton as a graph: node clusters (crossroads, dead ends, start, goal)
 joined by branches (chains of skeleton cells).
 
-scikit-image's thinning gives the medial skeleton; the graph is read off it directly (no skan:
-its numba compile would cost more than the whole extraction on typical maps).
+scikit-image's thinning gives the medial skeleton; the graph is read off it by a small compiled
+tracer (cached on disk, like the navigation kernels), not skan, whose first-call compile would
+cost more than the whole extraction on typical maps.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 from skimage.morphology import skeletonize
 
@@ -74,6 +76,95 @@ def _degree(skel: np.ndarray) -> np.ndarray:
     return ndimage.convolve(skel.astype(np.int32), k, mode="constant") * skel
 
 
+@njit(cache=True, nogil=True)
+def _node_nbr(node_lab, x, y, skip_x, skip_y):
+    # the node cell next to (x, y): orthogonal before diagonal, then the smallest (x, y)
+    h, w = node_lab.shape
+    bx = by = -1
+    bd = 9
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            nx, ny = x + dx, y + dy
+            if (dx == 0 and dy == 0) or nx < 0 or ny < 0 or nx >= w or ny >= h:
+                continue
+            if node_lab[ny, nx] == 0 or (nx == skip_x and ny == skip_y):
+                continue
+            d = abs(dx) + abs(dy)
+            if d < bd or (d == bd and (nx < bx or (nx == bx and ny < by))):
+                bd, bx, by = d, nx, ny
+    return bx, by
+
+
+@njit(cache=True, nogil=True)
+def _trace_chains(chain, node_lab):
+    """Order the cells of every chain from one node cluster to another (compiled).
+
+    Returns all chains' cells (x, y) end to end with each chain's offsets, and the node
+    labels (1-based) at both ends. Rings touching no node are skipped.
+    """
+    h, w = chain.shape
+    deg = np.zeros((h, w), dtype=np.int8)
+    total = 0
+    for y in range(h):
+        for x in range(w):
+            if chain[y, x]:
+                total += 1
+                for dy in (-1, 0, 1):
+                    for dx in (-1, 0, 1):
+                        nx, ny = x + dx, y + dy
+                        if (dx or dy) and 0 <= nx < w and 0 <= ny < h and chain[ny, nx]:
+                            deg[y, x] += 1
+    seen = np.zeros((h, w), dtype=np.bool_)
+    out = np.empty((total + 2 * (total + 1), 2), dtype=np.int64)
+    offsets = [0]
+    ends_a = []
+    ends_b = []
+    m = 0
+    for y0 in range(h):
+        for x0 in range(w):
+            if not chain[y0, x0] or seen[y0, x0] or deg[y0, x0] >= 2:
+                continue
+            start = m
+            out[m, 0], out[m, 1] = -1, -1  # room for the first node cell
+            m += 1
+            x, y = x0, y0
+            n = 0
+            while True:
+                seen[y, x] = True
+                out[m, 0], out[m, 1] = x, y
+                m += 1
+                n += 1
+                fx = fy = -1
+                for dy in (-1, 0, 1):
+                    for dx in (-1, 0, 1):
+                        nx, ny = x + dx, y + dy
+                        inside = (dx or dy) and 0 <= nx < w and 0 <= ny < h
+                        if inside and chain[ny, nx] and not seen[ny, nx] and fx < 0:
+                            fx, fy = nx, ny
+                if fx < 0:
+                    break
+                x, y = fx, fy
+            ax, ay = _node_nbr(node_lab, out[start + 1, 0], out[start + 1, 1], -1, -1)
+            if n == 1:
+                bx, by = _node_nbr(node_lab, x, y, ax, ay)
+            else:
+                bx, by = _node_nbr(node_lab, x, y, -1, -1)
+            if ax < 0 or bx < 0:
+                m = start  # a dangling fragment, not attached to the graph
+                continue
+            out[start, 0], out[start, 1] = ax, ay
+            out[m, 0], out[m, 1] = bx, by
+            m += 1
+            offsets.append(m)
+            ends_a.append(node_lab[ay, ax])
+            ends_b.append(node_lab[by, bx])
+    ends = np.empty((len(ends_a), 2), dtype=np.int64)
+    for k in range(len(ends_a)):
+        ends[k, 0] = ends_a[k]
+        ends[k, 1] = ends_b[k]
+    return out[:m].copy(), np.array(offsets, dtype=np.int64), ends
+
+
 def skeleton_graph(
     skel: np.ndarray, distance: np.ndarray, forced: list[tuple[int, int]]
 ) -> SkeletonGraph:
@@ -94,60 +185,15 @@ def skeleton_graph(
         clusters[k] = np.stack([cx, cy], axis=1).astype(np.int64)
 
     chain = skel & ~nodes
-    chain_lab, n_chains = ndimage.label(chain, structure=_EIGHT)
-    h, w = skel.shape
-    branches: list[Branch] = []
-    objects = ndimage.find_objects(chain_lab)
-    for k in range(n_chains):
-        sl = objects[k]
-        sub = chain_lab[sl] == k + 1
-        cy, cx = np.nonzero(sub)
-        cells = list(zip((cx + sl[1].start).tolist(), (cy + sl[0].start).tolist(), strict=True))
-        cellset = set(cells)
-
-        def chain_nbrs(c, cellset=cellset):
-            x, y = c
-            return [(x + dx, y + dy) for dx, dy in _NEIGHBOURS if (x + dx, y + dy) in cellset]
-
-        ends = [c for c in cells if len(chain_nbrs(c)) < 2]
-        if not ends:
-            continue  # an isolated ring with no node: joins nothing
-        first = min(ends)
-        ordered = [first]
-        prev = None
-        cur = first
-        while True:
-            nxt = [c for c in chain_nbrs(cur) if c != prev]
-            if not nxt or len(ordered) > len(cells):
-                break
-            prev, cur = cur, nxt[0]
-            ordered.append(cur)
-
-        def node_nbr(c, other=None):
-            x, y = c
-            best = None
-            for dx, dy in _NEIGHBOURS:
-                nx_, ny_ = x + dx, y + dy
-                if 0 <= nx_ < w and 0 <= ny_ < h and node_lab[ny_, nx_]:
-                    cand = (abs(dx) + abs(dy), (nx_, ny_))
-                    if other is not None and (nx_, ny_) == other:
-                        continue
-                    if best is None or cand < best:
-                        best = cand
-            return None if best is None else best[1]
-
-        na = node_nbr(ordered[0])
-        nb = node_nbr(ordered[-1], other=na if len(ordered) == 1 else None)
-        if na is None or nb is None:
-            continue  # a dangling fragment, not attached to the graph
-        full = [na, *ordered, nb]
-        branches.append(
-            Branch(
-                a=int(node_lab[na[1], na[0]]) - 1,
-                b=int(node_lab[nb[1], nb[0]]) - 1,
-                cells=np.asarray(full, dtype=np.int64),
-            )
+    cells, offsets, ends = _trace_chains(chain, node_lab.astype(np.int32))
+    branches = [
+        Branch(
+            a=int(ends[k, 0]) - 1,
+            b=int(ends[k, 1]) - 1,
+            cells=cells[offsets[k] : offsets[k + 1]].astype(np.int64),
         )
+        for k in range(len(ends))
+    ]
     # adjacent node clusters never touch (they would be one cluster), but two node cells of
     # different clusters may be joined by a diagonal step through no chain cell: impossible
     # under 8-connected labelling, so branches above are all the edges.
