@@ -93,6 +93,25 @@ def test_fast_downward_opt_returns_a_best_sequence(small):
     assert res.plan[0].startswith("(cross rover ")
 
 
+@pytest.mark.parametrize("planner", sorted(PLANNERS))
+def test_every_planner_gives_a_valid_simple_path(small, planner):
+    res = solve(to_problem(small), planner, timeout=60)
+    assert res.solved and res.valid is True, res.notes
+    crossings = {(x.corridor, x.src, x.dst) for x in small.crossings}
+    place = small.start_region
+    seen = [place]
+    for line in res.plan:
+        _, _, c, a, b = line.strip("()").split()
+        assert (c, a, b) in crossings and a == place and b not in seen
+        place = b
+        seen.append(b)
+    assert place == small.goal_region
+    if planner in ("fast-downward-opt", "symk", "symk-opt"):
+        assert res.status == "solved_optimally" and res.cost == small.best_cost_units
+    costs_ignored = any("ignores the action costs" in n for n in res.notes)
+    assert costs_ignored == (planner in ("tamer", "aries", "pyperplan"))
+
+
 def test_symk_top_k_is_exactly_the_plans_sequences(medium):
     n = medium.num_sequences
     assert 20 <= n <= 300
@@ -235,6 +254,18 @@ def test_planner_errors_are_one_clear_line(small, monkeypatch):
         solve(ex, "tamer", timeout=-1)
     with pytest.raises(InputError, match="top-k planning needs a classical problem"):
         top_k(to_problem(small, "temporal"), 3)
+    with pytest.raises(InputError, match="k must be a positive integer"):
+        top_k(ex, 0)
+
+
+def test_bad_problem_files_are_one_line(tmp_path):
+    with pytest.raises(InputError, match="neither domain.pddl"):
+        read_problem(tmp_path)
+    (tmp_path / "domain.pddl").write_text("(define (domain d) (:action")
+    (tmp_path / "problem.pddl").write_text("(define (problem p) (:domain d))")
+    with pytest.raises(InputError, match="cannot parse domain.pddl") as err:
+        read_problem(tmp_path)
+    assert "\n" not in str(err.value)
 
 
 def test_unsolvable_and_timeout_are_statuses(small):

@@ -74,6 +74,7 @@ class SolveResult(BaseModel):
 
     @property
     def solved(self) -> bool:
+        """True when the planner returned a plan (optimal or not)."""
         return self.status.startswith("solved")
 
     def check(self) -> SolveResult:
