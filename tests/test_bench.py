@@ -324,7 +324,9 @@ def test_same_results_with_one_and_two_workers(tmp_path, clusters, shared_data):
     assert "95 % CI" in text and "2 workers" in text
 
 
-def test_bench_command_on_a_local_process_cluster(tmp_path, shared_data):
+def test_bench_command(tmp_path, clusters, shared_data):
+    # The default LocalCluster of worker processes is exercised by the missions notebook
+    # (tests/test_notebooks.py); here an in-process cluster keeps the test fast.
     import typer
     from typer.testing import CliRunner
 
@@ -338,7 +340,8 @@ def test_bench_command_on_a_local_process_cluster(tmp_path, shared_data):
         pass
 
     out = tmp_path / "alt"
-    res = CliRunner().invoke(app, ["bench", "alternatives", "--out", str(out), "--quick", "--json"])
+    args = ["bench", "alternatives", "--out", str(out), "--quick", "--json"]
+    res = CliRunner().invoke(app, [*args, "--scheduler", clusters[1].scheduler_address])
     assert res.exit_code == 0, res.output
     data = json.loads(res.stdout.strip().splitlines()[-1])
     assert data["experiment"] == "alternatives" and data["rows"] == 2 * 6

@@ -1,0 +1,44 @@
+"""The planner-comparison notebooks run top to bottom (small settings) and are stored stripped."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+NOTEBOOKS = Path(__file__).resolve().parents[1] / "docs" / "notebooks"
+NAMES = ("alternatives", "stability", "missions")
+
+
+def test_notebooks_are_stored_without_outputs():
+    import nbformat
+
+    for name in NAMES:
+        nb = nbformat.read(NOTEBOOKS / f"{name}.ipynb", as_version=4)
+        nbformat.validate(nb)
+        code = [c for c in nb.cells if c.cell_type == "code"]
+        assert code, name
+        assert all(not c.outputs and c.execution_count is None for c in code), name
+        # the parameter cell: QUICK unless FILTERPLAN_NOTEBOOK_FULL=1
+        assert "QUICK" in code[0].source and "FILTERPLAN_NOTEBOOK_FULL" in code[0].source
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", NAMES)
+def test_notebook_runs(name, tmp_path, shared_data):
+    import nbformat
+
+    from filterplan.bench.runner import run_notebooks
+
+    if name == "missions":
+        pytest.importorskip("filterplan.manager.mission")
+    (out,) = run_notebooks(NOTEBOOKS, tmp_path, names=[name], full=False, timeout=600)
+    nb = nbformat.read(out, as_version=4)
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert all(c.execution_count is not None for c in code)
+    outputs = [o for c in code for o in c.outputs]
+    assert not [o for o in outputs if o.output_type == "error"]
+    assert "QUICK = True" in "".join(o.get("text", "") for o in code[0].outputs)
+    images = [o for o in outputs if "image/png" in o.get("data", {})]
+    assert len(images) >= 2, "the notebook shows its figures"
+    assert (tmp_path / name / "results.csv").is_file()
