@@ -155,13 +155,13 @@ def turning_points(values: np.ndarray, tol: float) -> list[int]:
     return [k for k in out if 0 < k < n - 1]
 
 
-def width_profile(distance: np.ndarray, cells: np.ndarray, resolution: float) -> np.ndarray:
+def width_profile(distance, cells: np.ndarray, resolution: float) -> np.ndarray:
     """Full width in metres at each median cell, from the distance to the region's border.
 
     A cell at distance d (cells, centre to the nearest outside cell's centre) lies in a band
     2 d - 1 cells wide.
     """
-    d = distance[cells[:, 1], cells[:, 0]]
+    d = distance(cells) if callable(distance) else distance[cells[:, 1], cells[:, 0]]
     return np.maximum(2.0 * d - 1.0, 1.0) * resolution
 
 

@@ -150,7 +150,7 @@ def plan_corridors_full(
         elif goal in cs:
             regions.append(_Region(cells, "goal", goal))
         else:
-            k = int(np.argmax(dist[cells[:, 1], cells[:, 0]]))
+            k = int(np.argmax(dist(cells)))
             regions.append(_Region(cells, "crossroad", tuple(cells[k].tolist())))
     si = next((i for i, r in enumerate(regions) if r.kind == "start"), None)
     gi = next((i for i, r in enumerate(regions) if r.kind == "goal"), None)
@@ -314,10 +314,23 @@ def _prune(
     corrs: list[_Corr], counts: SequenceCounts, si: int, gi: int, margin_units: int, bound: int
 ) -> tuple[list[_Corr], SequenceCounts]:
     """Drop corridors no sequence uses; counts are re-indexed for the corridors kept."""
-    kept = [c for c in corrs if c.directions]
-    if len(kept) == len(corrs):
+    keep = [k for k, c in enumerate(corrs) if c.directions]
+    if len(keep) == len(corrs):
         return corrs, counts
-    return kept, _count(kept, si, gi, margin_units, bound)[0]
+    # removing unused corridors changes no count: only the indices move
+    new = {k: n for n, k in enumerate(keep)}
+
+    def idx(i: int) -> int:
+        k, d = divmod(i, 2)
+        return 2 * new[k] + d
+
+    usage = [0] * (2 * len(keep))
+    for i, u in enumerate(counts.crossing_usage):
+        if u:
+            usage[idx(i)] = u
+    conn = {(idx(a), idx(b)): u for (a, b), u in counts.connection_usage.items()}
+    pruned = SequenceCounts(counts.total, counts.best_cost, usage, conn)
+    return [corrs[k] for k in keep], pruned
 
 
 def _merge_pass(
@@ -415,7 +428,7 @@ def _finish(
     options: dict[str, Any],
     skel: np.ndarray,
     counts: SequenceCounts,
-    dist: np.ndarray,
+    dist: Any,
     near: np.ndarray | None = None,
     si: int = 0,
     gi: int = 0,

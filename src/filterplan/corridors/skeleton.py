@@ -15,7 +15,14 @@ from numba import njit
 from scipy import ndimage
 from skimage.morphology import skeletonize
 
-__all__ = ["SkeletonGraph", "Branch", "skeleton_graph", "attach_to_skeleton"]
+__all__ = [
+    "SkeletonGraph",
+    "Branch",
+    "BorderDistance",
+    "medial_skeleton",
+    "skeleton_graph",
+    "attach_to_skeleton",
+]
 
 _EIGHT = np.ones((3, 3), dtype=bool)
 _NEIGHBOURS = [(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)]
@@ -37,15 +44,39 @@ class SkeletonGraph:
     skeleton: np.ndarray  # bool (H, W)
     clusters: list[np.ndarray]  # per cluster: (k, 2) cells (x, y)
     branches: list[Branch]
-    distance: np.ndarray  # distance (cells) from each cell to the region's border
+    distance: BorderDistance  # distance (cells) from cells to the region's border
 
 
-def medial_skeleton(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Skeleton of a mask and the Euclidean distance (cells) to its border, border-safe."""
+class BorderDistance:
+    """Euclidean distance (cells) from given cells to the nearest cell outside a mask.
+
+    Only skeleton and median cells need it, so a k-d tree over the cells just outside the
+    mask (the nearest outside cell always touches the mask) replaces a whole-map transform.
+    Cells beyond the map edge count as outside.
+    """
+
+    def __init__(self, mask: np.ndarray) -> None:
+        from scipy.spatial import cKDTree
+
+        padded = np.pad(mask, 1)
+        outer = ndimage.binary_dilation(padded, structure=_EIGHT) & ~padded
+        ys, xs = np.nonzero(outer)
+        self._tree = cKDTree(np.stack([xs - 1, ys - 1], axis=1)) if len(xs) else None
+
+    def __call__(self, cells: np.ndarray) -> np.ndarray:
+        """Distances for an (n, 2) array of cells (x, y)."""
+        cells = np.asarray(cells, dtype=np.float64).reshape(-1, 2)
+        if self._tree is None:
+            return np.full(len(cells), np.inf)
+        d, _ = self._tree.query(cells)
+        return np.asarray(d, dtype=np.float64)
+
+
+def medial_skeleton(mask: np.ndarray) -> tuple[np.ndarray, BorderDistance]:
+    """Skeleton of a mask and the distance to its border (map edges count as border)."""
     padded = np.pad(mask, 1)
-    distance = ndimage.distance_transform_edt(padded)[1:-1, 1:-1]
     skel = skeletonize(padded)[1:-1, 1:-1]
-    return skel & mask, distance
+    return skel & mask, BorderDistance(mask)
 
 
 def attach_to_skeleton(skel: np.ndarray, path: np.ndarray) -> np.ndarray:
@@ -166,7 +197,7 @@ def _trace_chains(chain, node_lab):
 
 
 def skeleton_graph(
-    skel: np.ndarray, distance: np.ndarray, forced: list[tuple[int, int]]
+    skel: np.ndarray, distance: BorderDistance, forced: list[tuple[int, int]]
 ) -> SkeletonGraph:
     """Split a skeleton into node clusters and branches; ``forced`` cells are always nodes."""
     deg = _degree(skel)
