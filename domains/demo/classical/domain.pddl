@@ -12,7 +12,7 @@
              (total-cost)
  )
  (:action cross
-  :parameters ( ?r - robot ?c - corridor ?frm - place ?to - place)
-  :precondition (and (at ?r ?frm) (enter_from ?c ?frm) (leave_to ?c ?to) (not (visited ?to)))
-  :effect (and (at ?r ?to) (not (at ?r ?frm)) (visited ?to) (increase (total-cost) (crossing_cost ?c))))
+  :parameters ( ?r - robot ?c - corridor ?from - place ?to - place)
+  :precondition (and (at ?r ?from) (enter_from ?c ?from) (leave_to ?c ?to) (not (visited ?to)))
+  :effect (and (at ?r ?to) (not (at ?r ?from)) (visited ?to) (increase (total-cost) (crossing_cost ?c))))
 )

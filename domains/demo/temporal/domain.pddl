@@ -12,11 +12,11 @@
              (crossing_time ?c - corridor)
  )
  (:durative-action cross
-  :parameters ( ?r - robot ?c - corridor ?frm - place ?to - place)
+  :parameters ( ?r - robot ?c - corridor ?from - place ?to - place)
   :duration (= ?duration (crossing_time ?c))
   :condition (and 
-                 (at start (at_ ?r ?frm))
-                 (at start (enter_from ?c ?frm))
+                 (at start (at_ ?r ?from))
+                 (at start (enter_from ?c ?from))
                  (at start (leave_to ?c ?to))
                  (at start (not (visited ?to)))
                  (at start (idle ?r))
@@ -24,7 +24,7 @@
   :effect (and
               (at start (not (idle ?r)))
               (at end (at_ ?r ?to))
-              (at end (not (at_ ?r ?frm)))
+              (at end (not (at_ ?r ?from)))
               (at end (visited ?to))
               (at end (idle ?r))
           )

@@ -70,6 +70,11 @@ _METHOD_PREFIX = re.compile(r"^m_(done|step|seq_)")
 _TIME_RESOLUTION = 1000
 
 
+def _cross_params(robot_t: Any, corr_t: Any, place_t: Any) -> dict[str, Any]:
+    # "from" is a Python keyword but a fine PDDL variable: ?r ?c ?from ?to, as documented
+    return {"r": robot_t, "c": corr_t, "from": place_t, "to": place_t}
+
+
 class ExportedProblem(BaseModel):
     """A unified-planning problem built from a corridor plan, with its name maps."""
 
@@ -247,7 +252,7 @@ def to_problem(
                 else units[c.id]
             )
             problem.set_initial_value(ctime(corrs[c.id]), d)
-        act = DurativeAction("cross", r=robot_t, c=corr_t, frm=place_t, to=place_t)
+        act = DurativeAction("cross", **_cross_params(robot_t, corr_t, place_t))
         r, c, f, t = act.parameters
         act.set_fixed_duration(ctime(c))
         for cond in (at(r, f), enter_from(c, f), leave_to(c, t), Not(visited(t)), idle(r)):
@@ -261,7 +266,7 @@ def to_problem(
         problem.add_action(act)
         problem.add_quality_metric(MinimizeMakespan())
     else:
-        act = InstantaneousAction("cross", r=robot_t, c=corr_t, frm=place_t, to=place_t)
+        act = InstantaneousAction("cross", **_cross_params(robot_t, corr_t, place_t))
         r, c, f, t = act.parameters
         act.add_precondition(at(r, f))
         act.add_precondition(enter_from(c, f))
@@ -353,13 +358,14 @@ def _add_methods(
         problem.add_method(done)
         # One lifted step over the corridor facts rather than one method per crossing: Aries solves
         # the lifted form about 17x faster (47-sequence staged map: 3.1 s against 54 s).
-        m = htn.Method("m_step", r=robot_t, c=corr_t, frm=place_t, to=place_t, p=place_t)
+        m = htn.Method("m_step", **_cross_params(robot_t, corr_t, place_t), p=place_t)
+        frm = m.parameter("from")
         m.set_task(reach, m.r, m.p)
         m.add_precondition(Not(at(m.r, m.p)))
-        m.add_precondition(at(m.r, m.frm))
-        m.add_precondition(link(m.c, m.frm, m.to))
+        m.add_precondition(at(m.r, frm))
+        m.add_precondition(link(m.c, frm, m.to))
         m.add_precondition(Not(visited(m.to)))
-        s1 = m.add_subtask(act, m.r, m.c, m.frm, m.to)
+        s1 = m.add_subtask(act, m.r, m.c, frm, m.to)
         s2 = m.add_subtask(reach, m.r, m.p)
         m.set_ordered(s1, s2)
         problem.add_method(m)
