@@ -28,7 +28,8 @@ format: $(STAMP)
 	$(BIN)/ruff check --fix src tests integrations benchmarks
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/run.py
+	$(BIN)/python benchmarks/bench_navigation.py
+	$(BIN)/python benchmarks/bench_corridors.py
 
 clean:
 	rm -rf $(VENV) demo-output
