@@ -1,0 +1,15 @@
+# The default outdoor map (domains/outdoor, 0.5 m/cell) with an unknown patch of grass west of
+# the building near the goal: the cheapest corridor sequence passes there (corridor c41), the
+# next one goes round the building's east side (c42) and costs about 11 s more.
+name: outdoor-west-of-building
+description: default outdoor map, the best route passes a patch of unknown state
+map: ../outdoor/outdoor.png
+classes: ../outdoor/outdoor_classes.txt
+resolution: 0.5
+margin: 10%
+robots:
+  rover: {kind: rover, start: [20, 279]}
+  uav: {kind: uav, start: [20, 279], speed: 8.0, survey_time: 5.0}
+goal: {robot: rover, at: [379, 20]}
+uncertain:
+  - {name: west-patch, rect: [305, 128, 325, 146], p_blocked: 0.4}

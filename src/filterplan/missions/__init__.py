@@ -1,0 +1,104 @@
+"""Missions: scenarios, UAV information gathering, contingency plans, the task planner as a filter.
+
+Names load lazily: ``import filterplan.missions`` imports neither unified-planning nor the map
+readers; see ``docs/missions.md``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+_EXPORTS = {
+    "Robot": "filterplan.missions.scenario",
+    "Goal": "filterplan.missions.scenario",
+    "UncertainRegion": "filterplan.missions.scenario",
+    "Scenario": "filterplan.missions.scenario",
+    "load_scenario": "filterplan.missions.scenario",
+    "corridor_cells": "filterplan.missions.scenario",
+    "uncertain_corridors": "filterplan.missions.scenario",
+    "crossroads_raster": "filterplan.missions.scenario",
+    "CrossingSpec": "filterplan.missions.survey",
+    "SurveySpec": "filterplan.missions.survey",
+    "SurveyProblem": "filterplan.missions.survey",
+    "TaskAction": "filterplan.missions.survey",
+    "TaskPlan": "filterplan.missions.survey",
+    "build_survey_problem": "filterplan.missions.survey",
+    "solve_survey": "filterplan.missions.survey",
+    "Branch": "filterplan.missions.contingency",
+    "ContingencyPlan": "filterplan.missions.contingency",
+    "contingency_plan": "filterplan.missions.contingency",
+    "ChoiceNode": "filterplan.missions.task_filter",
+    "TreePlan": "filterplan.missions.task_filter",
+    "ChoiceTree": "filterplan.missions.task_filter",
+    "build_choice_tree": "filterplan.missions.task_filter",
+    "task_alternatives": "filterplan.missions.task_filter",
+}
+
+__all__ = [
+    "Branch",
+    "ChoiceNode",
+    "ChoiceTree",
+    "ContingencyPlan",
+    "CrossingSpec",
+    "Goal",
+    "Robot",
+    "Scenario",
+    "SurveyProblem",
+    "SurveySpec",
+    "TaskAction",
+    "TaskPlan",
+    "TreePlan",
+    "UncertainRegion",
+    "build_choice_tree",
+    "build_survey_problem",
+    "contingency_plan",
+    "corridor_cells",
+    "crossroads_raster",
+    "load_scenario",
+    "solve_survey",
+    "task_alternatives",
+    "uncertain_corridors",
+]
+
+if TYPE_CHECKING:  # pragma: no cover
+    from filterplan.missions.contingency import Branch, ContingencyPlan, contingency_plan
+    from filterplan.missions.scenario import (
+        Goal,
+        Robot,
+        Scenario,
+        UncertainRegion,
+        corridor_cells,
+        crossroads_raster,
+        load_scenario,
+        uncertain_corridors,
+    )
+    from filterplan.missions.survey import (
+        CrossingSpec,
+        SurveyProblem,
+        SurveySpec,
+        TaskAction,
+        TaskPlan,
+        build_survey_problem,
+        solve_survey,
+    )
+    from filterplan.missions.task_filter import (
+        ChoiceNode,
+        ChoiceTree,
+        TreePlan,
+        build_choice_tree,
+        task_alternatives,
+    )
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'filterplan.missions' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

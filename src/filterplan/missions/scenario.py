@@ -1,0 +1,459 @@
+"""Mission scenarios: a map, robots, the rover's goal and regions of unknown traversability.
+
+A scenario is a YAML file (see ``docs/missions.md``); paths in it are relative to the file.
+Cells are (x, y) = (column, row), origin top-left; rects are half-open ``[x0, y0, x1, y1)``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from functools import cached_property
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+from filterplan.errors import InputError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from filterplan.corridors.model import CorridorPlan
+    from filterplan.corridors.plan import PlanningResult
+    from filterplan.maps.grid import CostGrid
+
+__all__ = [
+    "Robot",
+    "Goal",
+    "UncertainRegion",
+    "Scenario",
+    "load_scenario",
+    "corridor_cells",
+    "uncertain_corridors",
+    "pydantic_error_line",
+    "crossroads_raster",
+    "CROSSROADS_CLASSES",
+    "DEFAULT_SENSING_RANGE",
+    "DEFAULT_SURVEY_TIME",
+]
+
+#: Metres within which a rover sees whether the terrain ahead is traversable.
+DEFAULT_SENSING_RANGE = 2.0
+#: Seconds a UAV spends over a region to survey it, flight excluded.
+DEFAULT_SURVEY_TIME = 5.0
+
+_NAME = r"^[A-Za-z][A-Za-z0-9_-]*$"
+Cell = tuple[int, int]
+
+
+def pydantic_error_line(exc: ValidationError, source: str) -> str:
+    """One line naming the first invalid field, e.g. ``s.yaml: robots.uav.speed: must be > 0``."""
+    err = exc.errors()[0]
+    loc = ".".join(str(p) for p in err["loc"])
+    kind = err["type"]
+    ctx = err.get("ctx") or {}
+    value = err.get("input")
+    if kind == "missing":
+        msg = "is required"
+    elif kind == "extra_forbidden":
+        msg = "is not a known field"
+    elif kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        op, key = {
+            "greater_than": (">", "gt"),
+            "greater_than_equal": (">=", "ge"),
+            "less_than": ("<", "lt"),
+            "less_than_equal": ("<=", "le"),
+        }[kind]
+        msg = f"must be {op} {ctx.get(key)}, got {value!r}"
+    elif kind == "literal_error":
+        msg = f"must be {ctx.get('expected')}, got {value!r}"
+    elif kind == "value_error":
+        msg = str(ctx.get("error", err["msg"]))
+    else:
+        text = err["msg"]
+        msg = f"{text[:1].lower()}{text[1:]}, got {value!r}"
+    return f"{source}: {loc}: {msg}" if loc else f"{source}: {msg}"
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class Robot(_Model):
+    """A robot of the mission: a ``rover`` drives on the terrain, a ``uav`` flies straight."""
+
+    kind: Literal["rover", "uav"]
+    start: Cell = Field(description="start cell (x, y)")
+    speed: float | None = Field(
+        default=None, gt=0, description="uav only, required: flight speed, m/s"
+    )
+    survey_time: float = Field(
+        default=DEFAULT_SURVEY_TIME, ge=0, description="uav only: seconds over a region"
+    )
+    sensing_range: float = Field(
+        default=DEFAULT_SENSING_RANGE, ge=0, description="rover only: metres it sees ahead"
+    )
+
+    @model_validator(mode="after")
+    def _fields_of_kind(self) -> Robot:
+        given = self.model_fields_set
+        if self.kind == "uav":
+            if self.speed is None:
+                raise ValueError("a uav needs speed (m/s)")
+            if "sensing_range" in given:
+                raise ValueError("sensing_range applies to rovers only")
+        else:
+            if "speed" in given:
+                raise ValueError("speed applies to uavs only (a rover's speed is the terrain's)")
+            if "survey_time" in given:
+                raise ValueError("survey_time applies to uavs only")
+        return self
+
+
+class Goal(_Model):
+    """Where a rover has to go."""
+
+    robot: str = Field(description="name of a rover in robots")
+    at: Cell = Field(description="goal cell (x, y)")
+
+
+class UncertainRegion(_Model):
+    """A rectangle whose traversability is unknown before the mission, blocked with p_blocked."""
+
+    name: str = Field(pattern=_NAME)
+    rect: tuple[int, int, int, int] = Field(description="[x0, y0, x1, y1), cells")
+    p_blocked: float = Field(default=0.5, ge=0, le=1)
+
+    @field_validator("rect")
+    @classmethod
+    def _non_empty(cls, rect: tuple[int, int, int, int]) -> tuple[int, int, int, int]:
+        x0, y0, x1, y1 = rect
+        if x1 <= x0 or y1 <= y0:
+            raise ValueError(f"rect {list(rect)} is empty: it needs x0 < x1 and y0 < y1")
+        return rect
+
+    @property
+    def centre(self) -> tuple[float, float]:
+        """Centre of the rect in cell coordinates (x, y), fractional."""
+        x0, y0, x1, y1 = self.rect
+        return ((x0 + x1 - 1) / 2.0, (y0 + y1 - 1) / 2.0)
+
+    def mask(self, shape: tuple[int, int]) -> np.ndarray:
+        """The rect as a boolean (H, W) mask."""
+        m = np.zeros(shape, dtype=bool)
+        x0, y0, x1, y1 = self.rect
+        m[y0:y1, x0:x1] = True
+        return m
+
+
+class Scenario(_Model):
+    """A mission: map, robots, the rover's goal and the uncertain regions.
+
+    Build with :func:`load_scenario` (which also checks every cell against the map) or
+    :meth:`from_dict`; paths are resolved against :attr:`base_dir`.
+    """
+
+    name: str = Field(min_length=1)
+    description: str = ""
+    map: str = Field(description="map file, relative to the scenario file")
+    classes: str | None = Field(default=None, description="class table for class rasters")
+    resolution: float | None = Field(default=None, gt=0, description="metres per cell")
+    margin: str | float = Field(default="10%", description="corridor margin: seconds or 'N%'")
+    robots: dict[str, Robot] = Field(min_length=1)
+    goal: Goal
+    uncertain: list[UncertainRegion] = Field(default_factory=list)
+
+    _base_dir: Path = PrivateAttr(default_factory=Path.cwd)
+    _source: str = PrivateAttr(default="scenario")
+    _grid: Any = PrivateAttr(default=None)
+
+    @field_validator("margin")
+    @classmethod
+    def _margin(cls, value: str | float) -> str | float:
+        from filterplan.corridors.region import parse_margin
+
+        try:
+            parse_margin(value)
+        except InputError as exc:
+            raise ValueError(str(exc)) from None
+        return value
+
+    @field_validator("robots")
+    @classmethod
+    def _robot_names(cls, robots: dict[str, Robot]) -> dict[str, Robot]:
+        for name in robots:
+            if not re.match(_NAME, name):
+                raise ValueError(f"robot name {name!r} must be a letter then letters, digits, _ -")
+        return robots
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Scenario:
+        robot = self.robots.get(self.goal.robot)
+        if robot is None:
+            raise ValueError(
+                f"goal.robot {self.goal.robot!r} is not one of the robots "
+                f"({', '.join(sorted(self.robots))})"
+            )
+        if robot.kind != "rover":
+            raise ValueError(f"goal.robot {self.goal.robot!r} is a {robot.kind}, not a rover")
+        seen: set[str] = set()
+        for region in self.uncertain:
+            if region.name in seen:
+                raise ValueError(f"uncertain region name {region.name!r} is used twice")
+            seen.add(region.name)
+        return self
+
+    # -- construction -----------------------------------------------------------------------
+    @classmethod
+    def from_dict(
+        cls, data: Any, *, base_dir: str | os.PathLike[str] = ".", source: str = "scenario"
+    ) -> Scenario:
+        """Validate a parsed scenario (no map checks); InputError with one line if bad."""
+        if not isinstance(data, dict):
+            raise InputError(f"{source}: a scenario must be a mapping of fields")
+        try:
+            sc = cls.model_validate(data)
+        except ValidationError as exc:
+            raise InputError(pydantic_error_line(exc, source)) from None
+        sc._base_dir = Path(base_dir).resolve()
+        sc._source = source
+        return sc
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as given (defaults left out), ready for YAML or :meth:`from_dict`."""
+        return self.model_dump(mode="json", exclude_unset=True)
+
+    def derive(self, **changes: Any) -> Scenario:
+        """A validated copy with some top-level fields replaced (same base directory and map).
+
+        ``robots`` entries may be partial: ``derive(robots={"uav": {"speed": 1.0}})`` changes
+        only that UAV's speed.
+        """
+        data = self.to_dict()
+        robots = changes.pop("robots", None)
+        if robots is not None:
+            merged = dict(data["robots"])
+            for name, fields in robots.items():
+                merged[name] = {**merged.get(name, {}), **fields}
+            data["robots"] = merged
+        data.update(changes)
+        sc = Scenario.from_dict(data, base_dir=self._base_dir, source=self._source)
+        if data.get("map") == self.map and data.get("resolution") == self.resolution:
+            sc._grid = self._grid
+        return sc.check()
+
+    # -- files ------------------------------------------------------------------------------
+    @property
+    def base_dir(self) -> Path:
+        """The directory relative paths are resolved against (the scenario file's)."""
+        return self._base_dir
+
+    @property
+    def map_path(self) -> Path:
+        return (self._base_dir / self.map).resolve()
+
+    @property
+    def classes_path(self) -> Path | None:
+        return None if self.classes is None else (self._base_dir / self.classes).resolve()
+
+    def _map_grid(self) -> CostGrid:
+        if self._grid is None:
+            from filterplan.maps.io import load_map
+
+            src = self._source
+            if not self.map_path.is_file():
+                raise InputError(f"{src}: map: file {self.map_path} not found")
+            classes = self.classes_path
+            if classes is not None and not classes.is_file():
+                raise InputError(f"{src}: classes: file {classes} not found")
+            try:
+                grid = load_map(self.map_path, classes=classes, resolution=self.resolution)
+            except InputError as exc:
+                raise InputError(f"{src}: map: {exc}") from None
+            self._grid = grid
+        return self._grid
+
+    def load_grid(self) -> CostGrid:
+        """The map with every uncertain rect added to the unknown mask (costs kept)."""
+        grid = self._map_grid()
+        unknown = grid.unknown_mask.copy()
+        for region in self.uncertain:
+            unknown |= region.mask(grid.shape)
+        return grid.copy(unknown=unknown)
+
+    def check(self) -> Scenario:
+        """Check starts, goal and rects against the map; InputError naming the field if bad."""
+        grid = self._map_grid()
+        src = self._source
+        for name, robot in self.robots.items():
+            x, y = robot.start
+            if not grid.in_bounds((x, y)):
+                raise InputError(
+                    f"{src}: robots.{name}.start: ({x}, {y}) is outside the map "
+                    f"(width {grid.width}, height {grid.height})"
+                )
+            # a uav flies over obstacles, so only a rover may not start in one
+            if robot.kind == "rover" and not grid.is_passable((x, y)):
+                raise InputError(f"{src}: robots.{name}.start: ({x}, {y}) is inside an obstacle")
+        x, y = self.goal.at
+        if not grid.in_bounds((x, y)):
+            raise InputError(
+                f"{src}: goal.at: ({x}, {y}) is outside the map "
+                f"(width {grid.width}, height {grid.height})"
+            )
+        if not grid.is_passable((x, y)):
+            raise InputError(f"{src}: goal.at: ({x}, {y}) is inside an obstacle")
+        for k, region in enumerate(self.uncertain):
+            x0, y0, x1, y1 = region.rect
+            if x0 < 0 or y0 < 0 or x1 > grid.width or y1 > grid.height:
+                raise InputError(
+                    f"{src}: uncertain.{k}.rect: {list(region.rect)} is outside the map "
+                    f"(width {grid.width}, height {grid.height})"
+                )
+        return self
+
+    # -- views ------------------------------------------------------------------------------
+    @property
+    def rover_name(self) -> str:
+        """The robot that has to reach the goal."""
+        return self.goal.robot
+
+    @property
+    def rover(self) -> Robot:
+        return self.robots[self.goal.robot]
+
+    @property
+    def uavs(self) -> dict[str, Robot]:
+        """The UAVs by name, in file order."""
+        return {n: r for n, r in self.robots.items() if r.kind == "uav"}
+
+    @cached_property
+    def region(self) -> dict[str, UncertainRegion]:
+        """Uncertain regions by name."""
+        return {r.name: r for r in self.uncertain}
+
+    def region_world_centre(self, name: str) -> tuple[float, float]:
+        """World position (metres) of an uncertain region's centre."""
+        grid = self._map_grid()
+        wx, wy = grid.cell_to_world(self.region[name].centre).tolist()
+        return float(wx), float(wy)
+
+    def start_world(self, robot: str) -> tuple[float, float]:
+        """World position (metres) of a robot's start cell."""
+        wx, wy = self._map_grid().cell_to_world(self.robots[robot].start).tolist()
+        return float(wx), float(wy)
+
+    def flight_time(self, uav: str, region: str) -> float:
+        """Seconds a UAV needs to fly straight from its start to a region's centre."""
+        sx, sy = self.start_world(uav)
+        cx, cy = self.region_world_centre(region)
+        speed = self.robots[uav].speed
+        assert speed is not None  # validated for uavs
+        return math.hypot(cx - sx, cy - sy) / speed
+
+    def plan(self, margin: str | float | None = None, **options: Any) -> PlanningResult:
+        """The rover's corridor plan from its start to the goal (``plan_corridors_full``)."""
+        from filterplan.corridors.plan import plan_corridors_full
+
+        return plan_corridors_full(
+            self.load_grid(),
+            self.rover.start,
+            self.goal.at,
+            self.margin if margin is None else margin,
+            **options,
+        )
+
+
+def load_scenario(path: str | os.PathLike[str]) -> Scenario:
+    """Read and check a scenario YAML file (map loaded, every cell checked against it)."""
+    import yaml
+
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"scenario file not found: {p}")
+    if p.is_dir():
+        raise InputError(f"scenario path is a directory, not a file: {p}")
+    try:
+        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"cannot read scenario {p}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{p.name}: not a text file") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or "invalid YAML"
+        raise InputError(f"{p.name}{where}: {problem}") from None
+    return Scenario.from_dict(data, base_dir=p.parent, source=p.name).check()
+
+
+def corridor_cells(plan: CorridorPlan) -> np.ndarray:
+    """(H, W) int: index into ``plan.corridors`` of the nearest median cell, -1 outside the region.
+
+    The same partition as ``PlanningResult.corridor_of_cell``, rebuilt from a plan alone.
+    """
+    from scipy import ndimage
+
+    shape = (plan.map.height, plan.map.width)
+    region = plan.region_mask()
+    if not plan.corridors:
+        return np.full(shape, -1, dtype=np.int32)
+    lab = np.zeros(shape, dtype=np.int32)
+    for n, c in enumerate(plan.corridors, start=1):
+        cells = np.asarray(c.median, dtype=np.int64)
+        lab[cells[:, 1], cells[:, 0]] = n
+    _, idx = ndimage.distance_transform_edt(lab == 0, return_indices=True)
+    nearest = lab[idx[0], idx[1]] - 1
+    return np.where(region, nearest, -1).astype(np.int32)
+
+
+def uncertain_corridors(
+    scenario: Scenario, plan: CorridorPlan | PlanningResult
+) -> dict[str, list[str]]:
+    """Uncertain region name -> ids of the corridors whose cells intersect its rect.
+
+    Regions no corridor touches map to an empty list.
+    """
+    from filterplan.corridors.plan import PlanningResult
+
+    if isinstance(plan, PlanningResult):
+        cplan, of_cell = plan.plan, plan.corridor_of_cell
+    else:
+        cplan, of_cell = plan, corridor_cells(plan)
+    out: dict[str, list[str]] = {}
+    for region in scenario.uncertain:
+        x0, y0, x1, y1 = region.rect
+        hit = np.unique(of_cell[y0:y1, x0:x1])
+        out[region.name] = [cplan.corridors[int(k)].id for k in hit if k >= 0]
+    return out
+
+
+# -- the crossroads map ---------------------------------------------------------------------
+#: Class table of the crossroads map (``greyscale class max_speed name``).
+CROSSROADS_CLASSES = (
+    "# greyscale class max_speed name\n170 1 1.0 grass\n140 2 0.8 rough\n35 3 0 rock\n"
+)
+
+
+def crossroads_raster() -> np.ndarray:
+    """The crossroads class raster (uint8, 160 x 100 cells, meant for 0.5 m/cell).
+
+    A rock block lies between start (8, 50) and goal (151, 50); two channels go round it, the
+    northern one on grass, the southern one on rough ground, so the south is about 15 % slower
+    (a 20 % margin keeps both routes).
+    """
+    img = np.full((100, 160), 35, dtype=np.uint8)
+    img[8:92, 0:16] = 170
+    img[8:92, 144:160] = 170
+    img[8:20, :] = 170
+    img[80:92, 16:144] = 140
+    return img
