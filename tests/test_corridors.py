@@ -264,3 +264,13 @@ def test_bad_cells(start, goal, match):
     cost[5, 5] = np.inf
     with pytest.raises(InputError, match=match):
         plan_corridors(CostGrid(cost), start, goal)
+
+
+def test_model_copy_drops_cached_views():
+    cost, _ = staged_map([[1.0, 1.2]])
+    plan = plan_corridors(CostGrid(cost), (2, 15), (cost.shape[1] - 3, 15), "30%")
+    assert len(plan.crossings) == sum(len(c.directions) for c in plan.corridors) > 1
+    one = plan.model_copy(update={"corridors": plan.corridors[:1]})
+    assert len(one.crossings) == len(plan.corridors[0].directions)
+    assert set(one.corridor) == {plan.corridors[0].id}
+    assert one.graph.number_of_edges() < plan.graph.number_of_edges()

@@ -185,6 +185,15 @@ class CorridorPlan(_Model):
     options: dict[str, Any] = Field(default_factory=dict)
 
     # -- derived views --------------------------------------------------------------------
+    _CACHED = ("corridor", "end_region", "crossings", "graph")
+
+    def model_copy(self, *, update: dict[str, Any] | None = None, deep: bool = False):
+        """A copy (pydantic's), without the cached views of the original."""
+        new = super().model_copy(update=update, deep=deep)
+        for name in self._CACHED:
+            new.__dict__.pop(name, None)
+        return new
+
     @cached_property
     def corridor(self) -> dict[str, Corridor]:
         """Corridors by id."""
