@@ -344,7 +344,7 @@ def test_bench_command(tmp_path, clusters, shared_data):
     res = CliRunner().invoke(app, [*args, "--scheduler", clusters[1].scheduler_address])
     assert res.exit_code == 0, res.output
     data = json.loads(res.stdout.strip().splitlines()[-1])
-    assert data["experiment"] == "alternatives" and data["rows"] == 2 * 6
+    assert data["experiment"] == "alternatives" and data["rows"] == 2 * 7
     assert {"results.csv", "paths.csv", "summary.md", "figures/alternatives_summary.png"} <= set(
         data["files"]
     )

@@ -47,6 +47,8 @@ __all__ = [
 MARGIN = "10%"
 #: Paths per method in the alternatives experiment (the optimum included).
 K = 10
+#: Sequences realised by the ``corridors-all`` method (all of them on most queries).
+ALL_SEQUENCES = 40
 #: Route classes are matched against at most this many of a plan's cheapest sequences.
 MAX_SEQUENCES = 20000
 _REPO = Path(__file__).resolve().parents[3]
@@ -231,6 +233,8 @@ _METHODS: dict[str, tuple[str, dict[str, Any]]] = {
     "penalty-wide": ("penalty", {"iterations": K, "factor": 1.4, "radius": "route"}),
     "homotopy": ("homotopy", {"k": K, "margin": "query"}),
     "corridors": ("corridors", {"k": K, "margin": "query"}),
+    # the plan is a set, not a top-k list: its sequences beyond the 10 cheapest, up to a cap
+    "corridors-all": ("corridors", {"k": ALL_SEQUENCES, "margin": "query"}),
 }
 
 
@@ -248,7 +252,7 @@ def alternatives_task(
     ev = AlternativeEvaluator(grid, start, goal)
     special = {"route": ev.radius, "query": margin}
     options = {k: special.get(v, v) if isinstance(v, str) else v for k, v in options.items()}
-    row: dict[str, Any] = {"map": map, "query": query, "method": method}
+    row: dict[str, Any] = {"map": map, "query": query, "margin": margin, "method": method}
     t0 = time.perf_counter()
     try:
         alts = run_method(impl, grid, start, goal, **options)
@@ -300,7 +304,7 @@ class Alternatives(Experiment):
     name = "alternatives"
     description = "how many genuinely different near-optimal routes each planner offers"
     uses_seeds = False
-    group_by = ("map", "method")
+    group_by = ("map", "margin", "method")
     overall_by = ("method",)
     metrics = {
         "n_paths": ("higher", "paths returned"),
@@ -658,12 +662,13 @@ def get_experiment(name: str) -> Experiment:
 
 # -- figures ---------------------------------------------------------------------------------
 _COLORS = {
-    "optimal": "#444444",
+    "optimal": "#e377c2",
     "ksp": "#9467bd",
     "penalty": "#ff7f0e",
     "penalty-wide": "#d62728",
     "homotopy": "#1f77b4",
     "corridors": "#2ca02c",
+    "corridors-all": "#17becf",
 }
 
 
@@ -685,7 +690,8 @@ def _save(fig: Any, path: Path) -> None:
 
 def _show_map(ax: Any, grid: CostGrid) -> None:
     c = np.where(np.isfinite(grid.cost), grid.cost, np.nan)
-    ax.imshow(c, cmap="Greys", interpolation="nearest", vmin=0, vmax=np.nanmax(c) * 1.5)
+    # light terrain (darker = slower), black obstacles: paths stay readable on top
+    ax.imshow(c, cmap="Greys", interpolation="nearest", vmin=0, vmax=np.nanmax(c) * 4)
     blocked = np.ma.masked_where(np.isfinite(grid.cost), np.ones(grid.shape))
     ax.imshow(blocked, cmap="gray_r", vmin=0, vmax=1.2, interpolation="nearest")
     ax.set_xticks([])
@@ -695,41 +701,45 @@ def _show_map(ax: Any, grid: CostGrid) -> None:
 def alternatives_figures(df: Any, plan: Plan, results: list[dict[str, Any]], fig_dir: Path) -> None:
     """alternatives_summary.png and one alternatives_<map>.png per map (its first query)."""
     plt = _pyplot()
-    ok = df[df["status"] == "ok"]
+    ok = df[df["status"] == "ok"].copy()
     if ok.empty:
         return
-    maps = list(dict.fromkeys(ok["map"]))
+    ok["case"] = [
+        m if g == MARGIN else f"{m}@{g}" for m, g in zip(ok["map"], ok["margin"], strict=True)
+    ]
+    cases = list(dict.fromkeys(ok["case"]))
     methods = [m for m in _METHODS if m in set(ok["method"])]
     panels = [
         ("distinct", "distinct admissible routes"),
         ("total_distance_coarse", "totalDistance (route scale)"),
         ("decision_edges_coarse", "decisionEdges (route scale)"),
     ]
-    fig, axs = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4))
+    fig, axs = plt.subplots(1, len(panels), figsize=(4.4 * len(panels), 3.4))
     width = 0.8 / max(1, len(methods))
     for ax, (col, label) in zip(axs, panels, strict=True):
         for k, m in enumerate(methods):
-            vals = [ok[(ok["map"] == mp) & (ok["method"] == m)][col].mean() for mp in maps]
-            xs = np.arange(len(maps)) + (k - (len(methods) - 1) / 2) * width
+            vals = [ok[(ok["case"] == c) & (ok["method"] == m)][col].mean() for c in cases]
+            xs = np.arange(len(cases)) + (k - (len(methods) - 1) / 2) * width
             ax.bar(xs, vals, width, label=m, color=_COLORS.get(m))
-        ax.set_xticks(np.arange(len(maps)), maps, rotation=25, ha="right", fontsize=8)
+        ax.set_xticks(np.arange(len(cases)), cases, rotation=25, ha="right", fontsize=8)
         ax.set_title(label, fontsize=9)
     axs[0].legend(fontsize=7)
     fig.suptitle("Alternatives per planner (mean over queries)", fontsize=10)
     _save(fig, fig_dir / "alternatives_summary.png")
 
     by_key = {(r["row"]["map"], r["row"]["query"], r["row"]["method"]): r for r in results}
-    for mp in maps:
-        q = ok[ok["map"] == mp]["query"].iloc[0]
+    for case in cases:
+        sub = ok[ok["case"] == case]
+        mp, q = sub["map"].iloc[0], sub["query"].iloc[0]
         grid = load_grid(mp)
         shown = [m for m in methods if (mp, q, m) in by_key and by_key[(mp, q, m)].get("cells")]
         if not shown:
             continue
-        cols = min(3, len(shown))
+        cols = min(4, len(shown))
         rows = math.ceil(len(shown) / cols)
         aspect = grid.height / grid.width
         fig, axs = plt.subplots(
-            rows, cols, figsize=(3.6 * cols, 3.6 * rows * min(1.0, aspect) + 0.4), squeeze=False
+            rows, cols, figsize=(3.2 * cols, 3.2 * rows * min(1.0, aspect) + 0.5), squeeze=False
         )
         for ax in axs.ravel():
             ax.axis("off")
@@ -742,7 +752,8 @@ def alternatives_figures(df: Any, plan: Plan, results: list[dict[str, Any]], fig
             row = r["row"]
             ax.set_title(f"{m}: {row['n_paths']} paths, {row['distinct']} distinct", fontsize=8)
         fig.suptitle(f"{mp} {q}", fontsize=9)
-        _save(fig, fig_dir / f"alternatives_{mp}.png")
+        name = case.replace("@", "_at").replace("%", "")
+        _save(fig, fig_dir / f"alternatives_{name}.png")
 
 
 def _level_label(kind: str, level: int) -> str:
