@@ -179,6 +179,12 @@ def test_mission_fails_cleanly_when_the_goal_is_cut_off():
     assert not out.success and math.isnan(out.mission_time)
     assert out.decisions[-1]["kind"] == "failed"
     assert out.replans == 0  # the replan found no corridor plan at all
+    mv = run_moveto(World(ladder(), [GATE, SOUTH], {"gate": True, "south": True}), START, GOAL)
+    assert not mv.success and mv.replans == 1 and mv.decisions[-1]["kind"] == "failed"
+    walled = np.ones((10, 20))
+    walled[:, 10] = np.inf
+    with pytest.raises(NoPathError):  # unreachable on the prior map: no mission at all
+        run_moveto(World(CostGrid(walled), [], {}), (1, 5), (18, 5))
 
 
 def test_unknown_policy_lists_the_valid_ones(top_plan):

@@ -159,10 +159,10 @@ def test_unreachable_goal(tmp_path):
     }
     path = tmp_path / "walled.yaml"
     path.write_text(yaml.safe_dump(sc))
-    with pytest.raises(NoPathError):
-        run_mission(path, "filter")
-    r = run_mission(path, "moveto")
-    assert not r.success and r.mission_time is None and r.decisions[-1]["kind"] == "failed"
+    for strategy in ("filter", "moveto"):
+        with pytest.raises(NoPathError):
+            run_mission(path, strategy)
+    assert main(["mission", str(path), "--strategy", "moveto"]) == 1
 
 
 def test_bad_parameters(prepared):

@@ -866,7 +866,10 @@ def run_moveto(
     world: World, start: Cell, goal: Cell, *, sensing_range: float = 2.0, rover: str = "rover"
 ) -> Execution:
     """One optimal path (uncertain cells at their map cost), driven until a blockage is sensed,
-    then a new optimal path from scratch with every blocked cell seen so far as an obstacle."""
+    then a new optimal path from scratch with every blocked cell seen so far as an obstacle.
+
+    NoPathError when the goal cannot be reached even on the prior map.
+    """
     from filterplan.navigation import shortest_path
 
     out = Execution(success=False, mission_time=math.nan, distance=0.0)
@@ -885,6 +888,8 @@ def run_moveto(
         try:
             path = shortest_path(grid, cell, goal)
         except NoPathError as exc:
+            if first:  # unreachable on the prior map: no mission to run
+                raise
             log("failed", f"no path from {list(cell)}: {exc}", cell=list(cell))
             return out
         if not first:
