@@ -55,6 +55,18 @@ _NAME = r"^[A-Za-z][A-Za-z0-9_-]*$"
 Cell = tuple[int, int]
 
 
+def _int_list(value: Any, n: int, what: str) -> Any:
+    """A list of ``n`` integers, checked before pydantic (one message, not one per item)."""
+    ok = isinstance(value, list | tuple) and len(value) == n
+    ok = ok and all(
+        not isinstance(v, bool) and isinstance(v, int | float) and float(v).is_integer()
+        for v in value
+    )
+    if not ok:
+        raise ValueError(f"must be {what}, got {value!r}")
+    return tuple(int(v) for v in value)
+
+
 def pydantic_error_line(exc: ValidationError, source: str) -> str:
     """One line naming the first invalid field, e.g. ``s.yaml: robots.uav.speed: must be > 0``."""
     err = exc.errors()[0]
@@ -73,7 +85,9 @@ def pydantic_error_line(exc: ValidationError, source: str) -> str:
             "less_than": ("<", "lt"),
             "less_than_equal": ("<=", "le"),
         }[kind]
-        msg = f"must be {op} {ctx.get(key)}, got {value!r}"
+        limit = ctx.get(key)
+        shown = f"{limit:g}" if isinstance(limit, int | float) else str(limit)
+        msg = f"must be {op} {shown}, got {value!r}"
     elif kind == "literal_error":
         msg = f"must be {ctx.get('expected')}, got {value!r}"
     elif kind == "value_error":
@@ -103,6 +117,11 @@ class Robot(_Model):
         default=DEFAULT_SENSING_RANGE, ge=0, description="rover only: metres it sees ahead"
     )
 
+    @field_validator("start", mode="before")
+    @classmethod
+    def _cell(cls, value: Any) -> Any:
+        return _int_list(value, 2, "[x, y] (two integers, a cell)")
+
     @model_validator(mode="after")
     def _fields_of_kind(self) -> Robot:
         given = self.model_fields_set
@@ -125,6 +144,11 @@ class Goal(_Model):
     robot: str = Field(description="name of a rover in robots")
     at: Cell = Field(description="goal cell (x, y)")
 
+    @field_validator("at", mode="before")
+    @classmethod
+    def _cell(cls, value: Any) -> Any:
+        return _int_list(value, 2, "[x, y] (two integers, a cell)")
+
 
 class UncertainRegion(_Model):
     """A rectangle whose traversability is unknown before the mission, blocked with p_blocked."""
@@ -132,6 +156,11 @@ class UncertainRegion(_Model):
     name: str = Field(pattern=_NAME)
     rect: tuple[int, int, int, int] = Field(description="[x0, y0, x1, y1), cells")
     p_blocked: float = Field(default=0.5, ge=0, le=1)
+
+    @field_validator("rect", mode="before")
+    @classmethod
+    def _four(cls, value: Any) -> Any:
+        return _int_list(value, 4, "[x0, y0, x1, y1] (four integers, cells)")
 
     @field_validator("rect")
     @classmethod

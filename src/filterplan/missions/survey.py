@@ -270,8 +270,9 @@ def _up_problem(spec: dict[str, Any], plan: CorridorPlan, relevant: list[str]) -
     pb.set_initial_value(at(rover, places[spec["start_place"]]), True)
     pb.set_initial_value(visited(places[spec["start_place"]]), True)
 
-    cross = up.DurativeAction("cross", r=Rover, c=Corridor, a=Place, b=Place)
-    r, c, a, b = (cross.parameter(n) for n in ("r", "c", "a", "b"))
+    # ?r ?c ?from ?to as in filterplan.symbolic ("from" is only a keyword in Python)
+    cross = up.DurativeAction("cross", **{"r": Rover, "c": Corridor, "from": Place, "to": Place})
+    r, c, a, b = cross.parameters
     cross.set_fixed_duration(cross_time(c))
     cross.add_condition(up.StartTiming(), at(r, a))
     cross.add_condition(up.StartTiming(), enter(c, a))
@@ -305,8 +306,8 @@ def _up_problem(spec: dict[str, Any], plan: CorridorPlan, relevant: list[str]) -
         for sv in spec["surveys"]:
             src = sites[f"base:{sv.uav}"] if sv.from_site == "base" else sites[sv.from_site]
             pb.set_initial_value(survey_time(uavs[sv.uav], src, sites[sv.region]), _q(sv.duration))
-        survey = up.DurativeAction("survey", u=Uav, f=Site, t=Site)
-        u, f, t = (survey.parameter(n) for n in ("u", "f", "t"))
+        survey = up.DurativeAction("survey", **{"uav": Uav, "from": Site, "region": Site})
+        u, f, t = survey.parameters
         survey.set_fixed_duration(survey_time(u, f, t))
         survey.add_condition(up.StartTiming(), uav_at(u, f))
         survey.add_condition(up.StartTiming(), is_region(t))
@@ -333,7 +334,7 @@ def solve_survey(
     NoPathError when no plan reaches the goal (every route needs a survey no UAV can make).
     """
     from unified_planning.engines import PlanGenerationResultStatus as Status
-    from unified_planning.shortcuts import GlobalStartTiming, OneshotPlanner, get_environment
+    from unified_planning.shortcuts import OneshotPlanner, get_environment
 
     if max_iterations < 1:
         raise InputError(f"max_iterations must be >= 1, got {max_iterations}")
@@ -342,19 +343,28 @@ def solve_survey(
         raise InputError("the survey problem has no unified-planning problem attached")
     get_environment().credits_stream = None
     pb.environment.credits_stream = None
-    window = pb.fluent("window_open")
-    enter, leave = pb.fluent("enters_from"), pb.fluent("leaves_to")
     from_start, to_goal = _route_bounds(problem)
     solved = (Status.SOLVED_SATISFICING, Status.SOLVED_OPTIMALLY)
     best = None
     optimal = False
     iterations = 0
+    # Seed the deadline with a plan we can schedule by hand (the best known route, or the best
+    # route with the first UAV surveying its regions): the planner then starts on a small
+    # problem instead of wandering through every route first.
+    upper = _upper_bound(problem)
+    deadline: Fraction | None = None if upper is None else _q(upper)
+    seeded = deadline is not None
     with OneshotPlanner(name=planner, problem_kind=pb.kind) as engine:
-        current = pb
         while iterations < max_iterations:
             iterations += 1
+            current = (
+                pb if deadline is None else _with_deadline(problem, deadline, from_start, to_goal)
+            )
             res = engine.solve(current)
             if res.status not in solved or res.plan is None:
+                if best is None and seeded:
+                    seeded, deadline = False, None  # pragma: no cover - the seed is feasible
+                    continue
                 optimal = best is not None and res.status in (
                     Status.UNSOLVABLE_PROVEN,
                     Status.UNSOLVABLE_INCOMPLETELY,
@@ -369,27 +379,82 @@ def solve_survey(
             if deadline <= 0:
                 optimal = True
                 break
-            current = pb.clone()
-            current.add_timed_effect(GlobalStartTiming(deadline), window, False)
-            # Drop crossings that no route meeting the deadline uses (waiting only adds time):
-            # sound, and it is what lets the planner exhaust the search quickly at the end.
-            for cs in problem.crossings:
-                lower = from_start[cs.from_place] + cs.duration + to_goal[cs.to_place]
-                if lower > float(deadline) + 1e-9:
-                    # false for a -> b only: the reverse needs enters_from b and leaves_to a
-                    c = current.object(f"c_{_safe(cs.corridor)}")
-                    current.set_initial_value(
-                        enter(c, current.object(f"p_{_safe(cs.from_place)}")), False
-                    )
-                    current.set_initial_value(
-                        leave(c, current.object(f"p_{_safe(cs.to_place)}")), False
-                    )
     if best is None:
         raise NoPathError(
             f"no task plan takes {problem.rover} to the goal: every route crosses an uncertain "
             "region that no UAV can survey"
         )
     return _task_plan(problem, best, planner, optimal, iterations)
+
+
+def _with_deadline(
+    problem: SurveyProblem,
+    deadline: Fraction,
+    from_start: dict[str, float],
+    to_goal: dict[str, float],
+) -> Any:
+    """A copy of the problem whose actions must all end before ``deadline``."""
+    from unified_planning.shortcuts import GlobalStartTiming
+
+    pb = problem.problem
+    current = pb.clone()
+    current.add_timed_effect(GlobalStartTiming(deadline), pb.fluent("window_open"), False)
+    enter, leave = pb.fluent("enters_from"), pb.fluent("leaves_to")
+    # Drop crossings that no route meeting the deadline uses (waiting only adds time): sound,
+    # and it is what lets the planner exhaust the search quickly at the end.
+    for cs in problem.crossings:
+        lower = from_start[cs.from_place] + cs.duration + to_goal[cs.to_place]
+        if lower > float(deadline) + 1e-9:
+            # false for a -> b only: the reverse needs enters_from b and leaves_to a
+            c = current.object(f"c_{_safe(cs.corridor)}")
+            current.set_initial_value(enter(c, current.object(f"p_{_safe(cs.from_place)}")), False)
+            current.set_initial_value(leave(c, current.object(f"p_{_safe(cs.to_place)}")), False)
+    return current
+
+
+def _cheapest_route(problem: SurveyProblem, known_only: bool) -> list[CrossingSpec] | None:
+    """The cheapest crossings from start to goal (only certain corridors with ``known_only``)."""
+    import networkx as nx
+
+    g = nx.DiGraph()
+    for cs in problem.crossings:
+        if known_only and cs.regions:
+            continue
+        old = g.get_edge_data(cs.from_place, cs.to_place)
+        if old is None or cs.duration < old["weight"]:
+            g.add_edge(cs.from_place, cs.to_place, weight=cs.duration, spec=cs)
+    try:
+        places = nx.dijkstra_path(g, problem.start_place, problem.goal_place)
+    except (nx.NetworkXNoPath, nx.NodeNotFound):
+        return None
+    return [g.edges[a, b]["spec"] for a, b in zip(places, places[1:], strict=False)]
+
+
+def _upper_bound(problem: SurveyProblem) -> float | None:
+    """Makespan of a plan scheduled by hand, with room for the planner's separations; or None.
+
+    Candidates: the cheapest known route; the cheapest route with each UAV in turn surveying
+    its regions in the order the rover meets them, the rover waiting at entries as needed.
+    """
+    duration = {(s.uav, s.from_site, s.region): s.duration for s in problem.surveys}
+    best = math.inf
+    for known_only in (True, False):
+        route = _cheapest_route(problem, known_only)
+        if route is None:
+            continue
+        needed = list(dict.fromkeys(r for cs in route for r in cs.regions))
+        for uav in [None] if not needed else problem.uavs:
+            done: dict[str, float] = {}
+            t, site = 0.0, "base"
+            for region in needed:
+                t += duration[(uav, site, region)]
+                done[region], site = t, region
+            t = 0.0
+            for cs in route:
+                t = max([t, *[done[r] for r in cs.regions]]) + cs.duration
+            # tamer separates dependent happenings by 0.01 s: allow for every one of them
+            best = min(best, t + 0.02 * (len(route) + len(needed) + 1) + 1e-3)
+    return None if math.isinf(best) else best
 
 
 def _route_bounds(problem: SurveyProblem) -> tuple[dict[str, float], dict[str, float]]:
