@@ -58,6 +58,7 @@ class RegionSpec:
     p_blocked: float = 0.5
 
     def mask(self, shape: tuple[int, int]) -> np.ndarray:
+        """The rect as a boolean (H, W) mask."""
         m = np.zeros(shape, dtype=bool)
         x0, y0, x1, y1 = self.rect
         m[max(0, y0) : max(0, y1), max(0, x0) : max(0, x1)] = True
@@ -65,6 +66,7 @@ class RegionSpec:
 
     @property
     def centre(self) -> tuple[float, float]:
+        """Centre of the rect, cell coordinates (x, y), fractional."""
         x0, y0, x1, y1 = self.rect
         return ((x0 + x1 - 1) / 2.0, (y0 + y1 - 1) / 2.0)
 
@@ -124,6 +126,7 @@ class CorridorContext:
 
     @property
     def index(self) -> dict[str, int]:
+        """Corridor id -> its index in ``plan.corridors`` (the partition's labels)."""
         return {c.id: k for k, c in enumerate(self.plan.corridors)}
 
 

@@ -99,6 +99,7 @@ class World:
         return cls(grid, specs, blocked, float(noise), factor, seed)
 
     def region(self, name: str) -> RegionSpec:
+        """The uncertain region called ``name``."""
         for r in self.regions:
             if r.name == name:
                 return r
@@ -113,6 +114,7 @@ class World:
 
     @property
     def blocked_mask(self) -> np.ndarray:
+        """The cells of every blocked region."""
         return self.mask([n for n, b in self.blocked.items() if b])
 
     def step_times(self, cells: np.ndarray) -> np.ndarray:
@@ -126,6 +128,7 @@ class World:
         return base * 0.5 * (f[:-1] + f[1:])
 
     def step_lengths(self, cells: np.ndarray) -> np.ndarray:
+        """Metres of each step of a cell chain."""
         if len(cells) < 2:
             return np.zeros(0)
         d = np.abs(np.diff(cells, axis=0)).sum(axis=1)
@@ -145,6 +148,7 @@ class Drive:
 
     @property
     def end_time(self) -> float:
+        """When the drive ended, seconds."""
         return float(self.times[-1])
 
 
@@ -380,6 +384,7 @@ class Executor:
         return self.result()
 
     def result(self) -> Execution:
+        """What happened so far (the whole mission once ``run`` returned)."""
         self.out.contexts = self.contexts
         self.out.graph = self.pg
         self.out.timeline = self._timeline()

@@ -133,12 +133,15 @@ class PlanGraph:
 
     # -- queries ------------------------------------------------------------------------------
     def node(self, n: str) -> dict[str, Any]:
+        """The attributes of node ``n``."""
         return self.g.nodes[n]
 
     def is_task(self, n: str) -> bool:
+        """Whether ``n`` is a task of the plan."""
         return n in self.g and self.g.nodes[n]["node"] == "task"
 
     def is_choice(self, n: str) -> bool:
+        """Whether ``n`` is an open choice."""
         return n in self.g and self.g.nodes[n]["node"] == "event" and self.g.nodes[n]["choice"]
 
     def tasks(self, **match: Any) -> list[str]:
@@ -150,6 +153,7 @@ class PlanGraph:
         ]
 
     def events(self) -> list[str]:
+        """Every event id."""
         return [n for n, d in self.g.nodes(data=True) if d["node"] == "event"]
 
     def choices(self) -> list[str]:
@@ -195,6 +199,7 @@ class PlanGraph:
         return self.related(choice, "precedence")
 
     def task_of(self, event: str) -> str | None:
+        """The task an event belongs to (None for a free event)."""
         return self.g.nodes[event]["task"]
 
     def flow_graph(self) -> nx.DiGraph:
@@ -207,6 +212,7 @@ class PlanGraph:
         return h
 
     def relation_graph(self, relations: Iterable[str]) -> nx.DiGraph:
+        """The nodes joined by the given relations, as a plain DiGraph."""
         rels = set(relations)
         h = nx.DiGraph()
         for u, v, d in self.g.edges(data=True):
@@ -221,20 +227,6 @@ class PlanGraph:
             for u, _, d in self.g.in_edges(choice, data=True)
             if d["relation"] in INFLUENCES
         ]
-
-    def next_tasks(self, event: str) -> list[str]:
-        """Tasks a flow successor of ``event`` starts (through choices too)."""
-        out: list[str] = []
-        for s in self.successors(event):
-            if self.is_choice(s):
-                out.extend(t for o in self.options(s) for t in self.next_tasks_of_start(o))
-            else:
-                out.extend(self.next_tasks_of_start(s))
-        return out
-
-    def next_tasks_of_start(self, event: str) -> list[str]:
-        t = self.task_of(event)
-        return [t] if t is not None and self.g.nodes[event]["role"] == "start" else []
 
     def iter_paths(self, event: str, *, robot: str | None = None) -> Iterator[list[str]]:
         """Every chain of tasks the flow can still run from ``event`` (each ends at a sink)."""
@@ -442,6 +434,7 @@ class PlanGraph:
         }
 
     def copy(self) -> PlanGraph:
+        """An independent copy (graph, resolved choices, used ids)."""
         other = PlanGraph()
         other.g = self.g.copy()
         other.resolved = list(self.resolved)

@@ -53,10 +53,12 @@ class Chain:
 
     @property
     def cost(self) -> float:
+        """Nominal cost of the chain, seconds."""
         return float(sum(self.costs))
 
     @property
     def width(self) -> float:
+        """Bottleneck width of the chain, metres."""
         return float(min(self.widths)) if self.widths else math.inf
 
 
@@ -82,6 +84,7 @@ class OptionView:
 
     @property
     def name(self) -> str:
+        """``c5`` or ``-c5`` (the crossing the outcome begins with)."""
         sign = "" if self.direction > 0 else "-"
         return f"{sign}{self.corridor}"
 
@@ -133,6 +136,7 @@ class Policy:
     uses_influences = False
 
     def choose(self, view: ChoiceView) -> Decision:  # pragma: no cover - abstract
+        """Pick an outcome of the choice, or wait."""
         raise NotImplementedError
 
     @staticmethod
@@ -147,6 +151,7 @@ class CheapestPolicy(Policy):
     name = "cheapest"
 
     def choose(self, view: ChoiceView) -> Decision:
+        """The cheapest available outcome."""
         best = self._best(view.available(), lambda o: o.expected_cost)
         return Decision(
             best.option,
@@ -161,6 +166,7 @@ class WidestPolicy(Policy):
     name = "widest"
 
     def choose(self, view: ChoiceView) -> Decision:
+        """The available outcome with the widest bottleneck."""
         best = self._best(view.available(), lambda o: -o.width)
         return Decision(
             best.option,
@@ -175,6 +181,7 @@ class RedundantPolicy(Policy):
     name = "redundant"
 
     def choose(self, view: ChoiceView) -> Decision:
+        """The available outcome keeping the most sequences open."""
         best = self._best(view.available(), lambda o: -o.sequences)
         return Decision(
             best.option,
@@ -191,6 +198,7 @@ class InformedPolicy(Policy):
     uses_influences = True
 
     def choose(self, view: ChoiceView) -> Decision:
+        """The cheapest outcome given the survey results, or a wait for a pending one."""
         options = view.available()
         best = self._best(options, lambda o: o.expected_cost)
         blind = best.expected_cost
