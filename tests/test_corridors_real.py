@@ -38,24 +38,30 @@ def test_independent_near_optimal_paths_follow_plan_sequences():
     res = plan_corridors_full(grid, DEFAULT_START, DEFAULT_GOAL, "10%")
     plan = res.plan
     index = {c.id: k for k, c in enumerate(plan.corridors)}
-    seqs = {tuple(index[c] for c in s.corridors) for s in plan.sequences()}
+    # the cells of each sequence: those of its corridors, a few cells of slack around them
+    seq_cells = []
+    for s in plan.sequences():
+        m = np.isin(res.corridor_of_cell, [index[c] for c in s.corridors])
+        seq_cells.append(ndimage.binary_dilation(m, iterations=3))
     rng = np.random.default_rng(7)
     checked = covered = 0
     for _ in range(25):
         noisy = grid.cost * rng.uniform(0.85, 1.15, grid.shape)
         p = shortest_path(CostGrid(noisy, resolution=grid.resolution), DEFAULT_START, DEFAULT_GOAL)
-        true_cost = path_cost(grid, p.cells)
-        if true_cost > plan.bound:
+        if path_cost(grid, p.cells) > plan.bound:
             continue
         checked += 1
-        mask = res.region.mask
-        assert all(mask[y, x] for x, y in p.cells), "a near-optimal path left the region"
-        r = route_of(res.corridor_of_cell, p.cells)
-        # the corridors it passes through, in order, are those of some sequence of the plan
-        if any(_is_subsequence(r, s) or _is_subsequence(s, r) for s in seqs):
+        xy = np.asarray(p.cells)
+        assert res.region.mask[xy[:, 1], xy[:, 0]].all(), "a near-optimal path left the region"
+        owner = res.corridor_of_cell[xy[:, 1], xy[:, 0]]
+        assert (owner >= 0).mean() > 0.95, "the corridors' cells do not cover the region"
+        # the path follows a sequence when most of it runs through that sequence's cells (a
+        # path cuts across the corners of neighbouring corridors at crossroads: 80-90 % is
+        # typical here; a route missing from the plan gives far less)
+        if max(m[xy[:, 1], xy[:, 0]].mean() for m in seq_cells) >= 0.75:
             covered += 1
     assert checked >= 10
-    assert covered / checked >= 0.8, f"only {covered} of {checked} paths follow a plan sequence"
+    assert covered / checked >= 0.9, f"only {covered} of {checked} paths follow a plan sequence"
 
 
 def _is_subsequence(a, b) -> bool:

@@ -182,7 +182,8 @@ def plan_corridors_full(
 
     for c in corrs:
         c.median_cost, c.length = median_cost(grid, c.cells)
-    _crossing_costs(grid, usable, reg.mask, near, corrs)
+    portals, area = _portals(regions, near, usable, reg.total, si, gi)
+    _crossing_costs(grid, usable, reg.mask, near, corrs, (si, gi), portals, area)
     for c in corrs:
         c.units = max(1, int(round(c.cost * scale)))
     margin_units = int(math.floor(reg.margin_s * scale + 1e-9))
@@ -214,6 +215,7 @@ def plan_corridors_full(
         skel,
         counts,
         dist,
+        near,
         si=si,
         gi=gi,
     )
@@ -225,27 +227,47 @@ def nearest_skeleton(skel: np.ndarray) -> np.ndarray:
     return (idx[0].astype(np.int64) * skel.shape[1] + idx[1]).astype(np.int64)
 
 
-def voronoi_partition(near: np.ndarray, medians: list[np.ndarray], mask: np.ndarray) -> np.ndarray:
+def voronoi_partition(
+    near: np.ndarray,
+    medians: list[np.ndarray],
+    mask: np.ndarray,
+    skel: np.ndarray | None = None,
+) -> np.ndarray:
     """Index of the median owning each cell of ``mask`` (-1 elsewhere).
 
-    A cell belongs to the median that holds its nearest skeleton cell; cells whose nearest
-    skeleton cell is on no median (a pruned spur) belong to no corridor.
+    A cell belongs to the median that holds its nearest skeleton cell. With ``skel``, skeleton
+    cells on no median (pruned spurs) first take the label of the median they hang off, so
+    the corridors' cells cover the region; without, such cells belong to no corridor.
     """
+    from filterplan.corridors.skeleton import spread_labels
+
     h, w = mask.shape
-    lab = np.zeros(h * w, dtype=np.int32)
+    lab = np.zeros((h, w), dtype=np.int32)
     for n, cells in enumerate(medians, start=1):
-        lab[cells[:, 1] * w + cells[:, 0]] = n
-    return np.where(mask, lab[near] - 1, -1).astype(np.int32)
+        lab[cells[:, 1], cells[:, 0]] = n
+    if skel is not None:
+        spread_labels(skel, lab)
+    return np.where(mask, lab.ravel()[near] - 1, -1).astype(np.int32)
 
 
 def _crossing_costs(
-    grid: CostGrid, usable: np.ndarray, mask: np.ndarray, near: np.ndarray, corrs: list
+    grid: CostGrid,
+    usable: np.ndarray,
+    mask: np.ndarray,
+    near: np.ndarray,
+    corrs: list,
+    protected: tuple[int, ...],
+    portals: np.ndarray,
+    area: np.ndarray,
 ) -> None:
     """Crossing cost of each corridor: the best path between its ends that stays inside it.
 
     The median itself wanders through wide areas; the robot does not. Staying inside the
     corridor's cells (the region cells nearest to its median, plus a 2-cell margin) keeps the
     cost that of *this* corridor while making sequence costs comparable with the optimum.
+    Dead-end spurs of the skeleton reach into the corners a good path cuts, so the cells of
+    the spurs at a corridor's ends count as its own. The path runs between the *portals* of
+    the two end regions (see :func:`_portals`), through the corridor's and their cells.
     """
     from filterplan.errors import FilterplanError
     from filterplan.navigation import navigation_function
@@ -253,25 +275,41 @@ def _crossing_costs(
     part = voronoi_partition(near, [c.cells for c in corrs], mask)
     boxes = ndimage.find_objects(part + 1)
     h, w = grid.shape
+    degree: dict[int, int] = {}
+    for c in corrs:
+        degree[c.a] = degree.get(c.a, 0) + 1
+        degree[c.b] = degree.get(c.b, 0) + 1
+    spurs_at: dict[int, list[int]] = {}
+    for k, c in enumerate(corrs):
+        for end, other in ((c.a, c.b), (c.b, c.a)):
+            if degree[end] == 1 and end not in protected:
+                spurs_at.setdefault(other, []).append(k)
     for k, c in enumerate(corrs):
         c.cost = c.median_cost
-        box = boxes[k] if k < len(boxes) else None
-        cx, cy = c.cells[:, 0], c.cells[:, 1]
+        labels = sorted({k, *spurs_at.get(c.a, ()), *spurs_at.get(c.b, ())})
+        pa, pb = portals[c.a], portals[c.b]
+        cx = np.concatenate([c.cells[:, 0], [pa[0], pb[0]]])
+        cy = np.concatenate([c.cells[:, 1], [pa[1], pb[1]]])
         ys = [int(cy.min()), int(cy.max()) + 1]
         xs = [int(cx.min()), int(cx.max()) + 1]
-        if box is not None:
-            ys += [box[0].start, box[0].stop]
-            xs += [box[1].start, box[1].stop]
+        for j in labels:
+            box = boxes[j] if j < len(boxes) else None
+            if box is not None:
+                ys += [box[0].start, box[0].stop]
+                xs += [box[1].start, box[1].stop]
         y0, y1 = max(0, min(ys) - 3), min(h, max(ys) + 3)
         x0, x1 = max(0, min(xs) - 3), min(w, max(xs) + 3)
-        own = ndimage.binary_dilation(part[y0:y1, x0:x1] == k, iterations=2)
+        sub_area = area[y0:y1, x0:x1]
+        own = np.isin(part[y0:y1, x0:x1], labels) | (sub_area == c.a + 1) | (sub_area == c.b + 1)
+        own = ndimage.binary_dilation(own, iterations=2)
         own[c.cells[:, 1] - y0, c.cells[:, 0] - x0] = True
+        own[pa[1] - y0, pa[0] - x0] = own[pb[1] - y0, pb[0] - x0] = True
         allowed = own & usable[y0:y1, x0:x1]
         sub = CostGrid(
             np.where(allowed, grid.cost[y0:y1, x0:x1], np.inf), resolution=grid.resolution
         )
-        a = (int(c.cells[0, 0] - x0), int(c.cells[0, 1] - y0))
-        b = (int(c.cells[-1, 0] - x0), int(c.cells[-1, 1] - y0))
+        a = (int(pa[0] - x0), int(pa[1] - y0))
+        b = (int(pb[0] - x0), int(pb[1] - y0))
         try:
             nav = navigation_function(sub, a, stop_at=b)
         except FilterplanError:
@@ -279,6 +317,43 @@ def _crossing_costs(
         v = float(nav[b[1], b[0]])
         if math.isfinite(v):
             c.cost = min(v, c.median_cost)
+
+
+def _portals(
+    regions: list[_Region],
+    near: np.ndarray,
+    usable: np.ndarray,
+    total: np.ndarray,
+    si: int,
+    gi: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each end region's portal: the drivable cell of its area with the lowest T = g + h.
+
+    A region's area is the cells whose nearest skeleton cell is one of its own; the best
+    paths through it cross the area where T is lowest, not at the skeleton's crossing point,
+    so crossing costs measured between portals add up to nearly the paths' costs.
+    Also returns the area label of every cell (region index + 1, 0 inside corridors).
+    """
+    h, w = usable.shape
+    lab = np.zeros(h * w, dtype=np.int32)
+    for r, reg in enumerate(regions):
+        lab[reg.cells[:, 1] * w + reg.cells[:, 0]] = r + 1
+    area = lab[near].reshape(h, w)
+    portals = np.array([reg.rep for reg in regions], dtype=np.int64).reshape(-1, 2)
+    ok = usable & (area > 0)
+    flat = np.flatnonzero(ok)
+    if flat.size:
+        labs = area.ravel()[flat]
+        t = total.ravel()[flat]
+        order = np.lexsort((flat, t, labs))
+        first = np.ones(order.size, dtype=bool)
+        first[1:] = labs[order][1:] != labs[order][:-1]
+        for f in order[first]:
+            r = int(labs[f]) - 1
+            portals[r] = (flat[f] % w, flat[f] // w)
+    for r in (si, gi):  # start and goal are where they are
+        portals[r] = regions[r].rep
+    return portals, area
 
 
 def _crossings(corrs: list[_Corr]) -> list[Crossing]:
@@ -463,7 +538,7 @@ def _finish(
     if near is None:
         corridor_of_cell = np.full(grid.shape, -1, dtype=np.int32)
     else:
-        corridor_of_cell = voronoi_partition(near, [o[3] for o in order], reg.mask)
+        corridor_of_cell = voronoi_partition(near, [o[3] for o in order], reg.mask, skel)
     for n, o in enumerate(order):  # a median's own cells always belong to its corridor
         corridor_of_cell[o[3][:, 1], o[3][:, 0]] = n
     unknown = grid.unknown_mask

@@ -196,6 +196,38 @@ def _trace_chains(chain, node_lab):
     return out[:m].copy(), np.array(offsets, dtype=np.int64), ends
 
 
+@njit(cache=True, nogil=True)
+def spread_labels(skel, lab):
+    """Give every skeleton cell the label of the nearest labelled cell along the skeleton.
+
+    ``lab`` (int32, 0 = unlabelled) is filled in place by a breadth-first search over the
+    8-connected skeleton: a pruned spur's cells take the label of the corridor it hangs off.
+    """
+    h, w = skel.shape
+    qy = np.empty(h * w, dtype=np.int64)
+    qx = np.empty(h * w, dtype=np.int64)
+    n = 0
+    for y in range(h):
+        for x in range(w):
+            if lab[y, x] != 0 and skel[y, x]:
+                qy[n] = y
+                qx[n] = x
+                n += 1
+    i = 0
+    while i < n:
+        y, x = qy[i], qx[i]
+        i += 1
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                ny, nx = y + dy, x + dx
+                if 0 <= ny < h and 0 <= nx < w and skel[ny, nx] and lab[ny, nx] == 0:
+                    lab[ny, nx] = lab[y, x]
+                    qy[n] = ny
+                    qx[n] = nx
+                    n += 1
+    return lab
+
+
 def skeleton_graph(
     skel: np.ndarray, distance: BorderDistance, forced: list[tuple[int, int]]
 ) -> SkeletonGraph:
