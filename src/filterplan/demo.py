@@ -82,6 +82,69 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  alternative ({q.cost:.1f} s): {' '.join(q.corridors)}")
     print(f"files: {out / 'plan.json'}, {out / 'plan.geojson'}, figure {out / 'plan.png'}")
 
+    _step("Symbolic export: one atomic action per corridor crossing")
+    from filterplan.symbolic import solve, to_problem, write_pddl
+
+    exported = to_problem(plan, kind="classical")
+    dom, prob = write_pddl(exported, out / "pddl")
+    lines = dom.read_text().splitlines()
+    start = next(i for i, line in enumerate(lines) if ":action" in line)
+    print(f"{dom} ({len(lines)} lines), {prob}; the crossing action:")
+    for line in lines[start : start + 7]:
+        print("   " + line)
+    t = time.perf_counter()
+    result = solve(exported, "fast-downward-opt")
+    print(
+        f"fast-downward-opt: {result.status}, cost {result.cost:g} plan units "
+        f"({result.cost / plan.cost_scale:.1f} s) in {time.perf_counter() - t:.1f} s: "
+        f"{' '.join(result.corridors or [])}"
+    )
+
+    _step("Mission scenario: a UAV can survey the unknown patch before the rover gets there")
+    from filterplan.manager.mission import plot_mission, run_mission
+    from filterplan.missions.scenario import load_scenario
+    from filterplan.missions.survey import build_survey_problem, solve_survey
+
+    scen_path = Path(__file__).resolve().parents[2] / "domains" / "scenarios" / "outdoor.yaml"
+    scenario = load_scenario(scen_path)
+    sres = scenario.plan()
+    t = time.perf_counter()
+    task_plan = solve_survey(build_survey_problem(scenario, sres))
+    print(
+        f"{scen_path.name}: tamer task plan, makespan {task_plan.makespan:.1f} s "
+        f"({time.perf_counter() - t:.1f} s):"
+    )
+    for a in task_plan.actions:
+        what = (
+            f"survey {a.region}"
+            if a.kind == "survey"
+            else f"cross {a.corridor} {a.from_place} -> {a.to_place}"
+        )
+        print(f"  t={a.start:7.1f} s  {a.robot:<6} {what:<28} ({a.duration:.1f} s)")
+
+    _step("Missions side by side (seed 1): filter (choices left open) vs moveto (one path)")
+    rows = []
+    for strategy in ("filter", "moveto"):
+        r = run_mission(scenario, strategy=strategy, seed=1)
+        rows.append(r)
+        plot_mission(r, out / f"mission_{strategy}.png", scenario=scenario)
+    print(f"world: {rows[0].blocked}")
+    print(f"{'':<22}{'filter':>10}{'moveto':>10}")
+    for field in (
+        "success",
+        "mission_time",
+        "distance",
+        "replans",
+        "path_switches",
+        "choices_made",
+        "choices_informed",
+        "surveys",
+    ):
+        vals = [getattr(r, field) for r in rows]
+        cells = [f"{v:>10.1f}" if isinstance(v, float) else f"{v!s:>10}" for v in vals]
+        print(f"{field:<22}{''.join(cells)}")
+    print(f"figures: {out / 'mission_filter.png'}, {out / 'mission_moveto.png'}")
+
     if (SHARED / "dfki_test_track" / "terrain.tif").exists():
         _step("DFKI test track (the paper's figure 3), margin 10%")
         from filterplan.maps.io import load_map
