@@ -44,7 +44,7 @@ def test_fortran_order(tmp_path):
     ("arr", "expected"),
     [
         (np.array([[1.0, np.nan]]), "c.npy: cost grid has 1 NaN cost(s)"),
-        (np.array([[1.0, -2.0]]), "-2.0) at cell (1, 0); costs are seconds per metre"),
+        (np.array([[1.0, -2.0]]), "non-positive cost -2.0 at cell (1, 0)"),
         (np.array([[1.0], [0.0]]), "0.0) at cell (0, 1)"),
         (np.ones((2, 2, 2)), "c.npy: expected a 2-D array, got shape (2, 2, 2)"),
         (np.ones(4), "c.npy: expected a 2-D array, got shape (4,)"),
