@@ -45,7 +45,7 @@ def test_fortran_order(tmp_path):
     [
         (np.array([[1.0, np.nan]]), "c.npy: cost grid has 1 NaN cost(s)"),
         (np.array([[1.0, -2.0]]), "non-positive cost -2.0 at cell (1, 0)"),
-        (np.array([[1.0], [0.0]]), "0.0) at cell (0, 1)"),
+        (np.array([[1.0], [0.0]]), "non-positive cost 0.0 at cell (0, 1)"),
         (np.ones((2, 2, 2)), "c.npy: expected a 2-D array, got shape (2, 2, 2)"),
         (np.ones(4), "c.npy: expected a 2-D array, got shape (4,)"),
         (np.ones((0, 3)), "c.npy: cost grid must be a non-empty 2-D array"),
