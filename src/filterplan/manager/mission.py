@@ -47,9 +47,9 @@ __all__ = [
 
 STRATEGIES = ("filter", "moveto")
 TASK_PLANNERS = ("auto", "tamer", "greedy", "none")
-#: ``auto`` asks tamer when the corridor plan has at most this many crossings (it answers in
-#: seconds there; on the 45-corridor outdoor plan it takes minutes), else uses ``greedy``
-AUTO_TAMER_MAX_CROSSINGS = 16
+#: ``auto`` asks tamer when the corridor plan has at most this many crossings (measured here:
+#: 3 s for the 38 crossings of outdoor, 55 s for the 84 of DFKI), else uses ``greedy``
+AUTO_TAMER_MAX_CROSSINGS = 40
 _CACHE: OrderedDict[tuple, MissionPlan] = OrderedDict()
 _CACHE_SIZE = 8
 #: the fields of ``filterplan mission --json``
