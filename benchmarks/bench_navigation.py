@@ -1,6 +1,6 @@
 """Navigation-function benchmark: filterplan vs scipy.sparse.csgraph.dijkstra vs skimage MCP.
 
-Every (method, map) pair runs in its own subprocess so that its peak memory (ru_maxrss) is its
+Every (method, map) pair runs in its own subprocess so that its peak memory (VmHWM) is its
 own. Times are medians over repeats and include each method's set-up: the CSR build for scipy,
 the MCP_Geometric construction for skimage. filterplan is timed warm (kernels compiled), and
 its first call in a fresh process is reported separately ("cold": numba cache load, or the
@@ -17,7 +17,6 @@ import json
 import math
 import os
 import platform
-import resource
 import subprocess
 import sys
 import tempfile
@@ -124,9 +123,21 @@ def _run_method(method: str, cost: np.ndarray, res: float, src: tuple[int, int])
     raise ValueError(method)
 
 
+def _status_kb(field: str) -> int:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith(field + ":"):
+                return int(line.split()[1]) * 1024
+    raise RuntimeError(f"{field} not in /proc/self/status")
+
+
 def _rss_now() -> int:
-    with open("/proc/self/statm") as f:
-        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    return _status_kb("VmRSS")
+
+
+def _rss_peak() -> int:
+    # VmHWM belongs to this process image; ru_maxrss would carry the parent's peak over exec.
+    return _status_kb("VmHWM")
 
 
 def child(method: str, npz: str, repeats: int, out: str) -> None:
@@ -155,7 +166,7 @@ def child(method: str, npz: str, repeats: int, out: str) -> None:
         times.append(time.perf_counter() - t)
         if len(times) < repeats:
             del dist
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    peak = _rss_peak()
     np.save(out, dist)
     print(json.dumps({"times": times, "cold": cold, "peak": peak, "base": base}))
 
