@@ -90,6 +90,10 @@ def test_homotopy_finds_both_sides_of_the_obstacle():
     assert len(a.paths) == 2  # one class per side; windings cost far more than 10 %
     assert a.paths[0].cost == a.paths[1].cost  # exact symmetry
     assert {_side(p, n) for p in a.paths} == {-1, 1}
+    sigs = B.homotopy_classes(g, s, t, a.paths)
+    assert sorted(sigs) == [(0,), (1,)]  # the ray goes north: only the northern path crosses it
+    pen = B.penalty_paths(g, s, t, iterations=4)
+    assert set(B.homotopy_classes(g, s, t, pen.paths)) <= {(0,), (1,)}
 
 
 def test_homotopy_without_obstacles_has_one_class():

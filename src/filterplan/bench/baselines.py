@@ -37,6 +37,7 @@ __all__ = [
     "KSP_MAX_CELLS",
     "METHODS",
     "corridor_paths",
+    "homotopy_classes",
     "homotopy_paths",
     "k_shortest_paths",
     "optimal_paths",
@@ -423,6 +424,45 @@ def homotopy_paths(
         paths=paths,
         info={"holes": len(reps), "truncated": bool(truncated), "states": int(states), "k": k},
     )
+
+
+def homotopy_classes(
+    grid: CostGrid,
+    start: Any,
+    goal: Any,
+    paths: list[GridPath],
+    *,
+    margin: str | float = "10%",
+    min_obstacle_area: int = 13,
+    max_holes: int = 39,
+) -> list[tuple[int, ...]]:
+    """The H-signature of each path (signed ray crossings per hole), as :func:`homotopy_paths`.
+
+    Holes are those of the near-optimal region for ``margin``; two paths with the same
+    signature go round every such hole on the same side.
+    """
+    from filterplan.corridors.region import navigation_region
+
+    s = grid.check_cell(start, "start")
+    t = grid.check_cell(goal, "goal")
+    reg = navigation_region(grid, s, t, margin, min_hole_area=0)
+    reps = _region_holes(grid, reg.mask, min_obstacle_area, max_holes)
+    ptr, cj, cs = _crossing_table(grid.shape, reps)
+    didx = {m: k for k, m in enumerate(_MOVES)}
+    out = []
+    for p in paths:
+        c = np.asarray(p.cells, dtype=np.int64)
+        sig = np.zeros(len(reps), dtype=np.int64)
+        if len(c) > 1 and reps:
+            d = np.diff(c, axis=0)
+            dirs = np.array([didx[(int(a), int(b))] for a, b in d], dtype=np.int64)
+            slots = (c[:-1, 1] * grid.width + c[:-1, 0]) * 8 + dirs
+            lo, hi = ptr[slots], ptr[slots + 1]
+            idx = np.concatenate([np.arange(a, b) for a, b in zip(lo, hi, strict=True)] or [[]])
+            idx = idx.astype(np.int64)
+            np.add.at(sig, cj[idx], cs[idx])
+        out.append(tuple(int(v) for v in sig))
+    return out
 
 
 # -- corridor plan ---------------------------------------------------------------------------

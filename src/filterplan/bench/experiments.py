@@ -262,6 +262,10 @@ def alternatives_task(
     t1 = time.perf_counter()
     checks = [ev.check(p) for p in alts.paths]
     alt = [c for c in checks if c.admissible]
+    from filterplan.bench.baselines import homotopy_classes
+
+    sigs = homotopy_classes(grid, start, goal, alts.paths, margin=margin)
+    bounded = {sig for sig, c in zip(sigs, checks, strict=True) if c.stretch_ok}
     fine = alternative_graph_measures(grid, alts.paths, ev.optimum.cost)
     coarse = alternative_graph_measures(grid, alts.paths, ev.optimum.cost, block=ev.radius)
     row.update(
@@ -270,6 +274,7 @@ def alternatives_task(
         n_paths=len(alts.paths),
         admissible=len(alt),
         distinct=ev.distinct(alts.paths),
+        classes=len(bounded),
         best_alt_stretch=min((c.stretch for c in alt), default=math.nan),
         max_stretch=max((c.stretch for c in checks), default=math.nan),
         route_scale_cells=ev.radius,
@@ -310,6 +315,7 @@ class Alternatives(Experiment):
         "n_paths": ("higher", "paths returned"),
         "admissible": ("higher", "admissible alternatives"),
         "distinct": ("higher", "distinct admissible routes"),
+        "classes": ("higher", "homotopy classes covered (stretch-bounded paths)"),
         "total_distance_coarse": ("higher", "totalDistance (route scale)"),
         "average_distance_coarse": ("lower", "averageDistance (route scale)"),
         "decision_edges_coarse": ("lower", "decisionEdges (route scale)"),
@@ -711,6 +717,7 @@ def alternatives_figures(df: Any, plan: Plan, results: list[dict[str, Any]], fig
     methods = [m for m in _METHODS if m in set(ok["method"])]
     panels = [
         ("distinct", "distinct admissible routes"),
+        ("classes", "homotopy classes covered"),
         ("total_distance_coarse", "totalDistance (route scale)"),
         ("decision_edges_coarse", "decisionEdges (route scale)"),
     ]
