@@ -219,6 +219,7 @@ def test_max_sequences_keeps_the_cheapest(rung):
     assert chains(pg) == best
 
 
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_dot_export_like_figure_5(rung):
     grid, res = rung
     plan = res.plan
@@ -234,6 +235,16 @@ def test_dot_export_like_figure_5(rung):
     n_infl = sum(1 for _, _, d in pg.g.edges(data=True) if d["relation"] in ("disables", "hinders"))
     assert len(re.findall(r"style=dashed, color=darkorange", dot)) == n_infl == 4
     assert 'subgraph "cluster_robot_uav"' in dot and 'subgraph "cluster_robot_rover"' in dot
+    pydot = pytest.importorskip("pydot")
+    (parsed,) = pydot.graph_from_dot_data(dot)
+    robots = {sg.get_name().strip('"'): sg for sg in parsed.get_subgraphs()}
+    assert set(robots) == {"cluster_robot_rover", "cluster_robot_uav"}
+    rover_tasks = robots["cluster_robot_rover"].get_subgraphs()
+    assert len(rover_tasks) == 8 and all(len(t.get_nodes()) == 2 for t in rover_tasks)
+    flow = sum(1 for _, _, d in pg.g.edges(data=True) if d["relation"] in ("precedence", "signal"))
+    # the failed events of tasks that have not failed are not drawn, as in figure 5
+    hidden = len(pg.tasks(action="Corr::Exec")) + len(pg.tasks(action="UAV::Survey"))
+    assert len(parsed.get_edges()) == flow - hidden + n_infl
     # backward crossings are written like figure 5's Corr::Exec(-a24)
     assert any(f"Corr::Exec(-{c.id})" in dot for c in plan.corridors if BACKWARD in c.directions)
     assert all(d in (FORWARD, BACKWARD) for c in plan.corridors for d in c.directions)
