@@ -235,6 +235,7 @@ def test_stability_task_without_perturbation_matches_the_base():
     assert r["opt_in_plan"] and r["contained"] and r["persistent"]
     assert r["plan_jaccard"] == 1.0
     assert r["opt_class"] == ">".join(base["opt_class"])
+    assert r["opt_homotopy"] in ("0", "1")  # one hole: the disc
     noisy = stability_task(base, start=s, goal=t, kind="noise", level=3, seed=1, **q)
     again = stability_task(base, start=s, goal=t, kind="noise", level=3, seed=1, **q)
     assert noisy["row"] == again["row"]  # seeded by the task's key

@@ -38,7 +38,9 @@ __all__ = [
     "METHODS",
     "corridor_paths",
     "homotopy_classes",
+    "homotopy_holes",
     "homotopy_paths",
+    "path_signatures",
     "k_shortest_paths",
     "optimal_paths",
     "penalty_paths",
@@ -426,6 +428,48 @@ def homotopy_paths(
     )
 
 
+def homotopy_holes(
+    grid: CostGrid,
+    start: Any,
+    goal: Any,
+    *,
+    margin: str | float = "10%",
+    min_obstacle_area: int = 13,
+    max_holes: int = 39,
+) -> list[tuple[int, int]]:
+    """One obstacle cell per hole of the near-optimal region (see :func:`homotopy_paths`)."""
+    from filterplan.corridors.region import navigation_region
+
+    s = grid.check_cell(start, "start")
+    t = grid.check_cell(goal, "goal")
+    reg = navigation_region(grid, s, t, margin, min_hole_area=0)
+    return _region_holes(grid, reg.mask, min_obstacle_area, max_holes)
+
+
+def path_signatures(
+    shape: tuple[int, int], holes: list[tuple[int, int]], paths: list[Any]
+) -> list[tuple[int, ...]]:
+    """H-signatures (signed ray crossings per hole) of paths, each a GridPath or cell list."""
+    ptr, cj, cs = _crossing_table(shape, holes)
+    didx = {m: k for k, m in enumerate(_MOVES)}
+    w = shape[1]
+    out = []
+    for p in paths:
+        c = np.asarray(getattr(p, "cells", p), dtype=np.int64).reshape(-1, 2)
+        sig = np.zeros(len(holes), dtype=np.int64)
+        if len(c) > 1 and holes:
+            d = np.diff(c, axis=0)
+            dirs = np.array([didx[(int(a), int(b))] for a, b in d], dtype=np.int64)
+            slots = (c[:-1, 1] * w + c[:-1, 0]) * 8 + dirs
+            lo, hi = ptr[slots], ptr[slots + 1]
+            idx = [np.arange(x, y) for x, y in zip(lo, hi, strict=True) if y > x]
+            if idx:
+                k = np.concatenate(idx)
+                np.add.at(sig, cj[k], cs[k])
+        out.append(tuple(int(v) for v in sig))
+    return out
+
+
 def homotopy_classes(
     grid: CostGrid,
     start: Any,
@@ -436,33 +480,14 @@ def homotopy_classes(
     min_obstacle_area: int = 13,
     max_holes: int = 39,
 ) -> list[tuple[int, ...]]:
-    """The H-signature of each path (signed ray crossings per hole), as :func:`homotopy_paths`.
+    """The H-signature of each path with respect to the holes of :func:`homotopy_holes`.
 
-    Holes are those of the near-optimal region for ``margin``; two paths with the same
-    signature go round every such hole on the same side.
+    Two paths with the same signature go round every such hole on the same side.
     """
-    from filterplan.corridors.region import navigation_region
-
-    s = grid.check_cell(start, "start")
-    t = grid.check_cell(goal, "goal")
-    reg = navigation_region(grid, s, t, margin, min_hole_area=0)
-    reps = _region_holes(grid, reg.mask, min_obstacle_area, max_holes)
-    ptr, cj, cs = _crossing_table(grid.shape, reps)
-    didx = {m: k for k, m in enumerate(_MOVES)}
-    out = []
-    for p in paths:
-        c = np.asarray(p.cells, dtype=np.int64)
-        sig = np.zeros(len(reps), dtype=np.int64)
-        if len(c) > 1 and reps:
-            d = np.diff(c, axis=0)
-            dirs = np.array([didx[(int(a), int(b))] for a, b in d], dtype=np.int64)
-            slots = (c[:-1, 1] * grid.width + c[:-1, 0]) * 8 + dirs
-            lo, hi = ptr[slots], ptr[slots + 1]
-            idx = np.concatenate([np.arange(a, b) for a, b in zip(lo, hi, strict=True)] or [[]])
-            idx = idx.astype(np.int64)
-            np.add.at(sig, cj[idx], cs[idx])
-        out.append(tuple(int(v) for v in sig))
-    return out
+    holes = homotopy_holes(
+        grid, start, goal, margin=margin, min_obstacle_area=min_obstacle_area, max_holes=max_holes
+    )
+    return path_signatures(grid.shape, holes, paths)
 
 
 # -- corridor plan ---------------------------------------------------------------------------

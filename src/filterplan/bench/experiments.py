@@ -380,7 +380,10 @@ def stability_base(map: str, query: str, start, goal, margin: str = MARGIN) -> d
     seqs = [tuple(s.corridors) for s in res.plan.sequences(limit=MAX_SEQUENCES)]
     matcher = RouteMatcher(labels, ids, seqs)
     opt = shortest_path(grid, start, goal)
+    from filterplan.bench.baselines import homotopy_holes
+
     return {
+        "holes": homotopy_holes(grid, start, goal, margin=margin),
         "mask": res.region.mask,
         "matcher": matcher,
         "ids": ids,
@@ -406,7 +409,7 @@ def stability_task(
     """One perturbed instance: its optimum and its corridor plan against the unperturbed ones."""
     import time
 
-    from filterplan.bench.baselines import sequence_path
+    from filterplan.bench.baselines import path_signatures, sequence_path
     from filterplan.bench.metrics import inside_share, jaccard, route_class
     from filterplan.corridors.plan import plan_corridors_full
     from filterplan.navigation import shortest_path
@@ -465,6 +468,8 @@ def stability_task(
     row.update(
         opt_cost=opt.cost,
         opt_class=label(cls, opt.cells),
+        # ("map" is this function's argument: no builtin map here)
+        opt_homotopy=",".join(str(v) for v in path_signatures(grid.shape, base["holes"], [opt])[0]),
         opt_follow=follow,
         opt_in_plan=bool(cls),
         opt_inside=share,
@@ -498,9 +503,12 @@ class Stability(Experiment):
     default_seeds = (4, 16)
     group_by = ("map", "query", "kind", "level")
     overall_by = ("kind", "level")
-    rates = frozenset({"opt_switch", "plan_best_switch", "contained", "persistent", "opt_in_plan"})
+    rates = frozenset(
+        {"opt_switch", "opt_hswitch", "plan_best_switch", "contained", "persistent", "opt_in_plan"}
+    )
     metrics = {
         "opt_switch": ("lower", "optimum: route class switch rate"),
+        "opt_hswitch": ("lower", "optimum: homotopy class switch rate"),
         "opt_hausdorff_m": ("lower", "optimum: Hausdorff to previous (m)"),
         "plan_best_switch": ("lower", "plan: best sequence switch rate"),
         "contained": ("higher", "plan: perturbed optima inside region"),
@@ -551,9 +559,15 @@ class Stability(Experiment):
             last = prev.get(key)
             res = load_grid(row["map"]).resolution
             if last is None:
-                row.update(opt_switch=math.nan, opt_hausdorff_m=math.nan, plan_best_switch=math.nan)
+                row.update(
+                    opt_switch=math.nan,
+                    opt_hswitch=math.nan,
+                    opt_hausdorff_m=math.nan,
+                    plan_best_switch=math.nan,
+                )
             else:
                 row["opt_switch"] = float(row["opt_class"] != last["row"]["opt_class"])
+                row["opt_hswitch"] = float(row["opt_homotopy"] != last["row"]["opt_homotopy"])
                 row["opt_hausdorff_m"] = hausdorff(r["cells"], last["cells"]) * res
                 a, b = row.get("plan_best_class"), last["row"].get("plan_best_class")
                 row["plan_best_switch"] = math.nan if a is None or b is None else float(a != b)
@@ -787,6 +801,13 @@ def stability_figures(
         sub = df[(df["map"] == mp) & (df["query"] == q)]
         xs = np.arange(len(levels))
         ax.plot(xs, series(sub, "opt_switch"), "o-", color=_COLORS["optimal"], label="optimum")
+        ax.plot(
+            xs,
+            series(sub, "opt_hswitch"),
+            "v:",
+            color=_COLORS["homotopy"],
+            label="optimum (homotopy class)",
+        )
         ax.plot(xs, series(sub, "plan_best_switch"), "s--", color="#8c564b", label="plan's best")
         ax.plot(
             xs,
