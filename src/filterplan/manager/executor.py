@@ -191,46 +191,57 @@ def drive(
 def corridor_route(
     grid: CostGrid,
     corridor_of_cell: np.ndarray,
-    k: int,
+    k: int | Sequence[int],
     a: Any,
     b: Any,
     blocked: np.ndarray | None = None,
     *,
     pad: int = 2,
     reach: int = 3,
+    via: Sequence[Cell] = (),
 ):
-    """The best path from ``a`` to ``b`` staying in corridor ``k`` (its cells, ``pad`` more,
-    and ``reach`` cells around both ends), avoiding ``blocked``; None when there is none."""
+    """The best path from ``a`` to ``b`` (a cell, or a list of cells: the cheapest to reach)
+    staying in corridor(s) ``k`` (their cells, ``pad`` more, ``reach`` cells round the ends,
+    and the ``via`` cells with ``pad`` more), avoiding ``blocked``; None when there is none."""
     from filterplan.navigation import extract_path, navigation_function
     from filterplan.navigation.paths import GridPath
 
     a = (int(a[0]), int(a[1]))
-    b = (int(b[0]), int(b[1]))
-    part = corridor_of_cell == k
+    many = len(b) > 0 and not isinstance(b[0], int | np.integer)
+    targets = [(int(x), int(y)) for x, y in (b if many else [b])]
+    ks = [k] if isinstance(k, int | np.integer) else list(k)
+    part = np.isin(corridor_of_cell, ks)
+    for x, y in via:
+        part[int(y), int(x)] = True
     ys, xs = np.nonzero(part)
     m = pad + reach + 1
     h, w = grid.shape
-    x0 = max(0, min([*xs.tolist(), a[0], b[0]]) - m)
-    x1 = min(w, max([*xs.tolist(), a[0], b[0]]) + m + 1)
-    y0 = max(0, min([*ys.tolist(), a[1], b[1]]) - m)
-    y1 = min(h, max([*ys.tolist(), a[1], b[1]]) + m + 1)
+    px = [*xs.tolist(), a[0], *(t[0] for t in targets)]
+    py = [*ys.tolist(), a[1], *(t[1] for t in targets)]
+    x0, x1 = max(0, min(px) - m), min(w, max(px) + m + 1)
+    y0, y1 = max(0, min(py) - m), min(h, max(py) + m + 1)
     own = ndimage.binary_dilation(part[y0:y1, x0:x1], iterations=pad) if pad else part[y0:y1, x0:x1]
     yy, xx = np.mgrid[y0:y1, x0:x1]
-    for cx, cy in (a, b):
+    for cx, cy in (a, *targets):
         own |= (xx - cx) ** 2 + (yy - cy) ** 2 <= reach * reach
     allowed = own & np.isfinite(grid.cost[y0:y1, x0:x1])
     if blocked is not None:
         allowed &= ~blocked[y0:y1, x0:x1]
-    la, lb = (a[0] - x0, a[1] - y0), (b[0] - x0, b[1] - y0)
-    if not (allowed[la[1], la[0]] and allowed[lb[1], lb[0]]):
+    la = (a[0] - x0, a[1] - y0)
+    local = [(t[0] - x0, t[1] - y0) for t in targets]
+    local = [
+        t for t in local if 0 <= t[0] < x1 - x0 and 0 <= t[1] < y1 - y0 and allowed[t[1], t[0]]
+    ]
+    if not allowed[la[1], la[0]] or not local:
         return None
-    if a == b:
+    if la in local:
         return GridPath(cells=[a], cost=0.0)
     sub = CostGrid(np.where(allowed, grid.cost[y0:y1, x0:x1], np.inf), resolution=grid.resolution)
-    nav = navigation_function(sub, la, stop_at=lb)
-    if not np.isfinite(nav[lb[1], lb[0]]):
+    nav = navigation_function(sub, la, stop_at=local[0] if len(local) == 1 else None)
+    best = min(local, key=lambda t: (nav[t[1], t[0]], t))
+    if not np.isfinite(nav[best[1], best[0]]):
         return None
-    p = extract_path(sub, nav, lb)
+    p = extract_path(sub, nav, best)
     return GridPath(cells=[(x + x0, y + y0) for x, y in p.cells], cost=p.cost)
 
 
@@ -595,11 +606,14 @@ class Executor:
         plan = self.ctx.plan
         k = self.ctx.index[d["corridor"]]
         c = plan.corridors[k]
-        target = c.median[-1] if d["direction"] > 0 else c.median[0]
-        d["target"] = tuple(target)
-        route = corridor_route(
-            self.ctx.grid, self.ctx.corridor_of_cell, k, self.rover_cell, target, self._known_mask()
-        )
+        target = self._arrival(c, d["direction"])
+        d["target"] = target
+        known = self._known_mask()
+        route = self._planned_route(task, known)
+        if route is None:
+            route = corridor_route(
+                self.ctx.grid, self.ctx.corridor_of_cell, k, self.rover_cell, target, known
+            )
         self.pg.emit(self.pg.event_of(task, "start"), self.t)
         d["entry_cell"] = self.rover_cell
         d["driven"] = [self.rover_cell]
@@ -614,6 +628,70 @@ class Executor:
             return
         dr = drive(self.world, route.cells, self.t, self.sensing_range, self.sensed)
         self._at(dr.end_time, "rover_moved", task, dr, target)
+
+    def _planned_route(self, task: str, known: np.ndarray):
+        """This crossing's part of one path through every crossing committed after it (up to
+        the next choice): the rover does not have to pass the end regions' median ends."""
+        from filterplan.navigation.paths import GridPath
+
+        pg = self.pg
+        seg = pg.node(task).pop("planned", None)
+        if seg is not None and seg[0] == self.rover_cell:
+            arr = np.asarray(seg)
+            if not known[arr[:, 1], arr[:, 0]].any():
+                return GridPath(cells=seg, cost=0.0)
+        chain = [task]
+        e = pg.event_of(task, "success")
+        while True:
+            nxt = pg.next_events(e)
+            if len(nxt) != 1 or pg.node(nxt[0])["role"] != "start":
+                break
+            t = pg.task_of(nxt[0])
+            if t is None or pg.node(t)["action"] != "Corr::Exec":
+                break
+            chain.append(t)
+            e = pg.event_of(t, "success")
+        if len(chain) == 1:
+            return None
+        plan, index = self.ctx.plan, self.ctx.index
+        places = [pg.node(t)["place_to"] for t in chain[:-1]]
+        via = [tuple(p) for q in places for p in plan.end_region[q].cells]
+        last = pg.node(chain[-1])
+        route = corridor_route(
+            self.ctx.grid,
+            self.ctx.corridor_of_cell,
+            [index[pg.node(t)["corridor"]] for t in chain],
+            self.rover_cell,
+            self._arrival(plan.corridor[last["corridor"]], last["direction"]),
+            known,
+            via=via,
+        )
+        if route is None:
+            return None
+        cells = np.asarray(route.cells)
+        cuts, lo = [], 0
+        for q in places:
+            qc = np.asarray(plan.end_region[q].cells, dtype=float)
+            dist = np.hypot(
+                cells[lo:, None, 0] - qc[None, :, 0], cells[lo:, None, 1] - qc[None, :, 1]
+            ).min(axis=1)
+            lo += int(np.argmin(dist))
+            cuts.append(lo)
+        bounds = [0, *cuts, len(cells) - 1]
+        parts = [route.cells[bounds[i] : bounds[i + 1] + 1] for i in range(len(chain))]
+        for t, part in zip(chain[1:], parts[1:], strict=True):
+            pg.node(t)["planned"] = [tuple(c) for c in part]
+        return GridPath(cells=[tuple(c) for c in parts[0]], cost=0.0)
+
+    def _arrival(self, c: Any, direction: int) -> list[Cell]:
+        """Where a crossing ends: its median's end, or any skeleton cell of the end region it
+        leads to, whichever is cheapest to reach (the goal itself for the goal region)."""
+        plan = self.ctx.plan
+        dst = c.ends(direction)[1]
+        if dst == plan.goal_region:
+            return [tuple(plan.goal)]
+        end = tuple(c.median[-1] if direction > 0 else c.median[0])
+        return [end, *(tuple(p) for p in plan.end_region[dst].cells if tuple(p) != end)]
 
     def _record(self, dr: Drive) -> None:
         traj = self.out.trajectories[self.rover]
