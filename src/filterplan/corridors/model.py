@@ -86,6 +86,9 @@ class EndRegion(_Model):
     cell: Cell = Field(description="representative cell (x, y)")
     world: Point = Field(description="world position of the representative cell, metres")
     cells: list[Cell] = Field(description="the skeleton cells of the region")
+    portal: Cell = Field(
+        description="where the best paths cross the region: crossing costs run portal to portal"
+    )
     cost_to_goal: float = Field(description="seconds, at the representative cell")
     corridors: list[str] = Field(description="ids of the corridors ending here")
 

@@ -46,6 +46,7 @@ class _Region:
     cells: np.ndarray
     kind: str
     rep: tuple[int, int]
+    portal: tuple[int, int] | None = None
 
 
 @dataclass
@@ -353,6 +354,8 @@ def _portals(
             portals[r] = (flat[f] % w, flat[f] // w)
     for r in (si, gi):  # start and goal are where they are
         portals[r] = regions[r].rep
+    for r, reg in enumerate(regions):
+        reg.portal = (int(portals[r, 0]), int(portals[r, 1]))
     return portals, area
 
 
@@ -642,6 +645,7 @@ def _finish(
                 cell=(int(x), int(y)),
                 world=tuple(grid.cell_to_world((x, y)).tolist()),
                 cells=[tuple(p) for p in regions[r].cells.tolist()],
+                portal=regions[r].portal or (int(x), int(y)),
                 cost_to_goal=hv(r),
                 corridors=touching,
             )
