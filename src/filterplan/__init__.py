@@ -10,8 +10,9 @@ light; heavy dependencies load where they are used.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from filterplan._lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -50,14 +51,4 @@ if TYPE_CHECKING:  # pragma: no cover
     from filterplan.navigation.paths import shortest_path
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'filterplan' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)

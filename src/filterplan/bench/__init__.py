@@ -6,8 +6,7 @@ and dask, pandas and matplotlib load inside the functions that use them.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from filterplan._lazy import lazy_exports
 
 _EXPORTS = {
     "run_experiment": "filterplan.bench.runner",
@@ -18,14 +17,4 @@ _EXPORTS = {
 __all__ = ["EXPERIMENTS", "METHODS", "run_experiment"]
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'filterplan.bench' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)

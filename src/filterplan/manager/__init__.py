@@ -7,8 +7,9 @@ the task planner).
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from filterplan._lazy import lazy_exports
 
 _EXPORTS = {
     "PlanGraph": "filterplan.manager.model",
@@ -62,14 +63,4 @@ if TYPE_CHECKING:  # pragma: no cover
     from filterplan.manager.policies import POLICIES, get_policy
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'filterplan.manager' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)

@@ -6,8 +6,9 @@ PyYAML, and so that it works whichever format modules are installed.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from filterplan._lazy import lazy_exports
 
 _EXPORTS = {
     "CostGrid": "filterplan.maps.grid",
@@ -70,14 +71,4 @@ if TYPE_CHECKING:  # pragma: no cover
     from filterplan.maps.ros import load_ros_map, write_ros_map
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'filterplan.maps' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)

@@ -6,8 +6,9 @@ of :func:`to_problem`, :func:`solve` and the like does.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from filterplan._lazy import lazy_exports
 
 _EXPORTS = {
     "ExportedProblem": "filterplan.symbolic.problems",
@@ -56,14 +57,4 @@ if TYPE_CHECKING:  # pragma: no cover
     from filterplan.symbolic.problems import ExportedProblem, export_demo, to_problem, write_pddl
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'filterplan.symbolic' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)
