@@ -225,6 +225,24 @@ class CorridorPlan(_Model):
                 out.append(Crossing(c.id, d, src, dst, c.cost_units))
         return out
 
+    def corridor_partition(self) -> np.ndarray:
+        """(H, W) int: index into ``corridors`` of the nearest median cell, -1 outside the region.
+
+        Rebuilt from the plan alone (for plans read from JSON); the planner's own
+        ``PlanningResult.corridor_of_cell`` follows the skeleton and may differ near end regions.
+        """
+        from scipy import ndimage
+
+        shape = (self.map.height, self.map.width)
+        if not self.corridors:
+            return np.full(shape, -1, dtype=np.int32)
+        lab = np.zeros(shape, dtype=np.int32)
+        for n, c in enumerate(self.corridors, start=1):
+            cells = np.asarray(c.median, dtype=np.int64)
+            lab[cells[:, 1], cells[:, 0]] = n
+        _, idx = ndimage.distance_transform_edt(lab == 0, return_indices=True)
+        return np.where(self.region_mask(), lab[idx[0], idx[1]] - 1, -1).astype(np.int32)
+
     def region_mask(self) -> np.ndarray:
         """The navigation region as a boolean (H, W) array."""
         return rle_decode(self.region_rle, (self.map.height, self.map.width))

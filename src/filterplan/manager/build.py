@@ -143,17 +143,7 @@ def median_partition(plan: CorridorPlan) -> np.ndarray:
     Rebuilt from the plan itself so that routes and region effects do not depend on how the
     planner partitioned its cells.
     """
-    from scipy import ndimage
-
-    shape = (plan.map.height, plan.map.width)
-    if not plan.corridors:
-        return np.full(shape, -1, dtype=np.int32)
-    lab = np.zeros(shape, dtype=np.int32)
-    for n, c in enumerate(plan.corridors, start=1):
-        cells = np.asarray(c.median, dtype=np.int64)
-        lab[cells[:, 1], cells[:, 0]] = n
-    _, idx = ndimage.distance_transform_edt(lab == 0, return_indices=True)
-    return np.where(plan.region_mask(), lab[idx[0], idx[1]] - 1, -1).astype(np.int32)
+    return plan.corridor_partition()
 
 
 def region_blocks(
