@@ -65,7 +65,7 @@ def _child(kind: str, n: int, repeats: int) -> dict:
     if kind == "filterplan":
         warm_up()
         grid = CostGrid(cost)
-        plan_corridors(CostGrid(cost[:64, :64]), (0, 0), (0, 0))  # first-call imports
+        plan_corridors(CostGrid(np.ones((64, 64))), (1, 1), (60, 60))  # first-call imports
         for _ in range(repeats):
             t = time.perf_counter()
             plan = plan_corridors(grid, start, goal, "10%", min_hole_area=MIN_HOLE)
