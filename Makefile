@@ -31,5 +31,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_navigation.py
 	$(BIN)/python benchmarks/bench_corridors.py
 
+notebooks: $(STAMP)
+	$(BIN)/python -c "from filterplan.bench.runner import run_notebooks; run_notebooks('docs/notebooks', 'bench-output/notebooks', full=True)"
+
 clean:
 	rm -rf $(VENV) demo-output
