@@ -14,6 +14,7 @@ from filterplan.missions.contingency import ContingencyPlan, contingency_plan
 from filterplan.missions.scenario import load_scenario, uncertain_corridors
 from filterplan.missions.survey import build_survey_problem, solve_survey
 from filterplan.missions.task_filter import build_choice_tree, task_alternatives
+from filterplan.navigation import navigation_function
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "domains" / "scenarios"
 
@@ -98,6 +99,10 @@ def test_no_alternative_left_in_the_plan_replans_on_the_grid(crossroads):
     assert not rect[cells[:, 1], cells[:, 0]].any()
     assert cells[:, 1].max() >= 80
     assert alt.path[0] == alt.detected_cell and alt.path[-1] == plan.goal
+    # blocking the north makes the grid optimum from there dearer, never cheaper
+    free = navigation_function(tight.load_grid(), plan.goal)
+    x, y = alt.detected_cell
+    assert alt.path_cost > free[y, x] + 5.0
     p = 0.3
     expected = (1 - p) * _cost(plan, cp.nominal.corridors) + p * (alt.prefix_cost + rb.travel_cost)
     assert cp.expected_cost == pytest.approx(expected)

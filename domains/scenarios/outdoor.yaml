@@ -1,6 +1,6 @@
 # The default outdoor map (domains/outdoor, 0.5 m/cell) with an unknown patch of grass west of
-# the building near the goal: the cheapest corridor sequence passes there (corridor c41), the
-# next one goes round the building's east side (c42) and costs about 11 s more.
+# the building near the goal: the cheapest corridor sequence passes there; the cheapest one
+# avoiding it goes round the building's east side and takes about 10 s more.
 name: outdoor-west-of-building
 description: default outdoor map, the best route passes a patch of unknown state
 map: ../outdoor/outdoor.png

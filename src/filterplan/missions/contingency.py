@@ -63,6 +63,7 @@ class Branch(_Model):
     alternative_cost: float | None = Field(description="seconds from the detection point")
     cost: float | None = Field(description="seconds: prefix_cost + alternative_cost")
     path: list[Cell] | None = Field(default=None, description="replan: optimal grid path")
+    path_cost: float | None = Field(default=None, description="replan: its cost, seconds")
     replan: CorridorPlan | None = None
 
 
@@ -151,7 +152,7 @@ def _nominal(plan: CorridorPlan, nominal: Any) -> tuple[list[str], list[int]]:
 
 def _replan(
     scenario: Scenario, plan: CorridorPlan, region_mask: np.ndarray, cell: Cell
-) -> tuple[CorridorPlan, Sequence, list[Cell]] | None:
+) -> tuple[CorridorPlan, Sequence, list[Cell], float] | None:
     from filterplan.corridors.plan import plan_corridors
     from filterplan.navigation import shortest_path
 
@@ -174,7 +175,7 @@ def _replan(
     best = new.best()
     if best is None:  # pragma: no cover - a reachable goal always has a sequence
         return None
-    return new, best, [(int(x), int(y)) for x, y in path.cells]
+    return new, best, [(int(x), int(y)) for x, y in path.cells], float(path.cost)
 
 
 def contingency_plan(
@@ -257,7 +258,7 @@ def contingency_plan(
                     cost=None,
                 )
             else:
-                new, best, path = re
+                new, best, path, path_cost = re
                 branch = Branch(
                     **common,
                     source="replan",
@@ -266,6 +267,7 @@ def contingency_plan(
                     alternative_cost=best.travel_cost,
                     cost=prefix_cost + best.travel_cost,
                     path=path,
+                    path_cost=path_cost,
                     replan=new,
                 )
         alternatives.append(branch)

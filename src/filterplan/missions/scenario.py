@@ -428,7 +428,8 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
 def corridor_cells(plan: CorridorPlan) -> np.ndarray:
     """(H, W) int: index into ``plan.corridors`` of the nearest median cell, -1 outside the region.
 
-    The same partition as ``PlanningResult.corridor_of_cell``, rebuilt from a plan alone.
+    For a plan read from JSON; the planner's own ``PlanningResult.corridor_of_cell`` (built from
+    the skeleton, which the plan does not store) may differ near end regions: prefer it.
     """
     from scipy import ndimage
 

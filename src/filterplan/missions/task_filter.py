@@ -1,10 +1,10 @@
 """The task planner as a filter (paper, section 4.1): all near-optimal task plans as a choice tree.
 
-A top-k planner (SymK, simple plans in non-decreasing cost) lists every plan of a classical
-problem costing at most ``(1 + cost_bound_ratio)`` times the optimum; the plans are merged into
-a tree whose shared prefixes are stored once. A node is an action; a node with several children
-is a *choice node*, left open to the plan manager; every complete plan ends at a node that
-records it (a leaf, unless the plan is a prefix of another one).
+An optimal planner gives the optimum, a top-k planner (SymK, simple plans in non-decreasing
+cost) every plan of a classical problem costing at most ``(1 + cost_bound_ratio)`` times it;
+the plans are merged into a tree whose shared prefixes are stored once. A node is an action; a
+node with several children is a *choice node*, left open to the plan manager; every complete
+plan ends at a node that records it (a leaf, unless the plan is a prefix of another one).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from filterplan.errors import InputError, NoPathError
+from filterplan.errors import InputError
 
 __all__ = ["ChoiceNode", "TreePlan", "ChoiceTree", "build_choice_tree", "task_alternatives"]
 
@@ -176,13 +176,15 @@ def task_alternatives(
     cost_bound_ratio: float = 0.1,
     max_plans: int = 100,
     timeout: float | None = None,
+    optimum_planner: str = "fast-downward-opt",
 ) -> ChoiceTree:
     """Every task plan of a classical problem within ``(1 + ratio) x`` the optimum, as a tree.
 
     ``problem``: a unified-planning Problem with action costs or a ``filterplan.symbolic``
-    ExportedProblem. SymK is asked twice: for the optimum, then for all plans within the bound.
+    ExportedProblem. The optimum comes from ``optimum_planner``, the plans within the bound
+    from SymK (loopless top-k); ``timeout`` (seconds) applies to each planner call.
     """
-    from filterplan.symbolic import top_k
+    from filterplan.symbolic import solve, top_k
 
     if isinstance(cost_bound_ratio, bool) or not (
         isinstance(cost_bound_ratio, int | float) and math.isfinite(cost_bound_ratio)
@@ -193,16 +195,20 @@ def task_alternatives(
     if isinstance(max_plans, bool) or not isinstance(max_plans, int) or max_plans < 1:
         raise InputError(f"max_plans must be a positive integer, got {max_plans!r}")
     _quiet()
-    first = top_k(problem, 1, loopless=True, timeout=timeout)
-    if not first.plans or first.plans[0].cost is None:
-        raise NoPathError(f"symk found no plan ({first.status})")
-    best = first.plans[0].cost
+    # an optimal planner first: SymK's own first plan can take minutes where Fast Downward's
+    # A* takes a second (measured on the DFKI corridor problem)
+    first = solve(problem, optimum_planner, timeout=timeout).check()
+    if first.cost is None:
+        raise InputError(f"planner '{optimum_planner}' reports no plan cost: no action costs?")
+    best = first.cost
     # costs are integers (plan units): the bound is the largest integer cost admitted
     bound = int(math.floor(best * (1.0 + cost_bound_ratio) + 1e-9))
     # one more than asked for tells whether the bound was exhausted
     res = top_k(problem, max_plans + 1, loopless=True, cost_bound=bound, timeout=timeout)
     found = [(list(p.plan), float(p.cost), p.corridors) for p in res.plans if p.cost is not None]
-    complete = len(found) <= max_plans
+    complete = len(found) <= max_plans and res.status.startswith(("solved", "unsolvable"))
+    if not any(cost == best for _, cost, _ in found):
+        found.insert(0, (list(first.plan), float(best), first.corridors))
     return build_choice_tree(
         found[:max_plans],
         engine="symk",
