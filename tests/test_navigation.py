@@ -340,6 +340,15 @@ def test_bad_bound_and_queue():
         navigation_function(grid, (0, 0), queue="fibonacci")
     with pytest.raises(InputError, match="must be a CostGrid"):
         navigation_function(np.ones((2, 2)), (0, 0))
+    with pytest.raises(InputError, match="then must be a pair"):
+        navigation_function(grid, (0, 0), stop_at=(1, 1), then=3)
+    # The bucket queue refuses cost ranges it cannot hold; "auto" takes the heap.
+    wide = CostGrid([[1e-6, 1e3]])
+    with pytest.raises(InputError, match="too wide for the bucket queue"):
+        navigation_function(wide, (0, 0), queue="buckets")
+    assert navigation_function(wide, (0, 0))[0, 1] == pytest.approx((1e-6 + 1e3) / 2)
+    tiny = CostGrid([[5e-324, 5e-324, 1.0]])  # subnormal: bucket numbers would overflow
+    np.testing.assert_allclose(navigation_function(tiny, (0, 0)), [[0.0, 5e-324, 0.5]])
 
 
 def test_extract_path_bad_input():

@@ -83,7 +83,12 @@ def _run(
     half_orth, half_diag = half_steps(grid.resolution)
     dist = np.full(h * w, np.inf)
     width = 2.0 * half_orth * cmin  # the cheapest possible step
-    nbuckets = 1 << max(1, math.ceil(math.log2(2.0 * half_diag * cmax / width + 3.0)))
+    ratio = 2.0 * half_diag * cmax / width
+    if not (math.isfinite(ratio) and math.isfinite(1.0 / width)):
+        # Subnormal or huge costs: bucket numbers would overflow; only the heap copes.
+        nbuckets = HARD_MAX_BUCKETS * 2
+    else:
+        nbuckets = 1 << max(1, math.ceil(math.log2(ratio + 3.0)))
     if queue == "buckets" and nbuckets > HARD_MAX_BUCKETS:
         raise InputError(
             f"cost range {cmin:g}..{cmax:g} is too wide for the bucket queue "
@@ -145,7 +150,10 @@ def navigation_function(
     if stop_at is not None:
         tx, ty = grid.check_cell(stop_at, "stop_at")
         target = ty * grid.width + tx
-    ratio, add = (float(v) for v in then)
+    try:
+        ratio, add = (float(v) for v in then)
+    except (TypeError, ValueError):
+        raise InputError(f"then must be a pair (ratio, add) of numbers, got {then!r}") from None
     if not (ratio >= 1.0 and add >= 0.0 and math.isfinite(ratio) and math.isfinite(add)):
         raise InputError(f"then must be (ratio >= 1, add >= 0), got {then!r}")
     return _run(grid, src, _check_bound(bound), target, queue, (ratio, add))

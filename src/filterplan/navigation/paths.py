@@ -25,6 +25,7 @@ class GridPath(BaseModel):
 
     @property
     def length_cells(self) -> int:
+        """Number of cells, start and goal included."""
         return len(self.cells)
 
     def world(self, grid: CostGrid) -> np.ndarray:
