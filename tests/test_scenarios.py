@@ -247,6 +247,14 @@ def test_duplicate_region_names(tmp_path):
     data["uncertain"].append(dict(data["uncertain"][0]))
     with pytest.raises(InputError, match="uncertain region name 'north' is used twice"):
         load_scenario(_write(tmp_path, data))
+    data["uncertain"][0]["name"] = "north-east"
+    data["uncertain"][1]["name"] = "North_east"
+    with pytest.raises(InputError, match="'north-east' and 'North_east' are too alike"):
+        load_scenario(_write(tmp_path, data))
+    data = _base()
+    data["robots"]["Rover"] = dict(data["robots"]["rover"])
+    with pytest.raises(InputError, match="robot names '[Rr]over' and '[Rr]over' are too alike"):
+        load_scenario(_write(tmp_path, data))
 
 
 def test_bad_files(tmp_path):

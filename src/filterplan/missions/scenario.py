@@ -234,11 +234,27 @@ class Scenario(_Model):
             )
         if robot.kind != "rover":
             raise ValueError(f"goal.robot {self.goal.robot!r} is a {robot.kind}, not a rover")
-        seen: set[str] = set()
+        # planners see '-' as '_' (and PDDL ignores case): such names must stay distinct
+        seen: dict[str, str] = {}
         for region in self.uncertain:
-            if region.name in seen:
-                raise ValueError(f"uncertain region name {region.name!r} is used twice")
-            seen.add(region.name)
+            key = region.name.replace("-", "_").lower()
+            if key in seen:
+                if seen[key] == region.name:
+                    raise ValueError(f"uncertain region name {region.name!r} is used twice")
+                raise ValueError(
+                    f"uncertain region names {seen[key]!r} and {region.name!r} are too alike "
+                    "(they differ only in case or '-' / '_')"
+                )
+            seen[key] = region.name
+        robots: dict[str, str] = {}
+        for name in self.robots:
+            key = name.replace("-", "_").lower()
+            if key in robots:
+                raise ValueError(
+                    f"robot names {robots[key]!r} and {name!r} are too alike "
+                    "(they differ only in case or '-' / '_')"
+                )
+            robots[key] = name
         return self
 
     # -- construction -----------------------------------------------------------------------
