@@ -274,3 +274,20 @@ def test_model_copy_drops_cached_views():
     assert len(one.crossings) == len(plan.corridors[0].directions)
     assert set(one.corridor) == {plan.corridors[0].id}
     assert one.graph.number_of_edges() < plan.graph.number_of_edges()
+
+
+@pytest.mark.parametrize("margin", ["5%", "10%", "20%"])
+def test_symmetric_crossroads_keeps_both_routes(margin):
+    # one disc between start and goal on its axis: north and south cost exactly the same, so
+    # both must be in the plan at any margin (start and goal join the skeleton on the axis)
+    n = 100
+    cost = np.ones((n, n))
+    yy, xx = np.ogrid[:n, :n]
+    cost[(xx - (n - 1) / 2) ** 2 + (yy - n // 2) ** 2 <= (0.2 * n) ** 2] = np.inf
+    plan = plan_corridors(CostGrid(cost, resolution=0.5), (10, n // 2), (n - 11, n // 2), margin)
+    assert plan.num_sequences == 2
+    sides = set()
+    for s in plan.sequences():
+        ys = [y for cid in s.corridors for _, y in plan.corridor[cid].median]
+        sides.add("north" if min(ys) < n // 2 - 0.2 * n else "south")
+    assert sides == {"north", "south"}

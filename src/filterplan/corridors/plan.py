@@ -139,7 +139,7 @@ def plan_corridors_full(
     path = np.asarray(extract_path(grid, h, start).cells, dtype=np.int64)[::-1]
     usable = reg.mask & grid.passable & np.isfinite(h) & np.isfinite(reg.from_start)
     skel, dist = medial_skeleton(reg.mask)
-    skel = attach_to_skeleton(skel, path)
+    skel = attach_to_skeleton(skel, grid, usable, [start, goal], path)
     sg = skeleton_graph(skel, dist, [start, goal])
     near = nearest_skeleton(skel)
 

@@ -9,6 +9,7 @@ cost more than the whole extraction on typical maps.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -79,25 +80,49 @@ def medial_skeleton(mask: np.ndarray) -> tuple[np.ndarray, BorderDistance]:
     return skel & mask, BorderDistance(mask)
 
 
-def attach_to_skeleton(skel: np.ndarray, path: np.ndarray) -> np.ndarray:
-    """Join both ends of a path (n, 2 cells) to the skeleton along the path itself.
+def attach_to_skeleton(
+    skel: np.ndarray,
+    grid: Any,
+    usable: np.ndarray,
+    cells: list[tuple[int, int]],
+    path: np.ndarray,
+) -> np.ndarray:
+    """Join each of ``cells`` (start, goal) to the skeleton by its cheapest path to it.
 
-    Walks from each end until the path touches the skeleton (or an 8-neighbour of it) and adds
-    the walked cells, so start and goal become skeleton end points joined to the corridors.
+    The cheapest connection, not the optimal path's, so that a start on an axis of symmetry
+    joins the skeleton on that axis and equal routes stay equal. The connection runs through
+    ``usable`` cells; without a skeleton (a region one cell wide) the optimal ``path`` is it.
     """
+    from filterplan.errors import FilterplanError
+    from filterplan.maps.grid import CostGrid
+    from filterplan.navigation import extract_path, navigation_function
+
     skel = skel.copy()
-    near = ndimage.binary_dilation(skel, structure=_EIGHT) if skel.any() else skel
     if not skel.any():
         skel[path[:, 1], path[:, 0]] = True
         return skel
-    for seq in (path, path[::-1]):
-        for k, (x, y) in enumerate(seq):
-            if near[y, x]:
-                sub = seq[: k + 1]
-                skel[sub[:, 1], sub[:, 0]] = True
-                break
-        else:  # pragma: no cover - the optimal path lies in the region, which the skeleton spans
-            skel[seq[:, 1], seq[:, 0]] = True
+    sub = CostGrid(np.where(usable, grid.cost, np.inf), resolution=grid.resolution)
+    sources = np.argwhere(skel & usable)[:, ::-1]
+    for cell in cells:
+        x, y = cell
+        if skel[y, x]:
+            continue
+        joined = False
+        if len(sources):
+            try:
+                nav = navigation_function(sub, sources=sources, stop_at=cell)
+                link = np.asarray(extract_path(sub, nav, cell).cells, dtype=np.int64)
+                skel[link[:, 1], link[:, 0]] = True
+                joined = True
+            except FilterplanError:
+                joined = False
+        if not joined:  # no drivable link: fall back to the optimal path's end
+            near = ndimage.binary_dilation(skel, structure=_EIGHT)
+            seq = path if tuple(path[0]) == cell else path[::-1]
+            for k, (px, py) in enumerate(seq):
+                if near[py, px]:
+                    skel[seq[: k + 1, 1], seq[: k + 1, 0]] = True
+                    break
     return skel
 
 
