@@ -122,28 +122,36 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(f"  t={a.start:7.1f} s  {a.robot:<6} {what:<28} ({a.duration:.1f} s)")
 
-    _step("Missions side by side (seed 1): filter (choices left open) vs moveto (one path)")
-    rows = []
-    for strategy in ("filter", "moveto"):
-        r = run_mission(scenario, strategy=strategy, seed=1)
-        rows.append(r)
-        plot_mission(r, out / f"mission_{strategy}.png", scenario=scenario)
-    print(f"world: {rows[0].blocked}")
-    print(f"{'':<22}{'filter':>10}{'moveto':>10}")
-    for field in (
-        "success",
-        "mission_time",
-        "distance",
-        "replans",
-        "path_switches",
-        "choices_made",
-        "choices_informed",
-        "surveys",
-    ):
-        vals = [getattr(r, field) for r in rows]
-        cells = [f"{v:>10.1f}" if isinstance(v, float) else f"{v!s:>10}" for v in vals]
-        print(f"{field:<22}{''.join(cells)}")
-    print(f"figures: {out / 'mission_filter.png'}, {out / 'mission_moveto.png'}")
+    scen_dir = scen_path.parent
+    for name, seed in (("outdoor", 2), ("crossroads", 2)):
+        scen = scenario if name == "outdoor" else load_scenario(scen_dir / f"{name}.yaml")
+        _step(
+            f"Missions side by side on {name}.yaml (seed {seed}): filter (choices left open) "
+            "vs moveto (one path)"
+        )
+        rows = []
+        for strategy in ("filter", "moveto"):
+            r = run_mission(scen, strategy=strategy, seed=seed)
+            rows.append(r)
+            plot_mission(r, out / f"mission_{name}_{strategy}.png", scenario=scen)
+        print(f"world: {rows[0].blocked}")
+        print(f"{'':<22}{'filter':>10}{'moveto':>10}")
+        for field in (
+            "success",
+            "mission_time",
+            "distance",
+            "replans",
+            "path_switches",
+            "choices_made",
+            "choices_informed",
+            "surveys",
+        ):
+            vals = [getattr(r, field) for r in rows]
+            cells = [f"{v:>10.1f}" if isinstance(v, float) else f"{v!s:>10}" for v in vals]
+            print(f"{field:<22}{''.join(cells)}")
+        print(
+            f"figures: {out / f'mission_{name}_filter.png'}, {out / f'mission_{name}_moveto.png'}"
+        )
 
     if (SHARED / "dfki_test_track" / "terrain.tif").exists():
         _step("DFKI test track (the paper's figure 3), margin 10%")
