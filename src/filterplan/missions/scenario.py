@@ -447,19 +447,7 @@ def corridor_cells(plan: CorridorPlan) -> np.ndarray:
     For a plan read from JSON; the planner's own ``PlanningResult.corridor_of_cell`` (built from
     the skeleton, which the plan does not store) may differ near end regions: prefer it.
     """
-    from scipy import ndimage
-
-    shape = (plan.map.height, plan.map.width)
-    region = plan.region_mask()
-    if not plan.corridors:
-        return np.full(shape, -1, dtype=np.int32)
-    lab = np.zeros(shape, dtype=np.int32)
-    for n, c in enumerate(plan.corridors, start=1):
-        cells = np.asarray(c.median, dtype=np.int64)
-        lab[cells[:, 1], cells[:, 0]] = n
-    _, idx = ndimage.distance_transform_edt(lab == 0, return_indices=True)
-    nearest = lab[idx[0], idx[1]] - 1
-    return np.where(region, nearest, -1).astype(np.int32)
+    return plan.corridor_partition()
 
 
 def uncertain_corridors(
