@@ -18,7 +18,6 @@ import time
 
 import numpy as np
 
-
 #: obstacle blobs under 400 cells (20 x 20) are filled: at 1 m/cell they are local-planner
 #: matters, and leaving them makes the near-optimal region too cluttered to count exactly
 MIN_HOLE = 400
@@ -76,13 +75,20 @@ def _child(kind: str, n: int, repeats: int) -> dict:
 
         for _ in range(repeats):
             t = time.perf_counter()
-            _, c = route_through_array(cost, start[::-1], goal[::-1], fully_connected=True,
-                                       geometric=True)
+            _, c = route_through_array(
+                cost, start[::-1], goal[::-1], fully_connected=True, geometric=True
+            )
             times.append(time.perf_counter() - t)
         extra = {"cost": c}
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    return {"kind": kind, "n": n, "median_s": statistics.median(times), "times": times,
-            "peak_rss_mb": rss, **extra}
+    return {
+        "kind": kind,
+        "n": n,
+        "median_s": statistics.median(times),
+        "times": times,
+        "peak_rss_mb": rss,
+        **extra,
+    }
 
 
 def _count_bench() -> dict:
@@ -120,12 +126,20 @@ def main() -> None:
     results = []
     for n, rep in sizes:
         for kind in ("route_through_array", "filterplan"):
-            r = subprocess.run([sys.executable, __file__, "--child", kind, str(n), str(rep)],
-                               capture_output=True, text=True, check=True)
+            r = subprocess.run(
+                [sys.executable, __file__, "--child", kind, str(n), str(rep)],
+                capture_output=True,
+                text=True,
+                check=True,
+            )
             results.append(json.loads(r.stdout.strip().splitlines()[-1]))
             print(json.dumps(results[-1]), file=sys.stderr)
-    r = subprocess.run([sys.executable, __file__, "--child", "count", "0", "0"],
-                       capture_output=True, text=True, check=True)
+    r = subprocess.run(
+        [sys.executable, __file__, "--child", "count", "0", "0"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     count = json.loads(r.stdout.strip().splitlines()[-1])
     print("| map | method | median time (s) | ratio to one path | peak RSS (MB) | result |")
     print("|---|---|---|---|---|---|")
@@ -133,10 +147,15 @@ def main() -> None:
         rows = [x for x in results if x["n"] == n]
         ref = next(x for x in rows if x["kind"] == "route_through_array")["median_s"]
         for x in rows:
-            res = (f"{x['corridors']} corridors, {x['sequences']} sequences"
-                   if x["kind"] == "filterplan" else f"one path, cost {x['cost']:.1f}")
-            print(f"| {n}² | {x['kind']} | {x['median_s']:.3f} | {x['median_s'] / ref:.2f} | "
-                  f"{x['peak_rss_mb']:.0f} | {res} |")
+            res = (
+                f"{x['corridors']} corridors, {x['sequences']} sequences"
+                if x["kind"] == "filterplan"
+                else f"one path, cost {x['cost']:.1f}"
+            )
+            print(
+                f"| {n}² | {x['kind']} | {x['median_s']:.3f} | {x['median_s'] / ref:.2f} | "
+                f"{x['peak_rss_mb']:.0f} | {res} |"
+            )
     print()
     print("| stages | sequences counted | median time (s) |")
     print("|---|---|---|")

@@ -23,7 +23,11 @@ _FORMATS = ("pddl", "hddl")
 
 
 def export_plan(
-    plan_path: str | Path, out: str | Path, *, fmt: str = "pddl", kind: str | None = None,
+    plan_path: str | Path,
+    out: str | Path,
+    *,
+    fmt: str = "pddl",
+    kind: str | None = None,
     robot: str = "rover",
 ) -> tuple[Path, Path]:
     """Read a plan JSON and write its PDDL (classical/temporal) or HDDL (hierarchical) files."""
@@ -124,8 +128,11 @@ def _solve_cmd(
     problem: list[str] = typer.Argument(
         ..., help="Problem directory, DOMAIN PROBLEM files, plan .json or scenario .yaml"
     ),
-    planner: str = typer.Option("tamer", "--planner", help="tamer, fast-downward-opt, "
-                                "fast-downward, symk, symk-opt, aries, enhsp, pyperplan"),
+    planner: str = typer.Option(
+        "tamer",
+        "--planner",
+        help="tamer, fast-downward-opt, fast-downward, symk, symk-opt, aries, enhsp, pyperplan",
+    ),
     timeout: float | None = typer.Option(None, "--timeout", help="Seconds"),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout"),
 ) -> None:

@@ -189,8 +189,10 @@ def _corridors(plan: Any, lines: list[str], exported: ExportedProblem | None) ->
     out = []
     for ai in _plan_instances(plan):
         for p in ai.actual_parameters:
-            if p.is_object_exp() and p.object().type.is_user_type() and (
-                p.object().type.name == "corridor"
+            if (
+                p.is_object_exp()
+                and p.object().type.is_user_type()
+                and (p.object().type.name == "corridor")
             ):
                 out.append(p.object().name)
                 break
@@ -444,8 +446,13 @@ def _solve_here(up_problem, adapted, map_back, notes, exported, planner, timeout
         status = "solved_satisficing"
     plan = res.plan
     if plan is None or not status.startswith("solved"):
-        return SolveResult(engine=planner, status=status, time_s=elapsed, notes=notes,
-                           metric=_metric_name(up_problem))
+        return SolveResult(
+            engine=planner,
+            status=status,
+            time_s=elapsed,
+            notes=notes,
+            metric=_metric_name(up_problem),
+        )
     if map_back is not None:
         plan = plan.replace_action_instances(map_back)
     lines = _plan_lines(plan)
@@ -455,8 +462,15 @@ def _solve_here(up_problem, adapted, map_back, notes, exported, planner, timeout
     if metric is None and cost is not None:
         metric = "action_costs"
     return SolveResult(
-        engine=planner, status=status, plan=lines, cost=cost, metric=metric, valid=valid,
-        time_s=elapsed, corridors=corridors, notes=notes,
+        engine=planner,
+        status=status,
+        plan=lines,
+        cost=cost,
+        metric=metric,
+        valid=valid,
+        time_s=elapsed,
+        corridors=corridors,
+        notes=notes,
     )
 
 
@@ -505,9 +519,13 @@ def _solve_in_child(up_problem, adapted, map_back, notes, exported, planner, tim
     if kind == "input":
         raise InputError(value)
     status = "timeout" if kind == "timeout" else "internal_error"
-    return SolveResult(engine=planner, status=status, time_s=elapsed,
-                       notes=list(notes) + ([value] if value else []),
-                       metric=_metric_name(up_problem))
+    return SolveResult(
+        engine=planner,
+        status=status,
+        time_s=elapsed,
+        notes=list(notes) + ([value] if value else []),
+        metric=_metric_name(up_problem),
+    )
 
 
 def top_k(
@@ -543,8 +561,11 @@ def top_k(
         missing = sorted(set(up_problem.kind.features) - set(engine_cls.supported_kind().features))
         raise InputError(f"planner 'symk' cannot solve this problem: it lacks {', '.join(missing)}")
     # SymK's bound is exclusive: plans cost strictly less than it.
-    params = {"number_of_plans": k, "loopless": bool(loopless),
-              "plan_cost_bound": None if cost_bound is None else cost_bound + 1}
+    params = {
+        "number_of_plans": k,
+        "loopless": bool(loopless),
+        "plan_cost_bound": None if cost_bound is None else cost_bound + 1,
+    }
     plans: list[Any] = []
     status = "solved_satisficing"
     t0 = time.perf_counter()

@@ -53,15 +53,60 @@ NAME_PATTERN = re.compile(r"^[a-z][a-z0-9_-]*$")
 #: Names of the encoding itself and PDDL/HDDL keywords; objects must not take them.
 _RESERVED = frozenset(
     {
-        "robot", "corridor", "place", "object", "at", "enter_from", "leave_to", "visited", "idle",
+        "robot",
+        "corridor",
+        "place",
+        "object",
+        "at",
+        "enter_from",
+        "leave_to",
+        "visited",
+        "idle",
         "crossing_cost",
-        "crossing_time", "cross", "reach", "m_done", "total-cost", "total-time", "either", "and",
-        "or", "not", "imply", "exists", "forall", "when", "start", "end", "over", "all", "define",
-        "domain", "problem", "number", "increase", "decrease", "assign", "scale-up", "scale-down",
-        "minimize", "maximize", "preference", "is-violated", "sometime", "always", "within",
-        "at-most-once", "sometime-after", "sometime-before", "always-within", "hold-during",
+        "crossing_time",
+        "cross",
+        "reach",
+        "m_done",
+        "total-cost",
+        "total-time",
+        "either",
+        "and",
+        "or",
+        "not",
+        "imply",
+        "exists",
+        "forall",
+        "when",
+        "start",
+        "end",
+        "over",
+        "all",
+        "define",
+        "domain",
+        "problem",
+        "number",
+        "increase",
+        "decrease",
+        "assign",
+        "scale-up",
+        "scale-down",
+        "minimize",
+        "maximize",
+        "preference",
+        "is-violated",
+        "sometime",
+        "always",
+        "within",
+        "at-most-once",
+        "sometime-after",
+        "sometime-before",
+        "always-within",
+        "hold-during",
         "hold-after",
-        "task", "method", "subtasks", "ordered-subtasks",
+        "task",
+        "method",
+        "subtasks",
+        "ordered-subtasks",
     }
 )
 _METHOD_PREFIX = re.compile(r"^m_(done|step|seq_)")
@@ -200,8 +245,10 @@ def to_problem(
     scale, units = _units(plan, cost_scale)
     cname = pddl_names([c.id for c in plan.corridors], "corridor", "c")
     pname = pddl_names([r.id for r in plan.end_regions], "place", "p")
-    clash = (set(cname.values()) & set(pname.values())) | ({robot} & set(cname.values())) | (
-        {robot} & set(pname.values())
+    clash = (
+        (set(cname.values()) & set(pname.values()))
+        | ({robot} & set(cname.values()))
+        | ({robot} & set(pname.values()))
     )
     if clash:
         raise InputError(f"PDDL name {sorted(clash)[0]!r} is used by two different objects")
@@ -218,6 +265,7 @@ def to_problem(
 
     def link(c: Any, f: Any, t: Any) -> Any:
         return And(enter_from(c, f), leave_to(c, t))
+
     visited = Fluent("visited", BoolType(), p=place_t)
 
     hierarchical = kind == "hierarchical"
@@ -294,7 +342,14 @@ def to_problem(
             few = plan.num_sequences <= max_sequence_methods
             used_methods = "sequences" if few else "recursive"
         _add_methods(
-            problem, plan, used_methods, act, (at, link, visited), places, corrs, rover,
+            problem,
+            plan,
+            used_methods,
+            act,
+            (at, link, visited),
+            places,
+            corrs,
+            rover,
             (robot_t, corr_t, place_t),
         )
 
@@ -325,9 +380,7 @@ def _bound_units(plan: CorridorPlan, scale: float) -> int:
 _MAX_EXPLICIT_SEQUENCES = 5000
 
 
-def _add_methods(
-    problem, plan, methods, act, fluents, places, corrs, rover, types
-) -> None:
+def _add_methods(problem, plan, methods, act, fluents, places, corrs, rover, types) -> None:
     at, link, visited = fluents
     robot_t, corr_t, place_t = types
     reach = htn.Task("reach", r=robot_t, p=place_t)
