@@ -95,34 +95,33 @@ def attach_to_skeleton(
     """
     from filterplan.errors import FilterplanError
     from filterplan.maps.grid import CostGrid
-    from filterplan.navigation import extract_path, navigation_function
+    from filterplan.navigation import extract_path, navigation_function, path_cost
 
     skel = skel.copy()
     if not skel.any():
         skel[path[:, 1], path[:, 0]] = True
         return skel
     sub = CostGrid(np.where(usable, grid.cost, np.inf), resolution=grid.resolution)
-    sources = np.argwhere(skel & usable)[:, ::-1]
+    near = ndimage.binary_dilation(skel, structure=_EIGHT)
     for cell in cells:
         x, y = cell
         if skel[y, x]:
             continue
-        joined = False
-        if len(sources):
-            try:
-                nav = navigation_function(sub, sources=sources, stop_at=cell)
-                link = np.asarray(extract_path(sub, nav, cell).cells, dtype=np.int64)
-                skel[link[:, 1], link[:, 0]] = True
-                joined = True
-            except FilterplanError:
-                joined = False
-        if not joined:  # no drivable link: fall back to the optimal path's end
-            near = ndimage.binary_dilation(skel, structure=_EIGHT)
-            seq = path if tuple(path[0]) == cell else path[::-1]
-            for k, (px, py) in enumerate(seq):
-                if near[py, px]:
-                    skel[seq[: k + 1, 1], seq[: k + 1, 0]] = True
-                    break
+        seq = path if tuple(path[0]) == tuple(cell) else path[::-1]
+        touch = next((k for k, (px, py) in enumerate(seq) if near[py, px]), len(seq) - 1)
+        prefix = seq[: touch + 1]
+        link = prefix
+        try:
+            # the optimal path's way to the skeleton bounds the cheapest link: a local sweep
+            nav = navigation_function(sub, cell, bound=path_cost(sub, prefix) * 1.5 + 1e-9)
+            dist = np.where(skel, nav, np.inf)
+            k = int(np.argmin(dist))
+            if np.isfinite(dist.flat[k]):
+                target = (k % skel.shape[1], k // skel.shape[1])
+                link = np.asarray(extract_path(sub, nav, target).cells, dtype=np.int64)
+        except FilterplanError:
+            pass
+        skel[link[:, 1], link[:, 0]] = True
     return skel
 
 
