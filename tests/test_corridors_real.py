@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
 from filterplan import CostGrid
 from filterplan.corridors.plan import plan_corridors_full
-from filterplan.errors import InputError
+from filterplan.errors import InputError, NoPathError
 from filterplan.maps.generate import DEFAULT_GOAL, DEFAULT_START, load_default_map
 from filterplan.navigation import path_cost, shortest_path
 
@@ -94,13 +94,9 @@ def test_properties_on_random_maps(case):
         res = plan_corridors_full(grid, (1, 1), (n - 2, n - 2), margin)
     except InputError as exc:  # too cluttered to count exactly is an honest answer
         assert "cluttered" in str(exc)
-        return
-    except Exception as exc:  # noqa: BLE001
-        from filterplan.errors import NoPathError
-
-        if isinstance(exc, NoPathError):
-            return
-        raise
+        assume(False)  # rejected, not passed: hypothesis fails if most examples end here
+    except NoPathError:
+        assume(False)
     plan = res.plan
     assert plan.num_sequences >= 1
     assert plan.recount() == plan.num_sequences

@@ -190,7 +190,7 @@ def plan_corridors_full(
     margin_units = int(math.floor(reg.margin_s * scale + 1e-9))
 
     counts, best, bound_units = _count(corrs, si, gi, margin_units)
-    corrs, counts = _prune(corrs, counts, si, gi, margin_units, bound_units)
+    corrs, counts = _prune(corrs, counts)
     while simplify:
         merged = _merge_pass(corrs, regions, h, si, gi, grid, usable)
         if merged is None:
@@ -201,7 +201,7 @@ def plan_corridors_full(
             raise FilterplanError(
                 f"internal error: simplification changed the count {before} -> {counts.total}"
             )
-        corrs, counts = _prune(merged, counts, si, gi, margin_units, bound_units)
+        corrs, counts = _prune(merged, counts)
     return _finish(
         grid,
         reg,
@@ -388,9 +388,7 @@ def _count(
     return counts, counts.best_cost, bound_units
 
 
-def _prune(
-    corrs: list[_Corr], counts: SequenceCounts, si: int, gi: int, margin_units: int, bound: int
-) -> tuple[list[_Corr], SequenceCounts]:
+def _prune(corrs: list[_Corr], counts: SequenceCounts) -> tuple[list[_Corr], SequenceCounts]:
     """Drop corridors no sequence uses; counts are re-indexed for the corridors kept."""
     keep = [k for k, c in enumerate(corrs) if c.directions]
     if len(keep) == len(corrs):

@@ -182,7 +182,8 @@ def navigation_region(
     optimal = float(to_goal[start[1], start[0]])
     if not math.isfinite(optimal):
         raise NoPathError(f"no path from start {start} to goal {goal}")
-    margin_s = m.seconds(optimal, None) if m.kind != "sigma" else margin_s
+    if m.kind != "sigma":
+        margin_s = m.seconds(optimal)
     bound = optimal + margin_s
     total = from_start + to_goal
     # a relative tolerance so that cells on the optimal path are never lost to rounding
