@@ -121,7 +121,15 @@ def test_sequences_well_formed_bounded_and_ordered():
         nodes.append("goal")
         kinds = [g.edges[u, v]["kind"] for u, v in zip(nodes, nodes[1:], strict=False)]
         assert kinds == ["inter", "intra"] * len(s.corridors) + ["inter"]
-        assert sum(plan.corridor[c].cost_units for c in s.corridors) == s.cost_units
+        steps = list(zip(s.corridors, s.directions, strict=True))
+        assert sum(plan.corridor[c].units_of(d) for c, d in steps) == s.cost_units
+        # costs telescope: optimum + the crossings' regrets (rounding aside)
+        regrets = sum(
+            plan.corridor[c].regret if d == FORWARD else plan.corridor[c].backward_regret
+            for c, d in zip(s.corridors, s.directions, strict=True)
+        )
+        tol = len(steps) / plan.cost_scale + 1e-9
+        assert s.cost == pytest.approx(plan.optimal_cost + regrets, abs=tol)
     # every corridor and connection is used by some sequence
     used = {c for s in seqs for c in s.corridors}
     assert used == {c.id for c in plan.corridors}
@@ -130,7 +138,8 @@ def test_sequences_well_formed_bounded_and_ordered():
         assert c.critical == (c.redundancy == len(seqs))
         assert c.cost_to_goal_entry >= c.cost_to_goal_exit
         assert 0 < c.min_width <= c.mean_width
-        assert c.cost_units >= 1 and c.length > 0
+        assert c.cost_units >= 0 and c.backward_cost_units >= 0 and c.length > 0
+        assert c.regret >= 0 and c.backward_regret >= 0
 
 
 def test_k_best_and_limit():
@@ -156,6 +165,8 @@ def test_json_round_trip_exact_and_byte_stable(tmp_path):
     a.save(p)
     assert CorridorPlan.load(p) == a
     with pytest.raises(InputError, match="invalid corridor plan"):
+        CorridorPlan.from_json('{"format_version": 2}')
+    with pytest.raises(InputError, match="format_version 1 is not supported"):
         CorridorPlan.from_json('{"format_version": 1}')
     with pytest.raises(InputError, match="cannot read plan"):
         CorridorPlan.load(tmp_path / "missing.json")

@@ -118,14 +118,23 @@ class _Expansion:
         self._build()
 
     def _build(self) -> None:
+        # States are settled best-first by the least reduced cost that reaches them (reduced
+        # costs r >= 0, against the exact cost to goal h): a state whose cheapest approach
+        # already exceeds the slack is never created, nor are its descendants. On open maps
+        # most (place, visited) combinations are like that.
         start = self.start
         s0 = (start, frozenset([start]) if start in self.cyclic else None)
         self.s0 = s0
-        states = {s0}
-        stack = [s0]
+        rho = {s0: 0}
+        done: set = set()
+        tie = itertools.count()
+        heap: list = [(0, next(tie), s0)]
         trans: list[tuple[tuple, tuple, int, int]] = []  # (src state, dst state, crossing, r)
-        while stack:
-            s = stack.pop()
+        while heap:
+            rs, _, s = heapq.heappop(heap)
+            if s in done:
+                continue
+            done.add(s)
             place, visited = s
             if place == self.goal:
                 continue
@@ -141,32 +150,55 @@ class _Expansion:
                     nv = frozenset([q]) if q in self.cyclic else None
                 t = (q, nv)
                 r = c.cost + self.h[q] - self.h[place]
-                if r > self.slack:
+                if rs + r > self.slack:
                     continue
                 trans.append((s, t, i, r))
-                if t not in states:
-                    states.add(t)
-                    stack.append(t)
-                    if len(states) > MAX_STATES:
-                        biggest = max(
-                            (
-                                sum(1 for p in self.cyclic if self.comp_of[p] == k)
-                                for k in {self.comp_of[p] for p in self.cyclic}
-                            ),
-                            default=0,
-                        )
-                        raise InputError(
-                            f"the near-optimal region is too cluttered to count its sequences "
-                            f"exactly ({biggest} end regions reachable from each other in both "
-                            f"directions); use a smaller margin or a larger min_hole_area"
-                        )
-        self.states = sorted(
-            states,
+                if rs + r < rho.get(t, self.slack + 1):
+                    if t not in rho and len(rho) >= MAX_STATES:
+                        self._too_many()
+                    rho[t] = rs + r
+                    heapq.heappush(heap, (rs + r, next(tie), t))
+        # keep only transitions on some within-slack path to a goal state
+        rem: dict = {}
+        order = sorted(
+            rho,
             key=lambda s: (self.comp_of[s[0]], 0 if s[1] is None else len(s[1]), s[0], _vkey(s)),
         )
-        self.index = {s: k for k, s in enumerate(self.states)}
+        out: dict = {}
+        for a, b, _i, r in trans:
+            out.setdefault(a, []).append((b, r))
+        for st in reversed(order):
+            if st[0] == self.goal:
+                rem[st] = 0
+                continue
+            best = None
+            for b, r in out.get(st, ()):
+                if b in rem and (best is None or r + rem[b] < best):
+                    best = r + rem[b]
+            if best is not None:
+                rem[st] = best
+        trans = [
+            (a, b, i, r) for a, b, i, r in trans if b in rem and rho[a] + r + rem[b] <= self.slack
+        ]
+        live = {s0} | {b for _, b, _, _ in trans}
+        self.states = [st for st in order if st in live]
+        self.index = {st: k for k, st in enumerate(self.states)}
         self.trans = [(self.index[a], self.index[b], i, r) for a, b, i, r in trans]
         self.trans.sort()
+
+    def _too_many(self) -> None:
+        biggest = max(
+            (
+                sum(1 for p in self.cyclic if self.comp_of[p] == k)
+                for k in {self.comp_of[p] for p in self.cyclic}
+            ),
+            default=0,
+        )
+        raise InputError(
+            f"the near-optimal region is too cluttered to count its sequences "
+            f"exactly ({biggest} end regions reachable from each other in both "
+            f"directions); use a smaller margin or a larger min_hole_area"
+        )
 
 
 def _vkey(s: tuple) -> tuple:

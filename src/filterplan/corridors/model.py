@@ -106,10 +106,18 @@ class Corridor(_Model):
     width: list[float] = Field(description="full width at each median point, metres")
     length: float = Field(description="median length, metres")
     cost: float = Field(
-        description="crossing cost, seconds: the best path from end to end inside the corridor"
+        description="crossing cost entry -> exit, seconds: the drop of the cost to goal between "
+        "the end regions' portals plus the crossing's regret (docs/corridors.md)"
     )
+    backward_cost: float = Field(description="crossing cost exit -> entry, seconds")
+    regret: float = Field(
+        description="seconds that the best path crossing entry -> exit loses against the best "
+        "path through the entry region (0 on the optimal route)"
+    )
+    backward_regret: float = Field(description="the same for exit -> entry, seconds")
     median_cost: float = Field(description="travel time along the median line, seconds")
-    cost_units: int = Field(description="cost in plan units (cost_scale per second), >= 1")
+    cost_units: int = Field(description="cost entry -> exit in plan units (cost_scale per s)")
+    backward_cost_units: int = Field(description="cost exit -> entry in plan units")
     cost_to_goal_entry: float
     cost_to_goal_exit: float
     directions: list[int] = Field(description="directions used by near-optimal sequences")
@@ -125,6 +133,14 @@ class Corridor(_Model):
     @property
     def bidirectional(self) -> bool:
         return len(self.directions) == 2
+
+    def cost_of(self, direction: int) -> float:
+        """Crossing cost in ``direction`` (FORWARD = entry -> exit), seconds."""
+        return self.cost if direction == FORWARD else self.backward_cost
+
+    def units_of(self, direction: int) -> int:
+        """Crossing cost in ``direction``, plan units."""
+        return self.cost_units if direction == FORWARD else self.backward_cost_units
 
     def ends(self, direction: int) -> tuple[str, str]:
         """(from, to) end regions when crossed in ``direction``."""
@@ -151,7 +167,7 @@ class Sequence(_Model):
     places: list[str] = Field(description="end regions visited, start to goal")
     cost: float = Field(description="seconds, the sum of crossing costs in plan units")
     cost_units: int
-    travel_cost: float = Field(description="seconds, the sum of the exact median costs")
+    travel_cost: float = Field(description="seconds, the sum of the corridors' median costs")
 
 
 class MapInfo(_Model):
@@ -165,7 +181,9 @@ class MapInfo(_Model):
 class CorridorPlan(_Model):
     """The set of near-optimal corridor sequences from start to goal, as a topological plan."""
 
-    format_version: int = 1
+    format_version: Literal[2] = Field(
+        2, description="2: directional crossing costs (plans of version 1 must be re-planned)"
+    )
     map: MapInfo
     start: Cell
     goal: Cell
@@ -178,7 +196,8 @@ class CorridorPlan(_Model):
     cost_scale: float = Field(description="plan units per second")
     best_cost_units: int = Field(description="cheapest corridor sequence, plan units")
     sequence_bound_units: int = Field(
-        description="best_cost_units + margin in units: the sequences' admission bound"
+        description="optimum + margin in plan units (best + margin if the best sequence costs "
+        "more than that): the sequences' admission bound"
     )
     num_sequences: int
     corridors: list[Corridor]
@@ -222,7 +241,7 @@ class CorridorPlan(_Model):
         for c in self.corridors:
             for d in sorted(c.directions, reverse=True):
                 src, dst = c.ends(d)
-                out.append(Crossing(c.id, d, src, dst, c.cost_units))
+                out.append(Crossing(c.id, d, src, dst, c.units_of(d)))
         return out
 
     def corridor_partition(self) -> np.ndarray:
@@ -269,8 +288,8 @@ class CorridorPlan(_Model):
                     kind="intra",
                     corridor=c.id,
                     direction=d,
-                    weight=c.cost,
-                    cost_units=c.cost_units,
+                    weight=c.cost_of(d),
+                    cost_units=c.units_of(d),
                 )
         for k in self.connections:
             g.add_edge(
@@ -320,7 +339,7 @@ class CorridorPlan(_Model):
                 places=[self.start_region, *[c.dst for c in seq]],
                 cost=units / self.cost_scale,
                 cost_units=units,
-                travel_cost=float(sum(self.corridor[c.corridor].cost for c in seq)),
+                travel_cost=float(sum(self.corridor[c.corridor].median_cost for c in seq)),
             )
 
     def k_best(self, k: int) -> list[Sequence]:
@@ -348,6 +367,15 @@ class CorridorPlan(_Model):
         """Read a plan written by :meth:`to_json`; InputError naming the problem otherwise."""
         from pydantic import ValidationError
 
+        try:
+            version = json.loads(text).get("format_version")
+        except (ValueError, AttributeError):
+            version = None
+        if version is not None and version != 2:
+            raise InputError(
+                f"corridor plan format_version {version} is not supported (this filterplan "
+                f"reads version 2, with directional crossing costs); plan it again"
+            )
         try:
             return cls.model_validate_json(text)
         except ValidationError as exc:
@@ -381,6 +409,7 @@ class CorridorPlan(_Model):
                 "entry": c.entry,
                 "exit": c.exit,
                 "cost_s": c.cost,
+                "backward_cost_s": c.backward_cost,
                 "length_m": c.length,
                 "min_width_m": c.min_width,
                 "mean_width_m": c.mean_width,

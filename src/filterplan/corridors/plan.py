@@ -7,6 +7,7 @@ everything no sequence uses -> simplification to a fixed point -> annotations.
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -39,6 +40,7 @@ from filterplan.errors import FilterplanError, InputError
 from filterplan.maps.grid import CostGrid
 
 __all__ = ["plan_corridors", "PlanningResult"]
+DIL = 2
 
 
 @dataclass
@@ -54,10 +56,14 @@ class _Corr:
     a: int
     b: int
     cells: np.ndarray  # a -> b
-    cost: float = 0.0  # best path from end to end inside the corridor
+    cost: float = 0.0  # crossing a -> b (see _crossing_costs)
+    cost_back: float = 0.0  # crossing b -> a
     median_cost: float = 0.0
     length: float = 0.0
     units: int = 0
+    units_back: int = 0
+    regret: float | None = None  # a -> b, see _crossing_costs (None: not measured)
+    regret_back: float | None = None
     directions: list[int] = field(default_factory=list)
 
 
@@ -183,20 +189,25 @@ def plan_corridors_full(
 
     for c in corrs:
         c.median_cost, c.length = median_cost(grid, c.cells)
-    portals, area = _portals(regions, near, usable, reg.total, si, gi)
-    _crossing_costs(grid, usable, reg.mask, near, corrs, (si, gi), portals, area)
+    portals, zones = _zones(regions, dist, usable, reg.total, si, gi)
+    _crossing_costs(grid, usable, reg.mask, near, corrs, (si, gi), zones, reg.from_start, h)
+    pot = _potentials(corrs, regions, portals, h, scale, si, gi)
     for c in corrs:
-        c.units = max(1, int(round(c.cost * scale)))
+        # >= 0 except into the start or out of the goal, crossings no sequence makes
+        c.units = max(0, int(pot[c.a] - pot[c.b]) + int(round(c.regret * scale)))
+        c.units_back = max(0, int(pot[c.b] - pot[c.a]) + int(round(c.regret_back * scale)))
+        c.cost = c.units / scale
+        c.cost_back = c.units_back / scale
     margin_units = int(math.floor(reg.margin_s * scale + 1e-9))
 
-    counts, best, bound_units = _count(corrs, si, gi, margin_units)
+    counts, best, bound_units = _count(corrs, si, gi, margin_units, int(pot[si]))
     corrs, counts = _prune(corrs, counts)
     while simplify:
         merged = _merge_pass(corrs, regions, h, si, gi, grid, usable)
         if merged is None:
             break
         before = counts.total
-        counts, best, bound_units = _count(merged, si, gi, margin_units, bound_units)
+        counts, best, bound_units = _count(merged, si, gi, margin_units, bound_units=bound_units)
         if counts.total != before:  # pragma: no cover - merging never changes routes
             raise FilterplanError(
                 f"internal error: simplification changed the count {before} -> {counts.total}"
@@ -258,24 +269,27 @@ def _crossing_costs(
     near: np.ndarray,
     corrs: list,
     protected: tuple[int, ...],
-    portals: np.ndarray,
-    area: np.ndarray,
+    zones: list,
+    g: np.ndarray,
+    h: np.ndarray,
 ) -> None:
-    """Crossing cost of each corridor: the best path between its ends that stays inside it.
+    """Crossing cost of each corridor in each direction, from the end regions' portals.
 
-    The median itself wanders through wide areas; the robot does not. Staying inside the
-    corridor's cells (the region cells nearest to its median, plus a 2-cell margin) keeps the
-    cost that of *this* corridor while making sequence costs comparable with the optimum.
-    Dead-end spurs of the skeleton reach into the corners a good path cuts, so the cells of
-    the spurs at a corridor's ends count as its own. The path runs between the *portals* of
-    the two end regions (see :func:`_portals`), through the corridor's and their cells.
+    Leaving end region A through corridor c towards end region B costs
+    ``min over cells y of B's area of [d_c(portal A, y) + h(y)] - h(portal B)``, with d_c the
+    best path that stays in c's cells (the region cells nearest to its median, its dead-end
+    spurs, both end regions' areas, plus a 2-cell margin) and h the cost to goal. Along a
+    sequence the h terms telescope, so its cost is the optimum plus the detour each crossing
+    forces relative to the cost to goal (its *regret*, >= 0): the optimal route costs the
+    optimum, and a route is charged where it leaves the best paths. Charging the exit at the
+    first cell of B's area, not at B's portal, is what keeps a route that never passes the
+    portal from paying a detour to it (measured: 305 s -> optimum on the embedded map).
     """
-    from filterplan.errors import FilterplanError
     from filterplan.navigation import navigation_function
 
     part = voronoi_partition(near, [c.cells for c in corrs], mask)
     boxes = ndimage.find_objects(part + 1)
-    h, w = grid.shape
+    hh, ww = grid.shape
     degree: dict[int, int] = {}
     for c in corrs:
         degree[c.a] = degree.get(c.a, 0) + 1
@@ -286,90 +300,185 @@ def _crossing_costs(
             if degree[end] == 1 and end not in protected:
                 spurs_at.setdefault(other, []).append(k)
     for k, c in enumerate(corrs):
-        c.cost = c.median_cost
+        c.cost = c.cost_back = c.median_cost
+        c.regret = c.regret_back = None
         labels = sorted({k, *spurs_at.get(c.a, ()), *spurs_at.get(c.b, ())})
-        pa, pb = portals[c.a], portals[c.b]
-        cx = np.concatenate([c.cells[:, 0], [pa[0], pb[0]]])
-        cy = np.concatenate([c.cells[:, 1], [pa[1], pb[1]]])
-        ys = [int(cy.min()), int(cy.max()) + 1]
-        xs = [int(cx.min()), int(cx.max()) + 1]
+        ys = [int(c.cells[:, 1].min()), int(c.cells[:, 1].max()) + 1]
+        xs = [int(c.cells[:, 0].min()), int(c.cells[:, 0].max()) + 1]
+        for r in (c.a, c.b):
+            zy0, zy1, zx0, zx1 = zones[r].box()
+            ys += [zy0, zy1]
+            xs += [zx0, zx1]
         for j in labels:
             box = boxes[j] if j < len(boxes) else None
             if box is not None:
                 ys += [box[0].start, box[0].stop]
                 xs += [box[1].start, box[1].stop]
-        y0, y1 = max(0, min(ys) - 3), min(h, max(ys) + 3)
-        x0, x1 = max(0, min(xs) - 3), min(w, max(xs) + 3)
-        sub_area = area[y0:y1, x0:x1]
-        own = np.isin(part[y0:y1, x0:x1], labels) | (sub_area == c.a + 1) | (sub_area == c.b + 1)
-        own = ndimage.binary_dilation(own, iterations=2)
+        y0, y1 = max(0, min(ys) - 3), min(hh, max(ys) + 3)
+        x0, x1 = max(0, min(xs) - 3), min(ww, max(xs) + 3)
+        shape = (y1 - y0, x1 - x0)
+        in_a, in_b = zones[c.a].paste(y0, x0, shape), zones[c.b].paste(y0, x0, shape)
+        own = ndimage.binary_dilation(np.isin(part[y0:y1, x0:x1], labels), iterations=DIL)
+        own |= in_a | in_b
         own[c.cells[:, 1] - y0, c.cells[:, 0] - x0] = True
-        own[pa[1] - y0, pa[0] - x0] = own[pb[1] - y0, pb[0] - x0] = True
         allowed = own & usable[y0:y1, x0:x1]
         sub = CostGrid(
             np.where(allowed, grid.cost[y0:y1, x0:x1], np.inf), resolution=grid.resolution
         )
-        a = (int(pa[0] - x0), int(pa[1] - y0))
-        b = (int(pb[0] - x0), int(pb[1] - y0))
-        try:
-            nav = navigation_function(sub, a, stop_at=b)
-        except FilterplanError:
-            continue
-        v = float(nav[b[1], b[0]])
-        if math.isfinite(v):
-            c.cost = min(v, c.median_cost)
+        hsub = h[y0:y1, x0:x1]
+        gsub = g[y0:y1, x0:x1]
+        tsub = gsub + hsub
+        for in_src, in_dst, attr in ((in_a, in_b, "regret"), (in_b, in_a, "regret_back")):
+            zone = in_src & allowed & np.isfinite(tsub)
+            target = in_dst & allowed
+            if not zone.any() or not target.any():
+                continue
+            ys_, xs_ = np.nonzero(zone)
+            nav = navigation_function(
+                sub, sources=np.stack([xs_, ys_], axis=1), initial=gsub[ys_, xs_]
+            )
+            through = float(np.min(nav[target] + hsub[target]))
+            if math.isfinite(through):
+                setattr(c, attr, max(0.0, through - float(tsub[zone].min())))
 
 
-def _portals(
+@dataclass
+class _Zone:
+    """An end region's junction disc: where routes switch from one corridor to the next."""
+
+    y0: int
+    x0: int
+    mask: np.ndarray  # bool, the disc's bounding box from (x0, y0)
+
+    def paste(self, y0: int, x0: int, shape: tuple[int, int]) -> np.ndarray:
+        """The disc as a mask of the window of ``shape`` at (x0, y0)."""
+        out = np.zeros(shape, dtype=bool)
+        h, w = self.mask.shape
+        ya, xa = max(self.y0, y0), max(self.x0, x0)
+        yb, xb = min(self.y0 + h, y0 + shape[0]), min(self.x0 + w, x0 + shape[1])
+        if ya < yb and xa < xb:
+            out[ya - y0 : yb - y0, xa - x0 : xb - x0] = self.mask[
+                ya - self.y0 : yb - self.y0, xa - self.x0 : xb - self.x0
+            ]
+        return out
+
+    def box(self) -> tuple[int, int, int, int]:
+        return self.y0, self.y0 + self.mask.shape[0], self.x0, self.x0 + self.mask.shape[1]
+
+
+def _zones(
     regions: list[_Region],
-    near: np.ndarray,
+    dist: Any,
     usable: np.ndarray,
     total: np.ndarray,
     si: int,
     gi: int,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Each end region's portal: the drivable cell of its area with the lowest T = g + h.
+) -> tuple[np.ndarray, list[_Zone]]:
+    """Each end region's zone and portal.
 
-    A region's area is the cells whose nearest skeleton cell is one of its own; the best
-    paths through it cross the area where T is lowest, not at the skeleton's crossing point,
-    so crossing costs measured between portals add up to nearly the paths' costs.
-    Also returns the area label of every cell (region index + 1, 0 inside corridors).
+    The zone is the union of the maximal discs centred on the region's skeleton cells (radius:
+    the distance to the region's border, + 2 cells). Where corridors meet, the discs touch the
+    border between every pair of them, so a route that changes corridor there passes through
+    the zone even when it cuts the corner; the Voronoi cells of a junction are much smaller
+    and good paths often miss them. The portal is the zone's drivable cell with the lowest
+    T = g + h (start and goal are their own portals); it only serves as the region's
+    reference point (its cost to goal is the region's potential in :func:`_crossing_costs`).
     """
-    h, w = usable.shape
-    lab = np.zeros(h * w, dtype=np.int32)
-    for r, reg in enumerate(regions):
-        lab[reg.cells[:, 1] * w + reg.cells[:, 0]] = r + 1
-    area = lab[near].reshape(h, w)
+    hh, ww = usable.shape
     portals = np.array([reg.rep for reg in regions], dtype=np.int64).reshape(-1, 2)
-    ok = usable & (area > 0)
-    flat = np.flatnonzero(ok)
-    if flat.size:
-        labs = area.ravel()[flat]
-        t = total.ravel()[flat]
-        order = np.lexsort((flat, t, labs))
-        first = np.ones(order.size, dtype=bool)
-        first[1:] = labs[order][1:] != labs[order][:-1]
-        for f in order[first]:
-            r = int(labs[f]) - 1
-            portals[r] = (flat[f] % w, flat[f] // w)
-    for r in (si, gi):  # start and goal are where they are
-        portals[r] = regions[r].rep
+    zones = []
+    for r, reg in enumerate(regions):
+        cells = reg.cells.reshape(-1, 2)
+        rad = np.minimum(dist(cells), max(hh, ww)) + 2.0
+        top = int(math.ceil(rad.max()))
+        x0 = max(0, int(cells[:, 0].min()) - top)
+        y0 = max(0, int(cells[:, 1].min()) - top)
+        x1 = min(ww, int(cells[:, 0].max()) + top + 1)
+        y1 = min(hh, int(cells[:, 1].max()) + top + 1)
+        yy, xx = np.mgrid[y0:y1, x0:x1]
+        mask = np.zeros((y1 - y0, x1 - x0), dtype=bool)
+        for (cx, cy), rr in zip(cells.tolist(), rad.tolist(), strict=True):
+            mask |= (xx - cx) ** 2 + (yy - cy) ** 2 <= rr * rr
+        mask &= usable[y0:y1, x0:x1]
+        zones.append(_Zone(y0, x0, mask))
+        if r in (si, gi) or not mask.any():
+            continue
+        t = np.where(mask, total[y0:y1, x0:x1], np.inf)
+        k = int(np.argmin(t))
+        portals[r] = (x0 + k % t.shape[1], y0 + k // t.shape[1])
     for r, reg in enumerate(regions):
         reg.portal = (int(portals[r, 0]), int(portals[r, 1]))
-    return portals, area
+    return portals, zones
+
+
+def _potentials(
+    corrs: list[_Corr],
+    regions: list[_Region],
+    portals: np.ndarray,
+    h: np.ndarray,
+    scale: float,
+    si: int,
+    gi: int,
+) -> np.ndarray:
+    """Integer potential (plan units) of every end region, for telescoping crossing costs.
+
+    A crossing A -> B costs P(A) - P(B) + regret, so any sequence costs P(start) - P(goal) +
+    its regrets = the optimum + its regrets, whatever P is. P starts as the cost to goal at
+    each portal (so that costs read as travel times) and is lowered where needed so that no
+    crossing costs less than zero (P(B) <= P(A) + regret(A -> B)): one Dijkstra over the
+    crossings with the portals' values as initial labels. Crossings into the start or out of
+    the goal are on no sequence and do not constrain P; P(start) stays the optimum.
+    """
+    p0 = np.rint(h[portals[:, 1], portals[:, 0]] * scale)
+    p0 = np.where(np.isfinite(p0), p0, 0).astype(np.int64)
+    p0[gi] = 0
+    for c in corrs:  # where the regret could not be measured: the median's time
+        if c.regret is None:
+            c.regret = max(0.0, c.median_cost - float(p0[c.a] - p0[c.b]) / scale)
+        if c.regret_back is None:
+            c.regret_back = max(0.0, c.median_cost - float(p0[c.b] - p0[c.a]) / scale)
+    out: dict[int, list[tuple[int, int]]] = {}
+    for c in corrs:
+        for a, b, r in ((c.a, c.b, c.regret), (c.b, c.a, c.regret_back)):
+            if b != si and a != gi:
+                out.setdefault(a, []).append((b, int(round(r * scale))))
+    pot = p0.copy()
+    heap = [(int(v), k) for k, v in enumerate(p0.tolist())]
+    heapq.heapify(heap)
+    while heap:
+        v, a = heapq.heappop(heap)
+        if v != pot[a]:
+            continue
+        for b, r in out.get(a, ()):
+            if v + r < pot[b]:
+                pot[b] = v + r
+                heapq.heappush(heap, (v + r, b))
+    return pot
 
 
 def _crossings(corrs: list[_Corr]) -> list[Crossing]:
     out = []
     for k, c in enumerate(corrs):
         out.append(Crossing(str(k), FORWARD, f"R{c.a}", f"R{c.b}", c.units))
-        out.append(Crossing(str(k), BACKWARD, f"R{c.b}", f"R{c.a}", c.units))
+        out.append(Crossing(str(k), BACKWARD, f"R{c.b}", f"R{c.a}", c.units_back))
     return out
 
 
 def _count(
-    corrs: list[_Corr], si: int, gi: int, margin_units: int, bound_units: int | None = None
+    corrs: list[_Corr],
+    si: int,
+    gi: int,
+    margin_units: int,
+    optimum_units: int | None = None,
+    bound_units: int | None = None,
 ) -> tuple[SequenceCounts, int, int]:
+    """Count the sequences; the bound is the optimum + margin in plan units.
+
+    Sequence costs are >= the optimum by construction (telescoping potentials + regrets
+    >= 0). Should the cheapest sequence still cost more than optimum + margin (a corridor
+    graph that cannot represent the best grid paths), the bound becomes best + margin, so
+    that the plan never comes out empty; ``best_cost_units`` shows when that happened.
+    """
     cs = _crossings(corrs)
     s, g = f"R{si}", f"R{gi}"
     if bound_units is None:
@@ -377,7 +486,8 @@ def _count(
         if s not in h:
             raise FilterplanError("internal error: the corridor graph does not join start and goal")
         best = h[s]
-        bound_units = best + margin_units
+        fits = optimum_units is not None and best <= optimum_units + margin_units
+        bound_units = (optimum_units if fits else best) + margin_units
     counts = count_sequences(cs, s, g, bound_units)
     if counts.best_cost is None:  # pragma: no cover
         raise FilterplanError("internal error: no corridor sequence within the bound")
@@ -452,10 +562,19 @@ def _merge_pass(
         else:
             joined = np.concatenate([p1[:-1], bridge, p2[1:]])
         m = _Corr(far1, far2, joined)
-        m.cost = c1.cost + c2.cost
+        f1 = c1.b == r  # c1 crossed forward (a -> b) on the way far1 -> r
+        f2 = c2.a == r
+        m.cost = (c1.cost if f1 else c1.cost_back) + (c2.cost if f2 else c2.cost_back)
+        m.cost_back = (c1.cost_back if f1 else c1.cost) + (c2.cost_back if f2 else c2.cost)
+        r1 = (c1.regret if f1 else c1.regret_back) or 0.0
+        r2 = (c2.regret if f2 else c2.regret_back) or 0.0
+        b1 = (c1.regret_back if f1 else c1.regret) or 0.0
+        b2 = (c2.regret_back if f2 else c2.regret) or 0.0
+        m.regret, m.regret_back = r1 + r2, b1 + b2
         m.median_cost = c1.median_cost + c2.median_cost
         m.length = c1.length + c2.length
-        m.units = c1.units + c2.units
+        m.units = (c1.units if f1 else c1.units_back) + (c2.units if f2 else c2.units_back)
+        m.units_back = (c1.units_back if f1 else c1.units) + (c2.units_back if f2 else c2.units)
         taken.update(ks)
         merged.append(m)
     if not merged:
@@ -564,6 +683,8 @@ def _finish(
     for j, u in enumerate(counts.crossing_usage):
         k, d = divmod(j, 2)
         usage_of[(k, FORWARD if d == 0 else BACKWARD)] = u
+    # direction as seen in the final, oriented corridor
+    flip_of = {k: (hv(corrs[k].b) > hv(corrs[k].a)) for k, *_ in order}
     corridors: list[Corridor] = []
     for n, (k, a, b, cells, dirs) in enumerate(order):
         world = grid.cell_to_world(cells)
@@ -589,9 +710,13 @@ def _finish(
                 right=[tuple(p) for p in right.tolist()],
                 width=width.tolist(),
                 length=c.length,
-                cost=c.cost,
+                cost=c.cost_back if flip_of[k] else c.cost,
+                backward_cost=c.cost if flip_of[k] else c.cost_back,
+                regret=float((c.regret_back if flip_of[k] else c.regret) or 0.0),
+                backward_regret=float((c.regret if flip_of[k] else c.regret_back) or 0.0),
                 median_cost=c.median_cost,
-                cost_units=c.units,
+                cost_units=c.units_back if flip_of[k] else c.units,
+                backward_cost_units=c.units if flip_of[k] else c.units_back,
                 cost_to_goal_entry=hv(a),
                 cost_to_goal_exit=hv(b),
                 directions=sorted(dirs, reverse=True),
@@ -605,8 +730,6 @@ def _finish(
                 critical=bool(total and red == total),
             )
         )
-    # direction as seen in the final, oriented corridor
-    flip_of = {k: (hv(corrs[k].b) > hv(corrs[k].a)) for k, *_ in order}
     by_k = {k: corridors[n] for n, (k, *_rest) in enumerate(order)}
     connections = []
     for (i1, i2), u in sorted(counts.connection_usage.items()):

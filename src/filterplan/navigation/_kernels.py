@@ -267,10 +267,15 @@ def dijkstra_heap(
     bound: float,
     target: int,
     dist: np.ndarray,
-    then_ratio: float = 1.0,
-    then_add: float = 0.0,
+    then_ratio: float,
+    then_add: float,
+    seeds: np.ndarray,
 ) -> None:
-    """Same contract as ``dijkstra_buckets`` with a lazy 4-ary heap (any cost range)."""
+    """Same contract as ``dijkstra_buckets`` with a lazy 4-ary heap (any cost range).
+
+    ``seeds`` (empty, or one value per source) are the sources' initial costs: a ring of
+    buckets cannot hold start values spread wider than the dearest step, a heap can.
+    """
     h = cost.shape[0] // w
     inv_w = 1.0 / w
     cap = 1024
@@ -281,11 +286,17 @@ def dijkstra_heap(
     size = 0
     out_v = np.empty(8, dtype=np.int64)
     out_d = np.empty(8, dtype=np.float64)
+    seeded = seeds.shape[0] > 0
     for k in range(sources.shape[0]):
         s = sources[k]
-        if dist[s] != 0.0:
-            dist[s] = 0.0
-            _heap_push(keys, nodes, size, 0.0, s)
+        v = seeds[k] if seeded else 0.0
+        if v < dist[s]:
+            dist[s] = v
+            if size + 1 > cap:
+                keys = np.concatenate((keys, np.empty(cap, dtype=np.float64)))
+                nodes = np.concatenate((nodes, np.empty(cap, dtype=np.int64)))
+                cap *= 2
+            _heap_push(keys, nodes, size, v, s)
             size += 1
     while size > 0:
         d = keys[0]

@@ -57,12 +57,31 @@ def _source_indices(grid: CostGrid, source: Any, sources: Iterable[Any] | None) 
     if source is not None:
         cells = [grid.check_cell(source, "source")]
     else:
+        if isinstance(sources, np.ndarray) and sources.dtype.kind in "iu" and sources.ndim == 2:
+            return _array_sources(grid, sources)
         if isinstance(sources, np.ndarray):
             sources = sources.tolist()  # rows become lists, which parse_cell accepts
         cells = [grid.check_cell(c, f"sources[{i}]") for i, c in enumerate(sources)]  # type: ignore[arg-type]
         if not cells:
             raise InputError("sources is empty")
     return np.array([y * grid.width + x for x, y in cells], dtype=np.int64)
+
+
+def _array_sources(grid: CostGrid, sources: np.ndarray) -> np.ndarray:
+    # Thousands of seeded sources are common (a whole zone): check them as one array.
+    if sources.shape[1] != 2 or sources.shape[0] == 0:
+        raise InputError(f"sources must be an (n, 2) array of cells (x, y), got {sources.shape}")
+    x = sources[:, 0].astype(np.int64)
+    y = sources[:, 1].astype(np.int64)
+    bad = (x < 0) | (x >= grid.width) | (y < 0) | (y >= grid.height)
+    if bad.any():
+        k = int(np.argmax(bad))
+        grid.check_cell((int(x[k]), int(y[k])), f"sources[{k}]")  # raises
+    blocked = ~np.isfinite(grid.cost[y, x])
+    if blocked.any():
+        k = int(np.argmax(blocked))
+        grid.check_cell((int(x[k]), int(y[k])), f"sources[{k}]")  # raises
+    return y * grid.width + x
 
 
 def _run(
@@ -72,6 +91,7 @@ def _run(
     target: int,
     queue: Queue,
     then: tuple[float, float] = (1.0, 0.0),
+    seeds: np.ndarray | None = None,
 ) -> np.ndarray:
     if queue not in ("auto", "buckets", "heap"):
         raise InputError(f"queue must be 'auto', 'buckets' or 'heap', got {queue!r}")
@@ -94,7 +114,9 @@ def _run(
             f"cost range {cmin:g}..{cmax:g} is too wide for the bucket queue "
             f"({nbuckets} buckets); use queue='heap' or 'auto'"
         )
-    if queue == "buckets" or (queue == "auto" and nbuckets <= MAX_BUCKETS):
+    if seeds is not None and queue == "buckets":
+        raise InputError("initial costs need queue='heap' or 'auto'")
+    if seeds is None and (queue == "buckets" or (queue == "auto" and nbuckets <= MAX_BUCKETS)):
         _kernels.dijkstra_buckets(
             cost,
             w,
@@ -121,6 +143,7 @@ def _run(
             dist,
             float(then[0]),
             float(then[1]),
+            np.empty(0) if seeds is None else seeds,
         )
     return dist.reshape(h, w)
 
@@ -134,6 +157,7 @@ def navigation_function(
     stop_at: Any = None,
     then: tuple[float, float] = (1.0, 0.0),
     queue: Queue = "auto",
+    initial: Any = None,
 ) -> np.ndarray:
     """Optimal cost from ``source`` (x, y) — or the nearest of ``sources`` — to every cell.
 
@@ -142,10 +166,24 @@ def navigation_function(
     ``then=(ratio, add)``, goes on up to ``ratio * d + add`` (one sweep for "every cell within
     10 % of the path's cost"): every finite value is exact, cells not settled are +inf.
     ``queue`` picks the priority queue (results are identical; "auto" is fastest).
+    ``initial`` (one value >= 0 per cell of ``sources``) starts each source at that cost
+    instead of 0: the cost of a path then includes how it got to its source.
     """
     if not isinstance(grid, CostGrid):
         raise InputError(f"grid must be a CostGrid, got {type(grid).__name__}")
     src = _source_indices(grid, source, sources)
+    seeds = None
+    if initial is not None:
+        if sources is None:
+            raise InputError("initial costs need sources, one value per source")
+        try:
+            seeds = np.ascontiguousarray(initial, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            raise InputError("initial must be numbers, one per source") from None
+        if seeds.shape[0] != src.shape[0]:
+            raise InputError(f"initial has {seeds.shape[0]} values for {src.shape[0]} sources")
+        if not np.all(seeds >= 0) or not np.all(np.isfinite(seeds)):
+            raise InputError("initial costs must be finite and >= 0")
     target = -1
     if stop_at is not None:
         tx, ty = grid.check_cell(stop_at, "stop_at")
@@ -156,7 +194,7 @@ def navigation_function(
         raise InputError(f"then must be a pair (ratio, add) of numbers, got {then!r}") from None
     if not (ratio >= 1.0 and add >= 0.0 and math.isfinite(ratio) and math.isfinite(add)):
         raise InputError(f"then must be (ratio >= 1, add >= 0), got {then!r}")
-    return _run(grid, src, _check_bound(bound), target, queue, (ratio, add))
+    return _run(grid, src, _check_bound(bound), target, queue, (ratio, add), seeds)
 
 
 def _nav_to_target(
