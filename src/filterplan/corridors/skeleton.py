@@ -1,9 +1,10 @@
 """The region's Voronoi skeleton as a graph: node clusters (crossroads, dead ends, start, goal)
 joined by branches (chains of skeleton cells).
 
-scikit-image's thinning gives the medial skeleton; the graph is read off it by a small compiled
-tracer (cached on disk, like the navigation kernels), not skan, whose first-call compile would
-cost more than the whole extraction on typical maps.
+The medial skeleton is scikit-image's Zhang–Suen thinning, bit for bit, by a compiled kernel
+that only revisits pixels next to the ones it just deleted (``_thinning``); the graph is read off
+it by a small compiled tracer (both cached on disk, like the navigation kernels), not skan, whose
+first-call compile would cost more than the whole extraction on typical maps.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ from typing import Any
 import numpy as np
 from numba import njit
 from scipy import ndimage
-from skimage.morphology import skeletonize
+
+from filterplan.corridors._thinning import zhang_thinning
 
 __all__ = [
     "SkeletonGraph",
@@ -75,8 +77,11 @@ class BorderDistance:
 
 def medial_skeleton(mask: np.ndarray) -> tuple[np.ndarray, BorderDistance]:
     """Skeleton of a mask and the distance to its border (map edges count as border)."""
-    padded = np.pad(mask, 1)
-    skel = skeletonize(padded)[1:-1, 1:-1]
+    # Same output as skimage.morphology.skeletonize(np.pad(mask, 1)) (beyond the map edge is
+    # background either way), but skimage rescans the whole map twice per thinning iteration,
+    # and the region's widest part takes about one iteration per cell of half-width: ~10 s on a
+    # 4096² map. zhang_thinning only revisits cells next to those it just deleted.
+    skel = zhang_thinning(mask)
     return skel & mask, BorderDistance(mask)
 
 

@@ -1,0 +1,82 @@
+"""Thinning speed: scikit-image's ``skeletonize`` against filterplan's ``zhang_thinning``.
+
+    .venv/bin/python benchmarks/bench_skeleton.py            # 1024² and 4096² region masks
+    .venv/bin/python benchmarks/bench_skeleton.py --quick    # 1024² only, fewer repeats
+
+The masks are the near-optimal regions (10 % margin, holes under ``MIN_HOLE`` cells filled) of
+the corridor benchmark's maps (``bench_corridors.random_terrain``, start and goal in opposite
+corners), i.e. what ``medial_skeleton`` thins inside ``plan_corridors``. Both methods get the
+same mask and must return the same skeleton; times are medians of the repeats, warm (one
+untimed call of each first, which also loads the numba kernel from its cache).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_corridors import MIN_HOLE, corners, random_terrain  # noqa: E402
+
+
+def region_mask(n: int) -> np.ndarray:
+    from filterplan import CostGrid
+    from filterplan.corridors.region import navigation_region
+
+    cost = random_terrain(n)
+    start, goal = corners(cost)
+    return navigation_region(CostGrid(cost), start, goal, "10%", min_hole_area=MIN_HOLE).mask
+
+
+def timed(fn, mask: np.ndarray, repeats: int) -> tuple[list[float], np.ndarray]:
+    out = fn(mask)  # warm
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn(mask)
+        times.append(time.perf_counter() - t)
+    return times, out
+
+
+def main() -> None:
+    from skimage.morphology import skeletonize
+
+    from filterplan.corridors._thinning import zhang_thinning
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    sizes = [(1024, 3)] if args.quick else [(1024, 5), (4096, 3)]
+    rows = []
+    for n, repeats in sizes:
+        t = time.perf_counter()
+        mask = region_mask(n)
+        build = time.perf_counter() - t
+        sk_times, sk = timed(skeletonize, mask, repeats)
+        zt_times, zt = timed(zhang_thinning, mask, repeats)
+        same = bool((sk == zt).all())
+        rows.append((n, mask, sk_times, zt_times, same))
+        print(
+            f"{n}²: region {mask.mean():.1%} of the map (built in {build:.1f} s), "
+            f"skeleton {int(zt.sum())} cells; skimage {[round(x, 3) for x in sk_times]} s, "
+            f"zhang_thinning {[round(x, 4) for x in zt_times]} s",
+            file=sys.stderr,
+        )
+    print("| map | region cells | skimage (s) | zhang_thinning (s) | skimage / ours | same |")
+    print("|---|---:|---:|---:|---:|:---:|")
+    for n, mask, sk_times, zt_times, same in rows:
+        a, b = statistics.median(sk_times), statistics.median(zt_times)
+        print(
+            f"| {n}² | {int(mask.sum())} | {a:.3f} (n={len(sk_times)}) | "
+            f"{b:.4f} (n={len(zt_times)}) | {a / b:.1f} | {'yes' if same else 'NO'} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
