@@ -31,8 +31,16 @@ def outdoor():
     return sc, sc.plan()
 
 
-def _cost(plan, corridors) -> float:
-    return float(sum(plan.corridor[c].cost for c in corridors))
+def _cost(plan, corridors, start=None) -> float:
+    """Cost of crossing ``corridors`` in turn from ``start`` (default: the start region)."""
+    place, total = start or plan.start_region, 0.0
+    for cid in corridors:
+        c = plan.corridor[cid]
+        d = 1 if c.entry == place else -1
+        assert c.ends(d)[0] == place
+        total += c.cost_of(d)
+        place = c.ends(d)[1]
+    return total
 
 
 def test_crossroads_blocked_north_takes_the_plans_south_route(crossroads):
@@ -75,7 +83,8 @@ def test_two_regions_on_the_nominal_branch(crossroads):
     assert sum(probs) + cp.nominal.probability == pytest.approx(1.0)
     nominal = _cost(plan, cp.nominal.corridors)
     expected = cp.nominal.probability * nominal + sum(
-        b.probability * (b.prefix_cost + _cost(plan, b.corridors)) for b in cp.alternatives
+        b.probability * (b.prefix_cost + _cost(plan, b.corridors, b.detected_at))
+        for b in cp.alternatives
     )
     assert cp.expected_cost == pytest.approx(expected)
 
@@ -92,7 +101,7 @@ def test_no_alternative_left_in_the_plan_replans_on_the_grid(crossroads):
     assert alt.replan is not None and alt.path is not None
     assert alt.replan.start == alt.detected_cell and alt.replan.goal == plan.goal
     rb = alt.replan.best()
-    assert alt.corridors == rb.corridors and alt.alternative_cost == pytest.approx(rb.travel_cost)
+    assert alt.corridors == rb.corridors and alt.alternative_cost == pytest.approx(rb.cost)
     # the new route goes south, round the rock, through no cell of the blocked rect
     rect = sc.region["north-channel"].mask((plan.map.height, plan.map.width))
     cells = np.asarray(alt.path)
@@ -104,7 +113,7 @@ def test_no_alternative_left_in_the_plan_replans_on_the_grid(crossroads):
     x, y = alt.detected_cell
     assert alt.path_cost > free[y, x] + 5.0
     p = 0.3
-    expected = (1 - p) * _cost(plan, cp.nominal.corridors) + p * (alt.prefix_cost + rb.travel_cost)
+    expected = (1 - p) * _cost(plan, cp.nominal.corridors) + p * (alt.prefix_cost + rb.cost)
     assert cp.expected_cost == pytest.approx(expected)
     assert alt.cost > cp.nominal.cost
     ContingencyPlan.model_validate_json(cp.to_json())
@@ -135,7 +144,7 @@ def test_outdoor_detour_from_the_patch_entry(outdoor):
     assert alt.prefix_cost == pytest.approx(_cost(plan, alt.prefix))
     assert alt.detected_at == plan.corridor[alt.detected_corridor].ends(cp.nominal.directions[k])[0]
     # the detour is the plan's best sequence avoiding the patch, from the detection point on
-    unc = set(uncertain_corridors(sc, result)["west-patch"])
+    unc = set(uncertain_corridors(sc, result)["east-patch"])
     avoid = next(s for s in plan.sequences() if not set(s.corridors) & unc)
     assert alt.prefix + alt.corridors == avoid.corridors
     assert alt.cost == pytest.approx(_cost(plan, avoid.corridors))

@@ -123,13 +123,16 @@ def test_sequences_well_formed_bounded_and_ordered():
         assert kinds == ["inter", "intra"] * len(s.corridors) + ["inter"]
         steps = list(zip(s.corridors, s.directions, strict=True))
         assert sum(plan.corridor[c].units_of(d) for c, d in steps) == s.cost_units
-        # costs telescope: optimum + the crossings' regrets (rounding aside)
+        # costs telescope: at least the optimum + the crossings' regrets (rounding aside),
+        # exactly that unless a crossing's cost was clamped at zero
         regrets = sum(
             plan.corridor[c].regret if d == FORWARD else plan.corridor[c].backward_regret
-            for c, d in zip(s.corridors, s.directions, strict=True)
+            for c, d in steps
         )
         tol = len(steps) / plan.cost_scale + 1e-9
-        assert s.cost == pytest.approx(plan.optimal_cost + regrets, abs=tol)
+        assert s.cost >= plan.optimal_cost + regrets - tol
+        if all(plan.corridor[c].units_of(d) > 0 for c, d in steps):
+            assert s.cost == pytest.approx(plan.optimal_cost + regrets, abs=tol)
     # every corridor and connection is used by some sequence
     used = {c for s in seqs for c in s.corridors}
     assert used == {c.id for c in plan.corridors}

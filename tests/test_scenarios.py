@@ -63,7 +63,7 @@ def test_crossroads_two_routes_one_uncertain(crossroads):
     free = [s for s in seqs if not set(s.corridors) & set(unc["north-channel"])]
     assert len(hit) == 1 and len(free) == 1
     # the uncertain route is the shorter one, and the two are within 20 % of each other
-    assert hit[0].travel_cost < free[0].travel_cost < 1.2 * hit[0].travel_cost
+    assert hit[0].cost < free[0].cost < 1.2 * hit[0].cost
     # the region lies in the northern channel: every uncertain corridor passes north of the rock
     for cid in unc["north-channel"]:
         assert min(y for _, y in plan.corridor[cid].median) < 20
@@ -87,7 +87,7 @@ def test_outdoor_scenario_patch_on_the_best_route():
     assert sc.rover.start == (20, 279) and sc.goal.at == (379, 20)
     _check_uncertain_cells(sc)
     result = sc.plan()
-    unc = uncertain_corridors(sc, result)["west-patch"]
+    unc = uncertain_corridors(sc, result)["east-patch"]
     assert unc
     best = result.plan.best()
     assert best is not None and set(best.corridors) & set(unc)

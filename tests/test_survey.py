@@ -57,7 +57,7 @@ def test_problem_model(crossroads):
     plan = result.plan
     assert len(problem.crossings) == len(plan.crossings)
     for cs in problem.crossings:
-        assert cs.duration == pytest.approx(plan.corridor[cs.corridor].cost)
+        assert cs.duration == pytest.approx(plan.corridor[cs.corridor].cost_of(cs.direction))
     assert problem.uncertain == uncertain_corridors(sc, result)
     assert {tuple(cs.regions) for cs in problem.crossings} == {(), ("north-channel",)}
     # survey from the UAV's start: straight flight to the region's centre, then survey_time
@@ -85,8 +85,8 @@ def test_cheap_uav_surveys_and_the_rover_takes_the_short_route(crossroads):
     # nothing to do before the uncertain corridor, so the rover waits for the survey
     first = tp.crossing_of(uncertain.corridors[0])
     assert first.start >= survey.end
-    assert tp.makespan == pytest.approx(sv.duration + uncertain.travel_cost, abs=10 * EPS)
-    assert tp.makespan < known.travel_cost
+    assert tp.makespan == pytest.approx(sv.duration + uncertain.cost, abs=10 * EPS)
+    assert tp.makespan < known.cost
     assert TaskPlan.model_validate_json(tp.model_dump_json()) == tp
 
 
@@ -98,13 +98,13 @@ def test_when_the_survey_cannot_pay_off_the_rover_takes_the_known_route(crossroa
     problem = build_survey_problem(sc.derive(robots={"uav": uav}), result)
     (sv,) = problem.surveys
     # the rover would wait longer for the survey than the short route saves
-    assert sv.duration > known.travel_cost - uncertain.travel_cost
+    assert sv.duration > known.cost - uncertain.cost
     tp = solve_survey(problem)
     assert tp.corridors == known.corridors
     assert tp.surveys == []
     assert tp.optimal
     _check_schedule(tp, problem)
-    assert tp.makespan == pytest.approx(known.travel_cost, abs=len(known.corridors) * 2 * EPS)
+    assert tp.makespan == pytest.approx(known.cost, abs=len(known.corridors) * 2 * EPS)
 
 
 def test_without_uav_the_known_route(crossroads):
@@ -155,8 +155,8 @@ def test_outdoor_survey_of_the_patch_on_the_best_route():
     best = result.plan.best()
     assert best is not None
     assert tp.corridors == best.corridors
-    assert tp.surveys == ["west-patch"]
+    assert tp.surveys == ["east-patch"]
     assert tp.optimal
     _check_schedule(tp, problem)
     # the survey is over long before the rover gets there: no waiting at all
-    assert tp.makespan == pytest.approx(best.travel_cost, abs=len(best.corridors) * 2 * EPS)
+    assert tp.makespan == pytest.approx(best.cost, abs=len(best.corridors) * 2 * EPS)

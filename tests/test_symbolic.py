@@ -75,11 +75,15 @@ def test_classical_encoding_is_the_plans_crossings(small):
     assert allowed == {(x.corridor, x.src, x.dst) for x in small.crossings}
     cost = pb.fluent("crossing_cost")
     units = {
-        str(k.args[0]): v.constant_value()
+        (str(k.args[0]), str(k.args[1])): v.constant_value()
         for k, v in pb.explicit_initial_values.items()
         if k.fluent() == cost
     }
-    assert units == {c.id: c.cost_units for c in small.corridors}
+    # one cost per used crossing, keyed by the corridor and the end region crossed from
+    assert units == {
+        (x.corridor, x.src): small.corridor[x.corridor].units_of(x.direction)
+        for x in small.crossings
+    }
     assert ex.renamed == {} and ex.corridor_of == {c.id: c.id for c in small.corridors}
     assert ex.cost_scale == small.cost_scale
     assert [a.name for a in pb.actions] == ["cross"]
@@ -135,7 +139,7 @@ def test_pddl_round_trip_solves_the_same(small, tmp_path):
     dom, prob = write_pddl(to_problem(small), tmp_path)
     assert (dom.name, prob.name) == ("domain.pddl", "problem.pddl")
     text = dom.read_text()
-    assert "(increase (total-cost) (crossing_cost ?c))" in text
+    assert "(increase (total-cost) (crossing_cost ?c ?from))" in text
     assert "(not (visited ?to))" in text
     back = read_problem(tmp_path)
     res = solve(back, "fast-downward-opt")
@@ -195,7 +199,8 @@ def test_temporal_tamer_plan_validates_with_travel_time(small, tmp_path):
     makespan = float(next(iter(vr.metric_evaluations.values())))
     assert makespan == pytest.approx(res.cost, abs=1e-6)
     durations = sum(float(d) for _, _, d in timed)
-    assert durations == pytest.approx(s.travel_cost, abs=5e-4 * len(timed))
+    # durations are the crossings' costs in seconds, so they add up to the sequence's cost
+    assert durations == pytest.approx(s.cost, abs=5e-4 * len(timed) + 1e-9)
     # crossings follow each other, only PDDL 2.1's epsilon separation apart (tamer: 0.01 s)
     gaps = [float(b[0] - a[0] - a[2]) for a, b in zip(timed, timed[1:], strict=False)]
     assert all(0 <= g <= 0.0100001 for g in gaps)

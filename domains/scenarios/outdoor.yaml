@@ -1,6 +1,6 @@
-# The default outdoor map (domains/outdoor, 0.5 m/cell) with an unknown patch of grass west of
-# the building near the goal: the cheapest corridor sequence passes there; the cheapest one
-# avoiding it goes round the building's east side and takes about 10 s more.
+# The default outdoor map (domains/outdoor, 0.5 m/cell) with an unknown patch on the last
+# stretch before the goal: the optimal route (and the cheapest corridor sequence) passes there;
+# the cheapest one avoiding it goes north of the building and takes about 9 s more.
 name: outdoor-west-of-building
 description: default outdoor map, the best route passes a patch of unknown state
 map: ../outdoor/outdoor.png
@@ -12,4 +12,4 @@ robots:
   uav: {kind: uav, start: [20, 279], speed: 8.0, survey_time: 5.0}
 goal: {robot: rover, at: [379, 20]}
 uncertain:
-  - {name: west-patch, rect: [305, 128, 325, 146], p_blocked: 0.4}
+  - {name: east-patch, rect: [306, 58, 322, 76], p_blocked: 0.4}

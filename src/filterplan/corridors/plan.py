@@ -7,7 +7,6 @@ everything no sequence uses -> simplification to a fixed point -> annotations.
 
 from __future__ import annotations
 
-import heapq
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -187,13 +186,16 @@ def plan_corridors_full(
                 corrs.append(_Corr(a, b, piece))
             a, prev = b, k
 
+    if simplify:
+        corrs = _contract_short(corrs, regions, dist, si, gi)
     for c in corrs:
         c.median_cost, c.length = median_cost(grid, c.cells)
     portals, zones = _zones(regions, dist, usable, reg.total, si, gi)
-    _crossing_costs(grid, usable, reg.mask, near, corrs, (si, gi), zones, reg.from_start, h)
-    pot = _potentials(corrs, regions, portals, h, scale, si, gi)
+    _crossing_costs(
+        grid, usable, reg.mask, near, corrs, regions, (si, gi), zones, reg.from_start, h
+    )
+    pot = _potentials(corrs, portals, h, scale, gi)
     for c in corrs:
-        # >= 0 except into the start or out of the goal, crossings no sequence makes
         c.units = max(0, int(pot[c.a] - pot[c.b]) + int(round(c.regret * scale)))
         c.units_back = max(0, int(pot[c.b] - pot[c.a]) + int(round(c.regret_back * scale)))
         c.cost = c.units / scale
@@ -268,6 +270,7 @@ def _crossing_costs(
     mask: np.ndarray,
     near: np.ndarray,
     corrs: list,
+    regions: list[_Region],
     protected: tuple[int, ...],
     zones: list,
     g: np.ndarray,
@@ -290,6 +293,10 @@ def _crossing_costs(
     part = voronoi_partition(near, [c.cells for c in corrs], mask)
     boxes = ndimage.find_objects(part + 1)
     hh, ww = grid.shape
+    lab = np.zeros(hh * ww, dtype=np.int32)
+    for r, reg in enumerate(regions):
+        lab[reg.cells[:, 1] * ww + reg.cells[:, 0]] = r + 1
+    lab = lab[near].reshape(hh, ww)  # end region owning each cell's nearest skeleton cell
     degree: dict[int, int] = {}
     for c in corrs:
         degree[c.a] = degree.get(c.a, 0) + 1
@@ -318,8 +325,12 @@ def _crossing_costs(
         x0, x1 = max(0, min(xs) - 3), min(ww, max(xs) + 3)
         shape = (y1 - y0, x1 - x0)
         in_a, in_b = zones[c.a].paste(y0, x0, shape), zones[c.b].paste(y0, x0, shape)
-        own = ndimage.binary_dilation(np.isin(part[y0:y1, x0:x1], labels), iterations=DIL)
-        own |= in_a | in_b
+        # The path stays in this corridor's cells and its ends' own (Voronoi) cells; the
+        # discs only say where it may start and end. Letting it through the whole discs
+        # would let it skip the corridor where two discs overlap.
+        sub_lab = lab[y0:y1, x0:x1]
+        own = np.isin(part[y0:y1, x0:x1], labels) | (sub_lab == c.a + 1) | (sub_lab == c.b + 1)
+        own = ndimage.binary_dilation(own, iterations=DIL)
         own[c.cells[:, 1] - y0, c.cells[:, 0] - x0] = True
         allowed = own & usable[y0:y1, x0:x1]
         sub = CostGrid(
@@ -329,17 +340,84 @@ def _crossing_costs(
         gsub = g[y0:y1, x0:x1]
         tsub = gsub + hsub
         for in_src, in_dst, attr in ((in_a, in_b, "regret"), (in_b, in_a, "regret_back")):
-            zone = in_src & allowed & np.isfinite(tsub)
+            seeds = in_src & allowed & np.isfinite(tsub)
             target = in_dst & allowed
-            if not zone.any() or not target.any():
+            if not seeds.any() or not target.any():
                 continue
-            ys_, xs_ = np.nonzero(zone)
+            ys_, xs_ = np.nonzero(seeds)
             nav = navigation_function(
                 sub, sources=np.stack([xs_, ys_], axis=1), initial=gsub[ys_, xs_]
             )
             through = float(np.min(nav[target] + hsub[target]))
-            if math.isfinite(through):
-                setattr(c, attr, max(0.0, through - float(tsub[zone].min())))
+            # against the best path through the whole disc, however it gets there: the
+            # previous crossing of a sequence ends at that value, so regrets add up
+            ref = float(np.min(tsub[in_src], initial=np.inf))
+            if math.isfinite(through) and math.isfinite(ref):
+                setattr(c, attr, max(0.0, through - ref))
+
+
+def _contract_short(
+    corrs: list[_Corr], regions: list[_Region], dist: Any, si: int, gi: int
+) -> list[_Corr]:
+    """Drop very short corridors: no longer than the junction disc of either end is wide.
+
+    Such a corridor is part of one crossroads the skeleton happened to draw as two nodes
+    (two close junctions, a stub between a junction and a split point): a route through it
+    is the same passage as a route that ignores it, and counting it would make zig-zags
+    through it separate sequences. Its two end regions become one (cells: both, plus the
+    corridor's median); corridors that then start and end in the same region are dropped
+    (a loop back to where it started is on no sequence). Shortest first; a merged region
+    never grows wider than its widest disc, so chains of junctions do not fuse into one;
+    start and goal are never joined.
+    """
+    parent = list(range(len(regions)))
+
+    def root(r: int) -> int:
+        while parent[r] != r:
+            parent[r] = parent[parent[r]]
+            r = parent[r]
+        return r
+
+    radius = [float(np.max(dist(reg.cells.reshape(-1, 2)), initial=0.0)) for reg in regions]
+    cells_of = {r: [reg.cells.reshape(-1, 2)] for r, reg in enumerate(regions)}
+    rad_of = dict(enumerate(radius))
+    gone: set[int] = set()
+    for k in sorted(range(len(corrs)), key=lambda k: (len(corrs[k].cells), k)):
+        c = corrs[k]
+        if len(c.cells) - 1 > min(radius[c.a], radius[c.b]) + 2.0:
+            continue
+        ra, rb = root(c.a), root(c.b)
+        if ra == rb or {ra, rb} == {root(si), root(gi)}:
+            continue
+        merged = np.concatenate([*cells_of[ra], *cells_of[rb], c.cells])
+        r = max(rad_of[ra], rad_of[rb])
+        if np.ptp(merged, axis=0).max() > 2.0 * r + 4.0:
+            continue
+        if rb in (si, gi):  # the start and goal regions stay the roots of their groups
+            ra, rb = rb, ra
+        parent[rb] = ra
+        cells_of[ra] = [merged]
+        rad_of[ra] = r
+        gone.add(k)
+    if not gone:
+        return corrs
+    for r0, parts in cells_of.items():
+        if root(r0) != r0 or len(parts) == 1 and parts[0] is regions[r0].cells:
+            continue
+        reg = regions[r0]
+        reg.cells = np.unique(parts[0], axis=0)
+        if reg.kind not in ("start", "goal"):
+            d = dist(reg.cells)
+            reg.rep = tuple(reg.cells[int(np.argmax(d))].tolist())
+            reg.kind = "crossroad"
+    out = []
+    for k, c in enumerate(corrs):
+        if k in gone:
+            continue
+        c.a, c.b = root(c.a), root(c.b)
+        if c.a != c.b:
+            out.append(c)
+    return out
 
 
 @dataclass
@@ -413,47 +491,28 @@ def _zones(
 
 def _potentials(
     corrs: list[_Corr],
-    regions: list[_Region],
     portals: np.ndarray,
     h: np.ndarray,
     scale: float,
-    si: int,
     gi: int,
 ) -> np.ndarray:
-    """Integer potential (plan units) of every end region, for telescoping crossing costs.
+    """Integer potential (plan units) of every end region: the cost to goal at its portal.
 
-    A crossing A -> B costs P(A) - P(B) + regret, so any sequence costs P(start) - P(goal) +
-    its regrets = the optimum + its regrets, whatever P is. P starts as the cost to goal at
-    each portal (so that costs read as travel times) and is lowered where needed so that no
-    crossing costs less than zero (P(B) <= P(A) + regret(A -> B)): one Dijkstra over the
-    crossings with the portals' values as initial labels. Crossings into the start or out of
-    the goal are on no sequence and do not constrain P; P(start) stays the optimum.
+    A crossing A -> B costs max(0, P(A) - P(B) + regret): along a sequence the potentials
+    telescope, so it costs the optimum plus its regrets, and more only where a crossing
+    would otherwise be negative — an uphill step between overlapping junction discs, which
+    is how a route zig-zags through tiny corridors that are really one passage.
+    Where a regret could not be measured, the median's travel time stands in for the cost.
     """
     p0 = np.rint(h[portals[:, 1], portals[:, 0]] * scale)
     p0 = np.where(np.isfinite(p0), p0, 0).astype(np.int64)
     p0[gi] = 0
-    for c in corrs:  # where the regret could not be measured: the median's time
+    for c in corrs:
         if c.regret is None:
             c.regret = max(0.0, c.median_cost - float(p0[c.a] - p0[c.b]) / scale)
         if c.regret_back is None:
             c.regret_back = max(0.0, c.median_cost - float(p0[c.b] - p0[c.a]) / scale)
-    out: dict[int, list[tuple[int, int]]] = {}
-    for c in corrs:
-        for a, b, r in ((c.a, c.b, c.regret), (c.b, c.a, c.regret_back)):
-            if b != si and a != gi:
-                out.setdefault(a, []).append((b, int(round(r * scale))))
-    pot = p0.copy()
-    heap = [(int(v), k) for k, v in enumerate(p0.tolist())]
-    heapq.heapify(heap)
-    while heap:
-        v, a = heapq.heappop(heap)
-        if v != pot[a]:
-            continue
-        for b, r in out.get(a, ()):
-            if v + r < pot[b]:
-                pot[b] = v + r
-                heapq.heappush(heap, (v + r, b))
-    return pot
+    return p0
 
 
 def _crossings(corrs: list[_Corr]) -> list[Crossing]:

@@ -289,7 +289,7 @@ def graft_sequences(
                 generation=ctx.generation,
                 place_from=src,
                 place_to=dst,
-                cost=float(c.cost),
+                cost=float(c.cost_of(d)),
                 length=float(c.length),
                 min_width=float(c.min_width),
                 label=crossing_label(cid, d),

@@ -99,7 +99,7 @@ def _best_continuation(
             continue
         for d in c.directions:
             src, dst = c.ends(d)
-            out.setdefault(src, []).append((c.id, d, dst, c.cost))
+            out.setdefault(src, []).append((c.id, d, dst, c.cost_of(d)))
     dist = {source: 0.0}
     back: dict[str, tuple[str, str, int]] = {}
     heap = [(0.0, source)]
@@ -198,7 +198,7 @@ def contingency_plan(
             f"plan must be a CorridorPlan or a PlanningResult, got {type(plan).__name__}"
         )
     cids, dirs = _nominal(cplan, nominal)
-    corridor_cost = [cplan.corridor[c].cost for c in cids]
+    corridor_cost = [cplan.corridor[c].cost_of(d) for c, d in zip(cids, dirs, strict=True)]
     nominal_cost = float(sum(corridor_cost))
     uncertain = uncertain_corridors(scenario, plan)
 
@@ -264,8 +264,8 @@ def contingency_plan(
                     source="replan",
                     corridors=list(best.corridors),
                     directions=list(best.directions),
-                    alternative_cost=best.travel_cost,
-                    cost=prefix_cost + best.travel_cost,
+                    alternative_cost=best.cost,
+                    cost=prefix_cost + best.cost,
                     path=path,
                     path_cost=path_cost,
                     replan=new,

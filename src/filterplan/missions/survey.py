@@ -177,7 +177,7 @@ def build_survey_problem(
                     direction=d,
                     from_place=src,
                     to_place=dst,
-                    duration=c.cost,
+                    duration=c.cost_of(d),
                     regions=needs.get(c.id, []),
                 )
             )
@@ -236,7 +236,8 @@ def _up_problem(spec: dict[str, Any], plan: CorridorPlan, relevant: list[str]) -
     # two binary relations rather than link(c, a, b): tamer's converter walks every grounding
     enter = up.Fluent("enters_from", up.BoolType(), c=Corridor, p=Place)
     leave = up.Fluent("leaves_to", up.BoolType(), c=Corridor, p=Place)
-    cross_time = up.Fluent("cross_time", up.RealType(0), c=Corridor)
+    # crossing times depend on the direction: keyed by the place crossed from
+    cross_time = up.Fluent("cross_time", up.RealType(0), c=Corridor, p=Place)
     needs = up.Fluent("needs", up.BoolType(), c=Corridor, s=Site)
     known_free = up.Fluent("known_free", up.BoolType(), s=Site)
     # True until a timed effect closes it at a deadline; every action must end before that
@@ -260,9 +261,10 @@ def _up_problem(spec: dict[str, Any], plan: CorridorPlan, relevant: list[str]) -
         names[sites[f"base:{uav}"].name] = "base"
     pb.add_objects(list(sites.values()))
 
-    for c in plan.corridors:
-        pb.set_initial_value(cross_time(corridors[c.id]), _q(c.cost))
     for cs in spec["crossings"]:
+        pb.set_initial_value(
+            cross_time(corridors[cs.corridor], places[cs.from_place]), _q(cs.duration)
+        )
         pb.set_initial_value(enter(corridors[cs.corridor], places[cs.from_place]), True)
         pb.set_initial_value(leave(corridors[cs.corridor], places[cs.to_place]), True)
         for region in cs.regions:
@@ -273,7 +275,7 @@ def _up_problem(spec: dict[str, Any], plan: CorridorPlan, relevant: list[str]) -
     # ?r ?c ?from ?to as in filterplan.symbolic ("from" is only a keyword in Python)
     cross = up.DurativeAction("cross", **{"r": Rover, "c": Corridor, "from": Place, "to": Place})
     r, c, a, b = cross.parameters
-    cross.set_fixed_duration(cross_time(c))
+    cross.set_fixed_duration(cross_time(c, a))
     cross.add_condition(up.StartTiming(), at(r, a))
     cross.add_condition(up.StartTiming(), enter(c, a))
     cross.add_condition(up.StartTiming(), leave(c, b))

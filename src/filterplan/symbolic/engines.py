@@ -389,9 +389,8 @@ def _evaluate(problem: Any, plan: Any, exported: ExportedProblem | None, corrido
 
     if isinstance(problem, HierarchicalProblem):
         # no HTN validator in unified-planning: the cost is the corridors' (plan units)
-        if exported is not None and corridors is not None:
-            return None, float(sum(exported.cost_units[c] for c in corridors))
-        return None, None
+        units = exported.plan_units(_plan_lines(plan)) if exported is not None else None
+        return None, (None if units is None else float(units))
     if not isinstance(plan, SequentialPlan | TimeTriggeredPlan):
         return None, None
     try:
@@ -586,8 +585,9 @@ def top_k(
     for p in plans[:k]:
         lines = _plan_lines(p)
         cors = _corridors(p, lines, exported)
-        if exported is not None and cors is not None and len(cors) == len(lines):
-            cost: float | None = float(sum(exported.cost_units[c] for c in cors))
+        units = exported.plan_units(lines) if exported is not None else None
+        if units is not None:
+            cost: float | None = float(units)
         else:
             cost = _evaluate(up_problem, p, exported, cors)[1]
         # SymK reconstructs plans layer by layer and may print some beyond its bound.

@@ -136,7 +136,9 @@ class ExportedProblem(BaseModel):
     renamed: dict[str, str] = Field(
         default_factory=dict, description="original id -> PDDL name, only the ids that changed"
     )
-    cost_units: dict[str, int] = Field(description="corridor id -> action cost, plan units")
+    cost_units: dict[str, dict[str, int]] = Field(
+        description="corridor id -> end region crossed from -> action cost, plan units"
+    )
     methods: Literal["sequences", "recursive"] | None = Field(
         None, description="hierarchical only: one method per sequence, or recursive methods"
     )
@@ -144,6 +146,20 @@ class ExportedProblem(BaseModel):
     sequence_bound_units: int = Field(
         description="plans costing more than this (in cost_scale units) are not plan sequences"
     )
+
+    def plan_units(self, plan_actions: list[str]) -> int | None:
+        """Cost in plan units of plan actions that are all crossings (None otherwise)."""
+        total = 0
+        for a in plan_actions:
+            args = _action_args(a)
+            if len(args) < 4 or args[2] not in self.corridor_of or args[3] not in self.place_of:
+                return None
+            by_place = self.cost_units.get(self.corridor_of[args[2]], {})
+            place = self.place_of[args[3]]
+            if place not in by_place:
+                return None
+            total += by_place[place]
+        return total
 
     def corridors(self, plan_actions: list[str]) -> list[str]:
         """Corridor ids of plan actions written ``(cross rover c12 r3 r4)`` or ``cross(...)``."""
@@ -202,13 +218,22 @@ def _check_plan(plan: CorridorPlan) -> None:
         raise InputError("the plan has no corridor sequence from start to goal: nothing to export")
 
 
-def _units(plan: CorridorPlan, cost_scale: float | None) -> tuple[float, dict[str, int]]:
+def _units(plan: CorridorPlan, cost_scale: float | None) -> tuple[float, dict[str, dict[str, int]]]:
+    """Action cost of every used crossing: corridor id -> region crossed from -> plan units."""
     if cost_scale is None:
-        return plan.cost_scale, {c.id: int(c.cost_units) for c in plan.corridors}
-    if not cost_scale > 0 or cost_scale != cost_scale:  # also rejects NaN
+        scale = plan.cost_scale
+    elif not cost_scale > 0 or cost_scale != cost_scale:  # also rejects NaN
         raise InputError(f"cost_scale must be > 0 (units per second), got {cost_scale}")
-    # A crossing is never free: a zero cost would let optimal planners pad plans arbitrarily.
-    return float(cost_scale), {c.id: max(1, round(c.cost * cost_scale)) for c in plan.corridors}
+    else:
+        scale = float(cost_scale)
+    out: dict[str, dict[str, int]] = {}
+    for x in plan.crossings:
+        c = plan.corridor[x.corridor]
+        u = c.units_of(x.direction)
+        if scale != plan.cost_scale:  # rescaled: sums may differ from the plan's by rounding
+            u = max(0, round(c.cost_of(x.direction) * scale))
+        out.setdefault(x.corridor, {})[x.src] = int(u)
+    return scale, out
 
 
 def to_problem(
@@ -291,18 +316,20 @@ def to_problem(
         problem.add_fluent(idle, default_initial_value=False)
         problem.set_initial_value(idle(rover), True)
         time_t = RealType() if durations == "seconds" else IntType()
-        ctime = Fluent("crossing_time", time_t, c=corr_t)
+        # crossing times depend on the direction: keyed by the region crossed from
+        ctime = Fluent("crossing_time", time_t, c=corr_t, f=place_t)
         problem.add_fluent(ctime, default_initial_value=0)
-        for c in plan.corridors:
+        for x in plan.crossings:
+            secs = plan.corridor[x.corridor].cost_of(x.direction)
             d = (
-                Fraction(round(c.cost * _TIME_RESOLUTION), _TIME_RESOLUTION)
+                Fraction(round(secs * _TIME_RESOLUTION), _TIME_RESOLUTION)
                 if durations == "seconds"
-                else units[c.id]
+                else units[x.corridor][x.src]
             )
-            problem.set_initial_value(ctime(corrs[c.id]), d)
+            problem.set_initial_value(ctime(corrs[x.corridor], places[x.src]), d)
         act = DurativeAction("cross", **_cross_params(robot_t, corr_t, place_t))
         r, c, f, t = act.parameters
-        act.set_fixed_duration(ctime(c))
+        act.set_fixed_duration(ctime(c, f))
         for cond in (at(r, f), enter_from(c, f), leave_to(c, t), Not(visited(t)), idle(r)):
             act.add_condition(StartTiming(), cond)
         # idle makes crossings sequential: one robot is in one corridor at a time.
@@ -327,11 +354,13 @@ def to_problem(
         if not hierarchical:
             # One lifted action with a static cost fluent: Fast Downward, SymK and ENHSP take
             # (increase (total-cost) (crossing_cost ?c)) directly (docs/symbolic.md).
-            ccost = Fluent("crossing_cost", IntType(), c=corr_t)
+            # (increase (total-cost) (crossing_cost ?c ?from)): costs depend on the direction.
+            ccost = Fluent("crossing_cost", IntType(), c=corr_t, f=place_t)
             problem.add_fluent(ccost, default_initial_value=0)
-            for cid, u in units.items():
-                problem.set_initial_value(ccost(corrs[cid]), u)
-            problem.add_quality_metric(MinimizeActionCosts({act: ccost(c)}))
+            for cid, by_place in units.items():
+                for src, u in by_place.items():
+                    problem.set_initial_value(ccost(corrs[cid], places[src]), u)
+            problem.add_quality_metric(MinimizeActionCosts({act: ccost(c, f)}))
 
     used_methods = None
     if hierarchical:
