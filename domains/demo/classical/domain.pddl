@@ -8,11 +8,11 @@
              (visited ?p - place)
  )
  (:functions 
-             (crossing_cost ?c - corridor)
+             (crossing_cost ?c - corridor ?f - place)
              (total-cost)
  )
  (:action cross
   :parameters ( ?r - robot ?c - corridor ?from - place ?to - place)
   :precondition (and (at ?r ?from) (enter_from ?c ?from) (leave_to ?c ?to) (not (visited ?to)))
-  :effect (and (at ?r ?to) (not (at ?r ?from)) (visited ?to) (increase (total-cost) (crossing_cost ?c))))
+  :effect (and (at ?r ?to) (not (at ?r ?from)) (visited ?to) (increase (total-cost) (crossing_cost ?c ?from))))
 )

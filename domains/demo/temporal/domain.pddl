@@ -9,11 +9,11 @@
              (idle ?r - robot)
  )
  (:functions 
-             (crossing_time ?c - corridor)
+             (crossing_time ?c - corridor ?f - place)
  )
  (:durative-action cross
   :parameters ( ?r - robot ?c - corridor ?from - place ?to - place)
-  :duration (= ?duration (crossing_time ?c))
+  :duration (= ?duration (crossing_time ?c ?from))
   :condition (and 
                  (at start (at_ ?r ?from))
                  (at start (enter_from ?c ?from))
