@@ -128,9 +128,12 @@ def test_dfki_track_margins(shared_data, margin):
     assert plan.optimal_cost == pytest.approx(shortest_path(grid, (865, 285), (76, 71)).cost)
     assert plan.bound == pytest.approx(plan.optimal_cost * (1 + float(margin[:-1]) / 100))
     assert plan.num_sequences >= 1 and plan.recount() == plan.num_sequences
-    # the best sequence costs more than the grid optimum: it passes through every end region's
-    # skeleton cells, which lie off the optimal line in wide areas (docs/corridors.md)
-    assert plan.optimal_cost < plan.best_cost <= plan.optimal_cost * 1.6
+    # sequence costs telescope to the optimum plus regrets: the best sequence is the optimal
+    # route (never cheaper than the optimum, up to the rounding of its crossings to units)
+    best = plan.best()
+    slack = len(best.corridors) / plan.cost_scale
+    assert plan.optimal_cost - slack <= plan.best_cost <= plan.optimal_cost * 1.005 + slack
+    assert plan.sequence_bound == pytest.approx(plan.bound, abs=1.0 / plan.cost_scale)
     assert all(c.terrain for c in plan.corridors)
     assert all(abs(sum(c.terrain.values()) - 1) < 1e-9 for c in plan.corridors)
     assert plan.to_json() == type(plan).from_json(plan.to_json()).to_json()
@@ -158,3 +161,40 @@ def test_schema_file_is_current():
     assert json.loads(p.read_text()) == json.loads(
         json.dumps(CorridorPlan.model_json_schema(), sort_keys=True)
     )
+
+
+def _restricted_optimum(grid, res, seq):
+    """Grid optimum inside one sequence: its corridors' cells and its end regions' discs."""
+    from scipy import ndimage
+
+    from filterplan import CostGrid
+    from filterplan.corridors.skeleton import BorderDistance
+    from filterplan.navigation import navigation_function
+
+    plan = res.plan
+    idx = {c.id: n for n, c in enumerate(plan.corridors)}
+    allowed = np.isin(res.corridor_of_cell, [idx[c] for c in seq.corridors])
+    allowed = ndimage.binary_dilation(allowed, iterations=2)
+    border = BorderDistance(res.region.mask)
+    yy, xx = np.mgrid[0 : grid.height, 0 : grid.width]
+    for r in seq.places:
+        cells = np.asarray(plan.end_region[r].cells)
+        for (cx, cy), rad in zip(cells, border(cells) + 2, strict=True):
+            allowed |= (xx - cx) ** 2 + (yy - cy) ** 2 <= rad * rad
+    allowed &= res.region.mask
+    inside = CostGrid(np.where(allowed, grid.cost, np.inf), resolution=grid.resolution)
+    nav = navigation_function(inside, plan.start)
+    return float(nav[plan.goal[1], plan.goal[0]])
+
+
+def test_sequence_costs_match_the_grid_paths_they_stand_for(shared_data):
+    """A sequence's cost is close to the best grid path through its corridors (not a bound)."""
+    from filterplan.maps.io import load_map
+
+    d = shared_data / "dfki_test_track"
+    grid = load_map(d / "terrain.tif", classes=d / "terrain_classes.txt", resolution=0.1)
+    res = plan_corridors_full(grid, (865, 285), (76, 71), "10%")
+    errors = [s.cost / _restricted_optimum(grid, res, s) - 1.0 for s in res.plan.k_best(12)]
+    # measured: median 1.1 %, max 6.7 % (the zones of the end regions are approximations)
+    assert np.median(np.abs(errors)) < 0.03
+    assert np.max(np.abs(errors)) < 0.10

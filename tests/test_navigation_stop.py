@@ -35,3 +35,44 @@ def test_then_bound_is_exact(queue, then):
 def test_then_rejects_shrinking_bounds():
     with pytest.raises(InputError, match="then"):
         navigation_function(CostGrid(np.ones((4, 4))), (0, 0), stop_at=(3, 3), then=(0.5, 0.0))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_initial_costs_are_a_minimum_over_seeded_sources(seed):
+    """Seeded sources: every cell costs min over sources of (seed + cost from that source)."""
+    rng = np.random.default_rng(seed)
+    cost = rng.uniform(1.0, 4.0, size=(23, 31))
+    cost[rng.random(cost.shape) < 0.15] = np.inf
+    cost[0, :3] = cost[10, 10:13] = cost[20, 28:] = 1.0
+    grid = CostGrid(cost, resolution=0.5)
+    sources = np.array([(0, 0), (11, 10), (29, 20), (2, 0)])
+    initial = np.array([3.0, 0.0, 7.25, 0.5])
+    seeded = navigation_function(grid, sources=sources, initial=initial)
+    each = [navigation_function(grid, tuple(s)) + v for s, v in zip(sources, initial, strict=True)]
+    np.testing.assert_allclose(seeded, np.minimum.reduce(each), rtol=0, atol=1e-9)
+    # a bound applies to the seeded totals; lists of cells work like arrays
+    bounded = navigation_function(grid, sources=sources.tolist(), initial=initial, bound=9.0)
+    ref = np.minimum.reduce(each)
+    np.testing.assert_array_equal(np.isfinite(bounded), ref <= 9.0)
+
+
+def test_initial_costs_bad_input():
+    grid = CostGrid(np.ones((5, 5)))
+    cells = np.array([(0, 0), (4, 4)])
+    with pytest.raises(InputError, match="initial costs need sources"):
+        navigation_function(grid, (0, 0), initial=[0.0])
+    with pytest.raises(InputError, match="initial has 1 values for 2 sources"):
+        navigation_function(grid, sources=cells, initial=[0.0])
+    for bad in ([0.0, -1.0], [0.0, float("nan")], [0.0, float("inf")]):
+        with pytest.raises(InputError, match="finite and >= 0"):
+            navigation_function(grid, sources=cells, initial=bad)
+    with pytest.raises(InputError, match="initial must be numbers"):
+        navigation_function(grid, sources=cells, initial=["a", "b"])
+    with pytest.raises(InputError, match="queue='heap' or 'auto'"):
+        navigation_function(grid, sources=cells, initial=[0.0, 1.0], queue="buckets")
+    # array sources are checked like any others
+    with pytest.raises(InputError, match=r"sources\[1\] \(9, 9\) is outside the map"):
+        navigation_function(grid, sources=np.array([(0, 0), (9, 9)]))
+    blocked = CostGrid(np.where(np.eye(5, dtype=bool), np.inf, 1.0))
+    with pytest.raises(InputError, match=r"sources\[0\] \(0, 0\) is inside an obstacle"):
+        navigation_function(blocked, sources=np.array([(0, 0), (1, 0)]))

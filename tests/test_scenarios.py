@@ -64,6 +64,18 @@ def test_crossroads_two_routes_one_uncertain(crossroads):
     assert len(hit) == 1 and len(free) == 1
     # the uncertain route is the shorter one, and the two are within 20 % of each other
     assert hit[0].cost < free[0].cost < 1.2 * hit[0].cost
+    # each sequence costs what the grid says: the optimum, and the optimum with the north
+    # channel closed (an independent Dijkstra)
+    from filterplan import CostGrid
+    from filterplan.navigation import shortest_path
+
+    grid = sc.load_grid()
+    start, goal = sc.rover.start, sc.goal.at
+    closed = np.where(sc.region["north-channel"].mask(grid.shape), np.inf, grid.cost)
+    south = shortest_path(CostGrid(closed, resolution=grid.resolution), start, goal).cost
+    tol = 2 * len(free[0].corridors) / plan.cost_scale
+    assert hit[0].cost == pytest.approx(shortest_path(grid, start, goal).cost, abs=tol)
+    assert free[0].cost == pytest.approx(south, abs=tol)
     # the region lies in the northern channel: every uncertain corridor passes north of the rock
     for cid in unc["north-channel"]:
         assert min(y for _, y in plan.corridor[cid].median) < 20
