@@ -198,3 +198,28 @@ def test_sequence_costs_match_the_grid_paths_they_stand_for(shared_data):
     # measured: median 1.1 %, max 6.7 % (the zones of the end regions are approximations)
     assert np.median(np.abs(errors)) < 0.03
     assert np.max(np.abs(errors)) < 0.10
+
+
+def test_usage_counts_match_the_enumerated_sequences(shared_data):
+    """Redundancy and connection usage (carried through simplification) = enumeration."""
+    from collections import Counter
+
+    from filterplan.maps.io import load_map
+
+    d = shared_data / "dfki_test_track"
+    grid = load_map(d / "terrain.tif", classes=d / "terrain_classes.txt", resolution=0.1)
+    plan = plan_corridors_full(grid, (865, 285), (76, 71), "5%").plan
+    seqs = list(plan.sequences())
+    assert len(seqs) == plan.num_sequences == plan.recount() > 10
+    links: Counter = Counter()
+    for s in seqs:
+        steps = list(zip(s.corridors, s.directions, strict=True))
+        for (c1, d1), (c2, d2), place in zip(steps, steps[1:], s.places[1:], strict=False):
+            links[(place, c1, d1, c2, d2)] += 1
+    got = {
+        (k.region, k.from_corridor, k.from_direction, k.to_corridor, k.to_direction): k.usage
+        for k in plan.connections
+    }
+    assert got == dict(links)
+    for c in plan.corridors:
+        assert c.redundancy == sum(c.id in s.corridors for s in seqs)

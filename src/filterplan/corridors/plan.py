@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 from filterplan.corridors.enumeration import Crossing, SequenceCounts, count_sequences, min_cost_to
@@ -39,7 +40,6 @@ from filterplan.errors import FilterplanError, InputError
 from filterplan.maps.grid import CostGrid
 
 __all__ = ["plan_corridors", "PlanningResult"]
-DIL = 2
 
 
 @dataclass
@@ -190,9 +190,20 @@ def plan_corridors_full(
         corrs = _contract_short(corrs, regions, dist, si, gi)
     for c in corrs:
         c.median_cost, c.length = median_cost(grid, c.cells)
-    portals, zones = _zones(regions, dist, usable, reg.total, si, gi)
+    used = {r for c in corrs for r in (c.a, c.b)} | {si, gi}
+    portals, zones = _zones(regions, dist, usable, reg.total, si, gi, used)
     _crossing_costs(
-        grid, usable, reg.mask, near, corrs, regions, (si, gi), zones, reg.from_start, h
+        grid,
+        usable,
+        reg.mask,
+        near,
+        corrs,
+        regions,
+        (si, gi),
+        zones,
+        reg.from_start,
+        h,
+        reg.margin_s,
     )
     pot = _potentials(corrs, portals, h, scale, gi)
     for c in corrs:
@@ -205,15 +216,22 @@ def plan_corridors_full(
     counts, best, bound_units = _count(corrs, si, gi, margin_units, int(pot[si]))
     corrs, counts = _prune(corrs, counts)
     while simplify:
-        merged = _merge_pass(corrs, regions, h, si, gi, grid, usable)
-        if merged is None:
+        step = _merge_pass(corrs, regions, h, si, gi, grid, usable)
+        if step is None:
             break
-        before = counts.total
-        counts, best, bound_units = _count(merged, si, gi, margin_units, bound_units=bound_units)
-        if counts.total != before:  # pragma: no cover - merging never changes routes
-            raise FilterplanError(
-                f"internal error: simplification changed the count {before} -> {counts.total}"
+        merged, remap, joins = step
+        carried = _reindex(counts, remap, joins, merged)
+        if carried is None:  # pragma: no cover - merging never changes routes
+            before = counts.total
+            counts, best, bound_units = _count(
+                merged, si, gi, margin_units, bound_units=bound_units
             )
+            if counts.total != before:
+                raise FilterplanError(
+                    f"internal error: simplification changed the count {before} -> {counts.total}"
+                )
+        else:
+            counts = carried
         corrs, counts = _prune(merged, counts)
     return _finish(
         grid,
@@ -275,19 +293,23 @@ def _crossing_costs(
     zones: list,
     g: np.ndarray,
     h: np.ndarray,
+    margin_s: float,
 ) -> None:
-    """Crossing cost of each corridor in each direction, from the end regions' portals.
+    """The regret of crossing each corridor in each direction (``c.regret``, ``c.regret_back``).
 
-    Leaving end region A through corridor c towards end region B costs
-    ``min over cells y of B's area of [d_c(portal A, y) + h(y)] - h(portal B)``, with d_c the
-    best path that stays in c's cells (the region cells nearest to its median, its dead-end
-    spurs, both end regions' areas, plus a 2-cell margin) and h the cost to goal. Along a
-    sequence the h terms telescope, so its cost is the optimum plus the detour each crossing
-    forces relative to the cost to goal (its *regret*, >= 0): the optimal route costs the
-    optimum, and a route is charged where it leaves the best paths. Charging the exit at the
-    first cell of B's area, not at B's portal, is what keeps a route that never passes the
-    portal from paying a detour to it (measured: 305 s -> optimum on the embedded map).
+    Crossing c from end region A to end region B: the best path that reaches A's zone (its
+    junction disc, :func:`_zones`) however it likes (cost g), then stays in c's cells (the
+    region cells nearest to its median, its dead-end spurs and the Voronoi cells of its two
+    end regions, plus a 2-cell margin) until it enters B's zone, then goes on to the goal (cost
+    to goal h); its regret is what that path loses against the best path through A's zone.
+    The previous crossing of a sequence ends exactly where the best path through A's zone
+    starts, so the regrets of a sequence add up to what its route loses against the optimum;
+    the optimal route has regret 0 (see :func:`_potentials` for the costs built on them).
+    A regret above the margin puts the crossing on no sequence; it is then only known to
+    exceed the margin and is recorded as margin + 1 s.
     """
+    from concurrent.futures import ThreadPoolExecutor
+
     from filterplan.navigation import navigation_function
 
     part = voronoi_partition(near, [c.cells for c in corrs], mask)
@@ -306,9 +328,10 @@ def _crossing_costs(
         for end, other in ((c.a, c.b), (c.b, c.a)):
             if degree[end] == 1 and end not in protected:
                 spurs_at.setdefault(other, []).append(k)
-    for k, c in enumerate(corrs):
-        c.cost = c.cost_back = c.median_cost
-        c.regret = c.regret_back = None
+    too_much = margin_s + 1.0
+
+    def measure(k: int) -> tuple[float | None, float | None]:
+        c = corrs[k]
         labels = sorted({k, *spurs_at.get(c.a, ()), *spurs_at.get(c.b, ())})
         ys = [int(c.cells[:, 1].min()), int(c.cells[:, 1].max()) + 1]
         xs = [int(c.cells[:, 0].min()), int(c.cells[:, 0].max()) + 1]
@@ -330,7 +353,7 @@ def _crossing_costs(
         # would let it skip the corridor where two discs overlap.
         sub_lab = lab[y0:y1, x0:x1]
         own = np.isin(part[y0:y1, x0:x1], labels) | (sub_lab == c.a + 1) | (sub_lab == c.b + 1)
-        own = ndimage.binary_dilation(own, iterations=DIL)
+        own = ndimage.binary_dilation(own, iterations=2)
         own[c.cells[:, 1] - y0, c.cells[:, 0] - x0] = True
         allowed = own & usable[y0:y1, x0:x1]
         sub = CostGrid(
@@ -339,21 +362,32 @@ def _crossing_costs(
         hsub = h[y0:y1, x0:x1]
         gsub = g[y0:y1, x0:x1]
         tsub = gsub + hsub
-        for in_src, in_dst, attr in ((in_a, in_b, "regret"), (in_b, in_a, "regret_back")):
+        out: list[float | None] = []
+        for in_src, in_dst in ((in_a, in_b), (in_b, in_a)):
             seeds = in_src & allowed & np.isfinite(tsub)
             target = in_dst & allowed
-            if not seeds.any() or not target.any():
+            # against the best path through the whole disc, however it gets there
+            ref = float(np.min(tsub[in_src], initial=np.inf))
+            if not seeds.any() or not target.any() or not math.isfinite(ref):
+                out.append(None)
                 continue
             ys_, xs_ = np.nonzero(seeds)
+            # paths costing more than ref + margin to the goal are of no use
+            reach = ref + margin_s - float(np.min(hsub[target]))
             nav = navigation_function(
-                sub, sources=np.stack([xs_, ys_], axis=1), initial=gsub[ys_, xs_]
+                sub,
+                sources=np.stack([xs_, ys_], axis=1),
+                initial=gsub[ys_, xs_],
+                bound=max(reach, 0.0),
             )
             through = float(np.min(nav[target] + hsub[target]))
-            # against the best path through the whole disc, however it gets there: the
-            # previous crossing of a sequence ends at that value, so regrets add up
-            ref = float(np.min(tsub[in_src], initial=np.inf))
-            if math.isfinite(through) and math.isfinite(ref):
-                setattr(c, attr, max(0.0, through - ref))
+            out.append(max(0.0, through - ref) if math.isfinite(through) else too_much)
+        return out[0], out[1]
+
+    # the kernels release the GIL: two corridors at a time on two cores
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        for c, (fwd, back) in zip(corrs, pool.map(measure, range(len(corrs))), strict=True):
+            c.regret, c.regret_back = fwd, back
 
 
 def _contract_short(
@@ -444,6 +478,21 @@ class _Zone:
         return self.y0, self.y0 + self.mask.shape[0], self.x0, self.x0 + self.mask.shape[1]
 
 
+@njit(cache=True, nogil=True)
+def _paint_discs(mask, x0, y0, centres, radii):  # pragma: no cover - compiled
+    h, w = mask.shape
+    for k in range(centres.shape[0]):
+        cx, cy, r = centres[k, 0] - x0, centres[k, 1] - y0, radii[k]
+        r2 = r * r
+        ri = int(r)
+        for y in range(max(0, cy - ri), min(h, cy + ri + 1)):
+            dy = y - cy
+            for x in range(max(0, cx - ri), min(w, cx + ri + 1)):
+                dx = x - cx
+                if dx * dx + dy * dy <= r2:
+                    mask[y, x] = True
+
+
 def _zones(
     regions: list[_Region],
     dist: Any,
@@ -451,7 +500,8 @@ def _zones(
     total: np.ndarray,
     si: int,
     gi: int,
-) -> tuple[np.ndarray, list[_Zone]]:
+    used: set[int] | None = None,
+) -> tuple[np.ndarray, list[_Zone | None]]:
     """Each end region's zone and portal.
 
     The zone is the union of the maximal discs centred on the region's skeleton cells (radius:
@@ -464,8 +514,11 @@ def _zones(
     """
     hh, ww = usable.shape
     portals = np.array([reg.rep for reg in regions], dtype=np.int64).reshape(-1, 2)
-    zones = []
+    zones: list[_Zone | None] = []
     for r, reg in enumerate(regions):
+        if used is not None and r not in used:
+            zones.append(None)  # merged into another region, or on no corridor
+            continue
         cells = reg.cells.reshape(-1, 2)
         rad = np.minimum(dist(cells), max(hh, ww)) + 2.0
         top = int(math.ceil(rad.max()))
@@ -473,10 +526,8 @@ def _zones(
         y0 = max(0, int(cells[:, 1].min()) - top)
         x1 = min(ww, int(cells[:, 0].max()) + top + 1)
         y1 = min(hh, int(cells[:, 1].max()) + top + 1)
-        yy, xx = np.mgrid[y0:y1, x0:x1]
-        mask = np.zeros((y1 - y0, x1 - x0), dtype=bool)
-        for (cx, cy), rr in zip(cells.tolist(), rad.tolist(), strict=True):
-            mask |= (xx - cx) ** 2 + (yy - cy) ** 2 <= rr * rr
+        mask = np.zeros((y1 - y0, x1 - x0), dtype=np.bool_)
+        _paint_discs(mask, x0, y0, cells.astype(np.int64), rad.astype(np.float64))
         mask &= usable[y0:y1, x0:x1]
         zones.append(_Zone(y0, x0, mask))
         if r in (si, gi) or not mask.any():
@@ -586,8 +637,12 @@ def _merge_pass(
     gi: int,
     grid: CostGrid,
     usable: np.ndarray,
-) -> list[_Corr] | None:
-    """Merge end regions joining exactly two corridors, where the result stays monotonic."""
+) -> tuple[list[_Corr], dict[int, int], list[tuple[int, int, int, int]]] | None:
+    """Merge end regions joining exactly two corridors, where the result stays monotonic.
+
+    Returns the new corridors, the map from old to new crossing indices and, per merge, the
+    crossing indices (c1 toward r, c2 away from r, c2 toward r, c1 away from r).
+    """
     ends: dict[int, list[int]] = {}
     for k, c in enumerate(corrs):
         ends.setdefault(c.a, []).append(k)
@@ -599,6 +654,7 @@ def _merge_pass(
 
     taken: set[int] = set()
     merged: list[_Corr] = []
+    joins: list[tuple[int, int, int, int]] = []
     for r in sorted(ends):
         ks = ends[r]
         if r in (si, gi) or len(ks) != 2 or ks[0] == ks[1] or taken & set(ks):
@@ -636,10 +692,49 @@ def _merge_pass(
         m.units_back = (c1.units_back if f1 else c1.units) + (c2.units_back if f2 else c2.units)
         taken.update(ks)
         merged.append(m)
+        # crossing indices (2k: a -> b, 2k+1: b -> a) of c1, c2 and how they map onto m
+        toward1, away1 = 2 * ks[0] + (0 if f1 else 1), 2 * ks[0] + (1 if f1 else 0)
+        away2, toward2 = 2 * ks[1] + (0 if f2 else 1), 2 * ks[1] + (1 if f2 else 0)
+        joins.append((toward1, away2, toward2, away1))
     if not merged:
         return None
     # merges in one pass touch disjoint corridors, so they are independent of each other
-    return [c for k, c in enumerate(corrs) if k not in taken] + merged
+    kept = [k for k in range(len(corrs)) if k not in taken]
+    remap: dict[int, int] = {}
+    for n, k in enumerate(kept):
+        remap[2 * k], remap[2 * k + 1] = 2 * n, 2 * n + 1
+    for n, (t1, a2, t2, a1) in enumerate(joins, start=len(kept)):
+        remap[t1] = remap[a2] = 2 * n  # far1 -> r -> far2 is m forward
+        remap[t2] = remap[a1] = 2 * n + 1
+    return [corrs[k] for k in kept] + merged, remap, joins
+
+
+def _reindex(
+    counts: SequenceCounts, remap: dict[int, int], joins: list, corrs: list[_Corr]
+) -> SequenceCounts | None:
+    """The counts after a merge pass, without counting again (None if they do not carry over).
+
+    Every sequence reaching a merged region through one of its two corridors leaves through
+    the other (it cannot go back), so the merged corridor's usage is either part's, the
+    connections inside the merged regions vanish and the others are renamed.
+    """
+    old = counts.crossing_usage
+    for t1, a2, t2, a1 in joins:
+        if old[t1] != old[a2] or old[t2] != old[a1]:  # pragma: no cover - see docstring
+            return None
+    usage = [0] * (2 * len(corrs))
+    for i, u in enumerate(old):
+        if u and i in remap:
+            usage[remap[i]] = u
+    inside = {(t1, a2) for t1, a2, _, _ in joins} | {(t2, a1) for _, _, t2, a1 in joins}
+    conn: dict[tuple[int, int], int] = {}
+    for (i1, i2), u in counts.connection_usage.items():
+        if (i1, i2) not in inside:
+            key = (remap[i1], remap[i2])
+            conn[key] = conn.get(key, 0) + u
+    for k, c in enumerate(corrs):
+        c.directions = [d for j, d in ((2 * k, FORWARD), (2 * k + 1, BACKWARD)) if usage[j]]
+    return SequenceCounts(counts.total, counts.best_cost, usage, conn)
 
 
 def _bridge(cells: np.ndarray, a: tuple, b: tuple) -> np.ndarray | None:
