@@ -121,9 +121,29 @@ class _Expansion:
         # States are settled best-first by the least reduced cost that reaches them (reduced
         # costs r >= 0, against the exact cost to goal h): a state whose cheapest approach
         # already exceeds the slack is never created, nor are its descendants. On open maps
-        # most (place, visited) combinations are like that.
-        start = self.start
-        s0 = (start, frozenset([start]) if start in self.cyclic else None)
+        # most (place, visited) combinations are like that. A state is (place, bits): bits
+        # are the places visited inside the place's strongly connected component (-1 outside
+        # any cycle), one bit per place of the component.
+        start, goal, slack = self.start, self.goal, self.slack
+        bit: dict[str, int] = {}
+        members: dict[int, list[str]] = {}
+        for p in sorted(self.cyclic):
+            members.setdefault(self.comp_of[p], []).append(p)
+        for ps in members.values():
+            for n, p in enumerate(ps):
+                bit[p] = 1 << n
+        # per place: (dst, crossing, reduced cost, same component, dst bit)
+        moves: dict[str, list[tuple[str, int, int, bool, int]]] = {}
+        for place, idx in self.out.items():
+            row = []
+            for i in idx:
+                c = self.crossings[i]
+                r = c.cost + self.h[c.dst] - self.h[place]
+                if r <= slack:
+                    same = self.comp_of[c.dst] == self.comp_of[place] and c.dst in bit
+                    row.append((c.dst, i, r, same, bit.get(c.dst, -1)))
+            moves[place] = row
+        s0 = (start, bit.get(start, -1))
         self.s0 = s0
         rho = {s0: 0}
         done: set = set()
@@ -131,59 +151,54 @@ class _Expansion:
         heap: list = [(0, next(tie), s0)]
         trans: list[tuple[tuple, tuple, int, int]] = []  # (src state, dst state, crossing, r)
         while heap:
-            rs, _, s = heapq.heappop(heap)
-            if s in done:
+            rs, _, st = heapq.heappop(heap)
+            if st in done:
                 continue
-            done.add(s)
-            place, visited = s
-            if place == self.goal:
+            done.add(st)
+            place, seen = st
+            if place == goal:
                 continue
-            for i in self.out.get(place, ()):
-                c = self.crossings[i]
-                q = c.dst
-                if self.comp_of[q] == self.comp_of[place]:
-                    assert visited is not None
-                    if q in visited:
-                        continue
-                    nv: frozenset[str] | None = visited | {q}
-                else:
-                    nv = frozenset([q]) if q in self.cyclic else None
-                t = (q, nv)
-                r = c.cost + self.h[q] - self.h[place]
-                if rs + r > self.slack:
+            for q, i, r, same, b in moves.get(place, ()):
+                cost = rs + r
+                if cost > slack:
                     continue
-                trans.append((s, t, i, r))
-                if rs + r < rho.get(t, self.slack + 1):
+                if same:
+                    if seen & b:
+                        continue
+                    t = (q, seen | b)
+                else:
+                    t = (q, b)
+                trans.append((st, t, i, r))
+                if cost < rho.get(t, slack + 1):
                     if t not in rho and len(rho) >= MAX_STATES:
                         self._too_many()
-                    rho[t] = rs + r
-                    heapq.heappush(heap, (rs + r, next(tie), t))
-        # keep only transitions on some within-slack path to a goal state
-        rem: dict = {}
-        order = sorted(
-            rho,
-            key=lambda s: (self.comp_of[s[0]], 0 if s[1] is None else len(s[1]), s[0], _vkey(s)),
-        )
+                    rho[t] = cost
+                    heapq.heappush(heap, (cost, next(tie), t))
+        # a topological order: components in order, then more places visited
+        order = sorted(rho, key=lambda st: (self.comp_of[st[0]], st[1].bit_count(), st))
         out: dict = {}
-        for a, b, _i, r in trans:
-            out.setdefault(a, []).append((b, r))
-        for st in reversed(order):
-            if st[0] == self.goal:
+        for a, b_, _i, r in trans:
+            out.setdefault(a, []).append((b_, r))
+        rem: dict = {}
+        for st in reversed(order):  # least reduced cost on to a goal state
+            if st[0] == goal:
                 rem[st] = 0
                 continue
             best = None
-            for b, r in out.get(st, ()):
-                if b in rem and (best is None or r + rem[b] < best):
-                    best = r + rem[b]
+            for b_, r in out.get(st, ()):
+                v = rem.get(b_)
+                if v is not None and (best is None or r + v < best):
+                    best = r + v
             if best is not None:
                 rem[st] = best
+        # keep only transitions on some within-slack path to a goal state
         trans = [
-            (a, b, i, r) for a, b, i, r in trans if b in rem and rho[a] + r + rem[b] <= self.slack
+            (a, b_, i, r) for a, b_, i, r in trans if b_ in rem and rho[a] + r + rem[b_] <= slack
         ]
-        live = {s0} | {b for _, b, _, _ in trans}
+        live = {s0} | {b_ for _, b_, _, _ in trans}
         self.states = [st for st in order if st in live]
         self.index = {st: k for k, st in enumerate(self.states)}
-        self.trans = [(self.index[a], self.index[b], i, r) for a, b, i, r in trans]
+        self.trans = [(self.index[a], self.index[b_], i, r) for a, b_, i, r in trans]
         self.trans.sort()
 
     def _too_many(self) -> None:
@@ -199,10 +214,6 @@ class _Expansion:
             f"exactly ({biggest} end regions reachable from each other in both "
             f"directions); use a smaller margin or a larger min_hole_area"
         )
-
-
-def _vkey(s: tuple) -> tuple:
-    return () if s[1] is None else tuple(sorted(s[1]))
 
 
 def _path_count_unbudgeted(n: int, trans: list[tuple[int, int, int, int]], s0: int) -> int:

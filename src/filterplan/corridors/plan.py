@@ -310,8 +310,9 @@ def _crossing_costs(
     """
     from concurrent.futures import ThreadPoolExecutor
 
-    from filterplan.navigation import navigation_function
+    from filterplan.navigation import _kernels, half_steps
 
+    half_orth, half_diag = half_steps(grid.resolution)
     part = voronoi_partition(near, [c.cells for c in corrs], mask)
     boxes = ndimage.find_objects(part + 1)
     hh, ww = grid.shape
@@ -319,6 +320,15 @@ def _crossing_costs(
     for r, reg in enumerate(regions):
         lab[reg.cells[:, 1] * ww + reg.cells[:, 0]] = r + 1
     lab = lab[near].reshape(hh, ww)  # end region owning each cell's nearest skeleton cell
+    lab[~mask] = 0
+    region_boxes = ndimage.find_objects(lab)
+    # regrets are against the best path through the whole disc, however it gets there
+    t_all = g + h
+    best_through = {
+        r: float(np.min(z.window(t_all)[z.mask], initial=np.inf))
+        for r, z in enumerate(zones)
+        if z is not None
+    }
     degree: dict[int, int] = {}
     for c in corrs:
         degree[c.a] = degree.get(c.a, 0) + 1
@@ -333,54 +343,64 @@ def _crossing_costs(
     def measure(k: int) -> tuple[float | None, float | None]:
         c = corrs[k]
         labels = sorted({k, *spurs_at.get(c.a, ()), *spurs_at.get(c.b, ())})
+        # the window holds every cell the path may use (zone cells outside it do not matter)
         ys = [int(c.cells[:, 1].min()), int(c.cells[:, 1].max()) + 1]
         xs = [int(c.cells[:, 0].min()), int(c.cells[:, 0].max()) + 1]
-        for r in (c.a, c.b):
-            zy0, zy1, zx0, zx1 = zones[r].box()
-            ys += [zy0, zy1]
-            xs += [zx0, zx1]
-        for j in labels:
-            box = boxes[j] if j < len(boxes) else None
+        for box in [boxes[j] if j < len(boxes) else None for j in labels] + [
+            region_boxes[r] if r < len(region_boxes) else None for r in (c.a, c.b)
+        ]:
             if box is not None:
                 ys += [box[0].start, box[0].stop]
                 xs += [box[1].start, box[1].stop]
         y0, y1 = max(0, min(ys) - 3), min(hh, max(ys) + 3)
         x0, x1 = max(0, min(xs) - 3), min(ww, max(xs) + 3)
-        shape = (y1 - y0, x1 - x0)
-        in_a, in_b = zones[c.a].paste(y0, x0, shape), zones[c.b].paste(y0, x0, shape)
-        # The path stays in this corridor's cells and its ends' own (Voronoi) cells; the
-        # discs only say where it may start and end. Letting it through the whole discs
-        # would let it skip the corridor where two discs overlap.
-        sub_lab = lab[y0:y1, x0:x1]
-        own = np.isin(part[y0:y1, x0:x1], labels) | (sub_lab == c.a + 1) | (sub_lab == c.b + 1)
-        own = ndimage.binary_dilation(own, iterations=2)
-        own[c.cells[:, 1] - y0, c.cells[:, 0] - x0] = True
-        allowed = own & usable[y0:y1, x0:x1]
-        sub = CostGrid(
-            np.where(allowed, grid.cost[y0:y1, x0:x1], np.inf), resolution=grid.resolution
+        za, zb = zones[c.a], zones[c.b]
+        # The path stays in this corridor's cells and its ends' own (Voronoi) cells, 2 cells
+        # more; the discs only say where it may start and end. Letting it through the whole
+        # discs would let it skip the corridor where two discs overlap.
+        win = (slice(y0, y1), slice(x0, x1))
+        sub_cost, pot, seeds_a, init_a, into_b, seeds_b, init_b, into_a = _crossing_window(
+            part[win],
+            lab[win],
+            usable[win],
+            grid.cost[win],
+            g[win],
+            h[win],
+            np.asarray(labels, dtype=np.int32),
+            c.a + 1,
+            c.b + 1,
+            za.mask,
+            za.y0 - y0,
+            za.x0 - x0,
+            zb.mask,
+            zb.y0 - y0,
+            zb.x0 - x0,
+            c.cells[:, 1] - y0,
+            c.cells[:, 0] - x0,
         )
-        hsub = h[y0:y1, x0:x1]
-        gsub = g[y0:y1, x0:x1]
-        tsub = gsub + hsub
         out: list[float | None] = []
-        for in_src, in_dst in ((in_a, in_b), (in_b, in_a)):
-            seeds = in_src & allowed & np.isfinite(tsub)
-            target = in_dst & allowed
-            # against the best path through the whole disc, however it gets there
-            ref = float(np.min(tsub[in_src], initial=np.inf))
-            if not seeds.any() or not target.any() or not math.isfinite(ref):
+        for seeds, init, target, r in (
+            (seeds_a, init_a, into_b, c.a),
+            (seeds_b, init_b, into_a, c.b),
+        ):
+            ref = best_through[r]
+            if not seeds.size or not math.isfinite(ref):
                 out.append(None)
                 continue
-            ys_, xs_ = np.nonzero(seeds)
-            # paths costing more than ref + margin to the goal are of no use
-            reach = ref + margin_s - float(np.min(hsub[target]))
-            nav = navigation_function(
-                sub,
-                sources=np.stack([xs_, ys_], axis=1),
-                initial=gsub[ys_, xs_],
-                bound=max(reach, 0.0),
+            # A* towards the goal (h is consistent on any restriction of the grid); paths
+            # costing more than ref + margin are of no use and never expanded
+            through = _kernels.astar_to_targets(
+                sub_cost,
+                x1 - x0,
+                seeds,
+                init,
+                half_orth,
+                half_diag,
+                pot,
+                target,
+                ref + margin_s,
+                np.full(sub_cost.shape[0], np.inf),
             )
-            through = float(np.min(nav[target] + hsub[target]))
             out.append(max(0.0, through - ref) if math.isfinite(through) else too_much)
         return out[0], out[1]
 
@@ -388,6 +408,91 @@ def _crossing_costs(
     with ThreadPoolExecutor(max_workers=2) as pool:
         for c, (fwd, back) in zip(corrs, pool.map(measure, range(len(corrs))), strict=True):
             c.regret, c.regret_back = fwd, back
+
+
+@njit(cache=True, nogil=True)
+def _crossing_window(
+    part, lab, usable, cost, g, h, labels, a1, b1, za, zay, zax, zb, zby, zbx, med_y, med_x
+):  # pragma: no cover - compiled
+    """One corridor's search window, flattened: step costs (+inf off the allowed cells), the
+    cost to goal as A* heuristic, and for each direction the seeds (cells of the start disc,
+    at their cost from the start) and the target cells (of the end disc)."""
+    hh, ww = part.shape
+    n = hh * ww
+    own = np.zeros((hh, ww), dtype=np.bool_)
+    for y in range(hh):
+        for x in range(ww):
+            p = part[y, x]
+            hit = lab[y, x] == a1 or lab[y, x] == b1
+            if not hit and p >= 0:
+                for q in labels:
+                    if p == q:
+                        hit = True
+                        break
+            own[y, x] = hit
+    # dilation by 2 steps of 4-connectivity (what scipy's binary_dilation(iterations=2) does)
+    allowed = np.zeros(n, dtype=np.bool_)
+    for y in range(hh):
+        for x in range(ww):
+            if not usable[y, x]:
+                continue
+            found = False
+            for dy in range(-2, 3):
+                yy = y + dy
+                if yy < 0 or yy >= hh:
+                    continue
+                r = 2 - abs(dy)
+                for dx in range(-r, r + 1):
+                    xx = x + dx
+                    if 0 <= xx < ww and own[yy, xx]:
+                        found = True
+                        break
+                if found:
+                    break
+            allowed[y * ww + x] = found
+    for k in range(med_y.shape[0]):
+        if usable[med_y[k], med_x[k]]:
+            allowed[med_y[k] * ww + med_x[k]] = True
+    sub_cost = np.full(n, np.inf)
+    pot = np.full(n, np.inf)
+    in_a = np.zeros(n, dtype=np.bool_)
+    in_b = np.zeros(n, dtype=np.bool_)
+    na = 0
+    nb = 0
+    for y in range(hh):
+        for x in range(ww):
+            f = y * ww + x
+            if not allowed[f]:
+                continue
+            sub_cost[f] = cost[y, x]
+            pot[f] = h[y, x]
+            ya, xa = y - zay, x - zax
+            if 0 <= ya < za.shape[0] and 0 <= xa < za.shape[1] and za[ya, xa]:
+                in_a[f] = True
+                na += 1
+            yb, xb = y - zby, x - zbx
+            if 0 <= yb < zb.shape[0] and 0 <= xb < zb.shape[1] and zb[yb, xb]:
+                in_b[f] = True
+                nb += 1
+    seeds_a = np.empty(na, dtype=np.int64)
+    init_a = np.empty(na)
+    seeds_b = np.empty(nb, dtype=np.int64)
+    init_b = np.empty(nb)
+    ka = 0
+    kb = 0
+    for f in range(n):
+        y = f // ww
+        x = f - y * ww
+        t = g[y, x] + h[y, x]
+        if in_a[f] and t < np.inf:
+            seeds_a[ka] = f
+            init_a[ka] = g[y, x]
+            ka += 1
+        if in_b[f] and t < np.inf:
+            seeds_b[kb] = f
+            init_b[kb] = g[y, x]
+            kb += 1
+    return sub_cost, pot, seeds_a[:ka], init_a[:ka], in_b, seeds_b[:kb], init_b[:kb], in_a
 
 
 def _contract_short(
@@ -474,8 +579,9 @@ class _Zone:
             ]
         return out
 
-    def box(self) -> tuple[int, int, int, int]:
-        return self.y0, self.y0 + self.mask.shape[0], self.x0, self.x0 + self.mask.shape[1]
+    def window(self, a: np.ndarray) -> np.ndarray:
+        """The part of a map-sized array under the disc's bounding box."""
+        return a[self.y0 : self.y0 + self.mask.shape[0], self.x0 : self.x0 + self.mask.shape[1]]
 
 
 @njit(cache=True, nogil=True)

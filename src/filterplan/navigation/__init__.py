@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
-from filterplan.navigation.dijkstra import half_steps, navigation_function, warm_up
+from filterplan.navigation.dijkstra import (
+    cheapest_to_targets,
+    half_steps,
+    navigation_function,
+    warm_up,
+)
 from filterplan.navigation.paths import (
     GridPath,
     extract_path,
@@ -13,6 +18,7 @@ from filterplan.navigation.paths import (
 
 __all__ = [
     "GridPath",
+    "cheapest_to_targets",
     "extract_path",
     "half_steps",
     "navigation_function",

@@ -12,6 +12,8 @@ Two exact priority queues share the relaxation code:
   wide, so no cell can improve another cell of the same bucket and a bucket can be settled in
   any order. O(1) per operation; used while dearest step / cheapest step is moderate.
 * ``dijkstra_heap``: a lazy 4-ary heap (stale entries skipped), for any cost range.
+* ``astar_to_targets``: the same heap keyed by cost + a consistent heuristic, stopping at the
+  first target settled: the cheapest (cost + heuristic) over a set of target cells.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["cost_range", "dijkstra_buckets", "dijkstra_heap", "descend"]
+__all__ = ["cost_range", "dijkstra_buckets", "dijkstra_heap", "astar_to_targets", "descend"]
 
 
 @njit(cache=True, nogil=True)
@@ -344,6 +346,96 @@ def dijkstra_heap(
         u = nodes[i]
         if dist[u] > bound:
             dist[u] = np.inf
+
+
+@njit(cache=True, nogil=True)
+def astar_to_targets(
+    cost: np.ndarray,
+    w: int,
+    sources: np.ndarray,
+    seeds: np.ndarray,
+    half_orth: float,
+    half_diag: float,
+    pot: np.ndarray,
+    is_target: np.ndarray,
+    bound: float,
+    dist: np.ndarray,
+) -> float:
+    """min over target cells t of (cost from the seeded sources to t + pot[t]); +inf past bound.
+
+    A* with ``pot`` as heuristic: ``pot`` must be consistent (pot[u] <= step(u, v) + pot[v]),
+    as an exact cost to goal of this grid or of a grid it is a restriction of is. Keys pop in
+    non-decreasing order, so the first target popped is the answer; cells whose key exceeds
+    ``bound`` are never expanded. ``dist`` (all +inf on entry) holds the costs found.
+    """
+    h = cost.shape[0] // w
+    inv_w = 1.0 / w
+    cap = 1024
+    while cap < sources.shape[0] + 8:
+        cap *= 2
+    keys = np.empty(cap, dtype=np.float64)
+    nodes = np.empty(cap, dtype=np.int64)
+    size = 0
+    out_v = np.empty(8, dtype=np.int64)
+    out_d = np.empty(8, dtype=np.float64)
+    for k in range(sources.shape[0]):
+        s = sources[k]
+        v = seeds[k]
+        key = v + pot[s]
+        if v < dist[s] and key <= bound:
+            dist[s] = v
+            if size + 1 > cap:
+                keys = np.concatenate((keys, np.empty(cap, dtype=np.float64)))
+                nodes = np.concatenate((nodes, np.empty(cap, dtype=np.int64)))
+                cap *= 2
+            _heap_push(keys, nodes, size, key, s)
+            size += 1
+    while size > 0:
+        key0 = keys[0]
+        if key0 > bound:
+            return np.inf
+        u = nodes[0]
+        size -= 1
+        if size > 0:
+            key = keys[size]
+            node = nodes[size]
+            i = 0
+            while True:
+                c = 4 * i + 1
+                if c >= size:
+                    break
+                best = c
+                bk = keys[c]
+                last = c + 4 if c + 4 <= size else size
+                for j in range(c + 1, last):
+                    kj = keys[j]
+                    if kj < bk:
+                        bk = kj
+                        best = j
+                if bk >= key:
+                    break
+                keys[i] = bk
+                nodes[i] = nodes[best]
+                i = best
+            keys[i] = key
+            nodes[i] = node
+        d = dist[u]
+        if key0 != d + pot[u]:
+            continue  # stale entry
+        if is_target[u]:
+            return key0
+        if size + 8 > cap:
+            keys = np.concatenate((keys, np.empty(cap, dtype=np.float64)))
+            nodes = np.concatenate((nodes, np.empty(cap, dtype=np.int64)))
+            cap *= 2
+        m = _relax_all(u, d, cost, w, h, inv_w, half_orth, half_diag, dist, out_v, out_d)
+        for j in range(m):
+            v = out_v[j]
+            kv = out_d[j] + pot[v]
+            if kv <= bound:
+                _heap_push(keys, nodes, size, kv, v)
+                size += 1
+    return np.inf
 
 
 @njit(cache=True, nogil=True)

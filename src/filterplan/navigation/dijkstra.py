@@ -17,7 +17,7 @@ from filterplan.errors import InputError
 from filterplan.maps.grid import CostGrid
 from filterplan.navigation import _kernels
 
-__all__ = ["navigation_function", "half_steps", "warm_up", "Queue"]
+__all__ = ["navigation_function", "cheapest_to_targets", "half_steps", "warm_up", "Queue"]
 
 Queue = Literal["auto", "buckets", "heap"]
 
@@ -176,14 +176,7 @@ def navigation_function(
     if initial is not None:
         if sources is None:
             raise InputError("initial costs need sources, one value per source")
-        try:
-            seeds = np.ascontiguousarray(initial, dtype=np.float64).reshape(-1)
-        except (TypeError, ValueError):
-            raise InputError("initial must be numbers, one per source") from None
-        if seeds.shape[0] != src.shape[0]:
-            raise InputError(f"initial has {seeds.shape[0]} values for {src.shape[0]} sources")
-        if not np.all(seeds >= 0) or not np.all(np.isfinite(seeds)):
-            raise InputError("initial costs must be finite and >= 0")
+        seeds = _seeds(initial, src.shape[0])
     target = -1
     if stop_at is not None:
         tx, ty = grid.check_cell(stop_at, "stop_at")
@@ -195,6 +188,65 @@ def navigation_function(
     if not (ratio >= 1.0 and add >= 0.0 and math.isfinite(ratio) and math.isfinite(add)):
         raise InputError(f"then must be (ratio >= 1, add >= 0), got {then!r}")
     return _run(grid, src, _check_bound(bound), target, queue, (ratio, add), seeds)
+
+
+def cheapest_to_targets(
+    grid: CostGrid,
+    sources: Any,
+    targets: np.ndarray,
+    heuristic: np.ndarray,
+    *,
+    initial: Any = None,
+    bound: float | None = None,
+) -> float:
+    """min over ``targets`` (bool mask) of the cost from ``sources`` + ``heuristic`` there.
+
+    An A* search that stops at the first target it settles and never expands a cell whose
+    cost + heuristic exceeds ``bound`` (+inf is returned when no target is within it).
+    ``heuristic`` must be consistent (at most a step's cost plus its value at the next cell),
+    as an exact cost to goal of this grid, or of a grid this one is a restriction of, is;
+    ``initial`` starts the sources at given costs, as in :func:`navigation_function`.
+    """
+    if not isinstance(grid, CostGrid):
+        raise InputError(f"grid must be a CostGrid, got {type(grid).__name__}")
+    src = _source_indices(grid, None, sources)
+    seeds = np.zeros(src.shape[0]) if initial is None else _seeds(initial, src.shape[0])
+    targets = np.asarray(targets)
+    heuristic = np.asarray(heuristic, dtype=np.float64)
+    for name, a in (("targets", targets), ("heuristic", heuristic)):
+        if a.shape != grid.shape:
+            raise InputError(f"{name} must have the grid's shape {grid.shape}, got {a.shape}")
+    if np.isnan(heuristic).any() or (heuristic < 0).any():
+        raise InputError("heuristic must be >= 0 (+inf allowed), without NaN")
+    cost = np.ascontiguousarray(grid.cost, dtype=np.float64).reshape(-1)
+    half_orth, half_diag = half_steps(grid.resolution)
+    dist = np.full(cost.shape[0], np.inf)
+    return float(
+        _kernels.astar_to_targets(
+            cost,
+            grid.width,
+            src,
+            seeds,
+            half_orth,
+            half_diag,
+            np.ascontiguousarray(heuristic).reshape(-1),
+            np.ascontiguousarray(targets, dtype=np.bool_).reshape(-1),
+            _check_bound(bound),
+            dist,
+        )
+    )
+
+
+def _seeds(initial: Any, n: int) -> np.ndarray:
+    try:
+        seeds = np.ascontiguousarray(initial, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError("initial must be numbers, one per source") from None
+    if seeds.shape[0] != n:
+        raise InputError(f"initial has {seeds.shape[0]} values for {n} sources")
+    if not np.all(seeds >= 0) or not np.all(np.isfinite(seeds)):
+        raise InputError("initial costs must be finite and >= 0")
+    return seeds
 
 
 def _nav_to_target(
