@@ -76,3 +76,48 @@ def test_initial_costs_bad_input():
     blocked = CostGrid(np.where(np.eye(5, dtype=bool), np.inf, 1.0))
     with pytest.raises(InputError, match=r"sources\[0\] \(0, 0\) is inside an obstacle"):
         navigation_function(blocked, sources=np.array([(0, 0), (1, 0)]))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_cheapest_to_targets_is_the_minimum_over_targets(seed):
+    """A* with an exact cost to goal: the cheapest (cost + heuristic) over target cells."""
+    from filterplan.navigation import cheapest_to_targets
+
+    rng = np.random.default_rng(seed)
+    cost = rng.uniform(1.0, 3.0, size=(27, 33))
+    cost[rng.random(cost.shape) < 0.2] = np.inf
+    cost[1, 1:4] = cost[25, 29:32] = 1.0
+    grid = CostGrid(cost, resolution=0.25)
+    to_goal = navigation_function(grid, (30, 25))
+    # a restriction of the grid keeps the heuristic consistent
+    sub = CostGrid(np.where(rng.random(cost.shape) < 0.1, np.inf, cost), resolution=0.25)
+    sub.cost[1, 1:4] = 1.0
+    targets = rng.random(cost.shape) < 0.05
+    sources = np.array([(1, 1), (3, 1)])
+    initial = np.array([0.0, 0.75])
+    d = navigation_function(sub, sources=sources, initial=initial)
+    want = float(np.min(np.where(targets, d + to_goal, np.inf)))
+    got = cheapest_to_targets(sub, sources, targets, to_goal, initial=initial)
+    assert got == pytest.approx(want, rel=1e-12) or (np.isinf(got) and np.isinf(want))
+    # nothing within the bound: +inf
+    if np.isfinite(want):
+        assert cheapest_to_targets(sub, sources, targets, to_goal, initial=initial, bound=want) == (
+            pytest.approx(want)
+        )
+        assert np.isinf(
+            cheapest_to_targets(sub, sources, targets, to_goal, initial=initial, bound=want * 0.99)
+        )
+
+
+def test_cheapest_to_targets_bad_input():
+    from filterplan.navigation import cheapest_to_targets
+
+    grid = CostGrid(np.ones((4, 4)))
+    t = np.zeros((4, 4), bool)
+    with pytest.raises(InputError, match="targets must have the grid's shape"):
+        cheapest_to_targets(grid, [(0, 0)], np.zeros((3, 3), bool), np.zeros((4, 4)))
+    with pytest.raises(InputError, match="heuristic must be >= 0"):
+        cheapest_to_targets(grid, [(0, 0)], t, np.full((4, 4), -1.0))
+    with pytest.raises(InputError, match="grid must be a CostGrid"):
+        cheapest_to_targets(np.ones((4, 4)), [(0, 0)], t, np.zeros((4, 4)))
+    assert np.isinf(cheapest_to_targets(grid, [(0, 0)], t, np.zeros((4, 4))))
