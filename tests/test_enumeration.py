@@ -112,3 +112,12 @@ def test_counts_and_enumeration_match_brute_force(g):
     assert sorted(got) == sorted((list(p), c) for p, c in expected)
     costs = [c for _, c in got]
     assert costs == sorted(costs)
+    # the per-state Python counter (big counts, huge state spaces) gives the same answer
+    import filterplan.corridors.enumeration as enumeration
+
+    dense = enumeration._MAX_DENSE
+    try:
+        enumeration._MAX_DENSE = -1
+        assert count_sequences(cs, start, goal, bound) == counts
+    finally:
+        enumeration._MAX_DENSE = dense

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import networkx as nx
 import numpy as np
+from numba import njit
 
 from filterplan.errors import InputError
 
@@ -224,6 +225,92 @@ def _path_count_unbudgeted(n: int, trans: list[tuple[int, int, int, int]], s0: i
     return max(counts) if counts else 0
 
 
+#: Above this many (state, budget) cells the dense compiled counter would need too much
+#: memory (two int64 arrays of this size); the per-state Python counter takes over.
+_MAX_DENSE = 20_000_000
+
+
+@njit(cache=True, nogil=True)
+def _dense_counts(n, m, s0, is_goal, ta, tb, tr):  # pragma: no cover - compiled
+    """Forward and cumulated backward budget counts, usage of every transition and of every
+    pair of consecutive transitions (the same DP as the Python counter, on int64)."""
+    fwd = np.zeros((n, m), dtype=np.int64)
+    bwd = np.zeros((n, m), dtype=np.int64)
+    fwd[s0, 0] = 1
+    nt = ta.shape[0]
+    for t in range(nt):  # sorted by source state: a topological order
+        a, b, r = ta[t], tb[t], tr[t]
+        for x in range(m - r):
+            fwd[b, x + r] += fwd[a, x]
+    for k in range(n):
+        if is_goal[k]:
+            bwd[k, 0] = 1
+    for t in range(nt - 1, -1, -1):
+        a, b, r = ta[t], tb[t], tr[t]
+        for x in range(m - r):
+            bwd[a, x + r] += bwd[b, x]
+    cum = np.empty((n, m), dtype=np.int64)
+    for k in range(n):
+        acc = 0
+        for x in range(m):
+            acc += bwd[k, x]
+            cum[k, x] = acc
+    use = np.zeros(nt, dtype=np.int64)
+    for t in range(nt):
+        a, b, r = ta[t], tb[t], tr[t]
+        lim = m - r
+        u = 0
+        for x in range(lim):
+            u += fwd[a, x] * cum[b, lim - 1 - x]
+        use[t] = u
+    # pairs (arriving transition, leaving transition) at every state
+    first_out = np.full(n + 1, nt, dtype=np.int64)
+    for t in range(nt - 1, -1, -1):
+        first_out[ta[t]] = t
+    for k in range(n - 1, -1, -1):
+        if first_out[k] > first_out[k + 1]:
+            first_out[k] = first_out[k + 1]
+    pairs_in = []
+    pairs_out = []
+    pairs_u = []
+    for t1 in range(nt):
+        a, s, r1 = ta[t1], tb[t1], tr[t1]
+        for t2 in range(first_out[s], first_out[s + 1]):
+            b, r2 = tb[t2], tr[t2]
+            lim = m - r1 - r2
+            u = 0
+            for x in range(lim):
+                u += fwd[a, x] * cum[b, lim - 1 - x]
+            if u:
+                pairs_in.append(t1)
+                pairs_out.append(t2)
+                pairs_u.append(u)
+    return bwd[s0].copy(), use, pairs_in, pairs_out, pairs_u
+
+
+def _count_dense(ex, crossings, n, m, s0) -> SequenceCounts:
+    trans = ex.trans
+    ta = np.array([t[0] for t in trans], dtype=np.int64)
+    tb = np.array([t[1] for t in trans], dtype=np.int64)
+    ti = [t[2] for t in trans]
+    tr = np.array([t[3] for t in trans], dtype=np.int64)
+    is_goal = np.array([st[0] == ex.goal for st in ex.states], dtype=np.bool_)
+    root, use, p_in, p_out, p_u = _dense_counts(n, m, s0, is_goal, ta, tb, tr)
+    usage = [0] * len(crossings)
+    total = int(root.sum())
+    if total == 0:
+        return SequenceCounts(total=0, best_cost=None, crossing_usage=usage)
+    best = ex.h[ex.start] + int(np.flatnonzero(root)[0])
+    for t, u in enumerate(use.tolist()):
+        if u:
+            usage[ti[t]] += u
+    conn: dict[tuple[int, int], int] = {}
+    for t1, t2, u in zip(p_in, p_out, p_u, strict=True):
+        key = (ti[t1], ti[t2])
+        conn[key] = conn.get(key, 0) + int(u)
+    return SequenceCounts(total=total, best_cost=best, crossing_usage=usage, connection_usage=conn)
+
+
 def count_sequences(
     crossings: Sequence[Crossing], start: str, goal: str, bound: int
 ) -> SequenceCounts:
@@ -239,6 +326,8 @@ def count_sequences(
     s0 = ex.index[ex.s0]
     trans = ex.trans
     big = _path_count_unbudgeted(n, trans, s0) ** 2 >= _INT64_SAFE
+    if not big and n * m <= _MAX_DENSE:
+        return _count_dense(ex, crossings, n, m, s0)
     dtype = object if big else np.int64
 
     def zeros() -> np.ndarray:
