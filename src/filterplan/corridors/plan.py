@@ -8,6 +8,7 @@ everything no sequence uses -> simplification to a fixed point -> annotations.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -145,8 +146,12 @@ def plan_corridors_full(
     usable = reg.mask & grid.passable & np.isfinite(h) & np.isfinite(reg.from_start)
     skel, dist = medial_skeleton(reg.mask)
     skel = attach_to_skeleton(skel, grid, usable, [start, goal], path)
+    # the partition of the region among skeleton cells is only needed for crossing costs:
+    # it is computed (compiled, without the GIL) while the corridors are being built
+    pool = ThreadPoolExecutor(max_workers=1)
+    near_job = pool.submit(nearest_skeleton, skel, reg.mask)
+    pool.shutdown(wait=False)
     sg = skeleton_graph(skel, dist, [start, goal])
-    near = nearest_skeleton(skel)
 
     regions: list[_Region] = []
     for cells in sg.clusters:
@@ -192,6 +197,7 @@ def plan_corridors_full(
         c.median_cost, c.length = median_cost(grid, c.cells)
     used = {r for c in corrs for r in (c.a, c.b)} | {si, gi}
     portals, zones = _zones(regions, dist, usable, reg.total, si, gi, used)
+    near = near_job.result()
     _crossing_costs(
         grid,
         usable,
@@ -253,10 +259,94 @@ def plan_corridors_full(
     )
 
 
-def nearest_skeleton(skel: np.ndarray) -> np.ndarray:
-    """Flat index of the nearest skeleton cell for every cell (one feature transform)."""
-    _, idx = ndimage.distance_transform_edt(~skel, return_indices=True)
-    return (idx[0].astype(np.int64) * skel.shape[1] + idx[1]).astype(np.int64)
+def nearest_skeleton(skel: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+    """Flat index of the nearest skeleton cell for every cell.
+
+    With ``mask``, nearest *through* the mask (a chamfer 5-7 distance, within 8 % of the
+    Euclidean one), -1 outside it: a cell never belongs to a skeleton branch on the other
+    side of an obstacle, and only the region is visited (faster than a whole-map transform).
+    Without, the Euclidean nearest (one feature transform of the whole map).
+    """
+    if mask is None:
+        _, idx = ndimage.distance_transform_edt(~skel, return_indices=True)
+        return (idx[0].astype(np.int64) * skel.shape[1] + idx[1]).astype(np.int64)
+    mask = np.ascontiguousarray(mask | skel, dtype=np.bool_)
+    near = _geodesic_nearest(np.ascontiguousarray(skel, dtype=np.bool_), mask)
+    lost = mask & (near < 0)
+    if lost.any():  # pragma: no cover - every part of a region holds skeleton cells
+        euclid = nearest_skeleton(skel)
+        near[lost] = euclid[lost]
+    return near
+
+
+@njit(cache=True, nogil=True)
+def _geodesic_nearest(skel, mask):  # pragma: no cover - compiled
+    hh, ww = skel.shape
+    n = hh * ww
+    near = np.full((hh, ww), -1, dtype=np.int64)
+    dist = np.full(n, np.iinfo(np.int64).max, dtype=np.int64)
+    # a ring of FIFO buckets: weights 5 and 7 keep every live key within 8 of the smallest
+    cap = 1024
+    buf = np.empty((8, cap), dtype=np.int64)
+    head = np.zeros(8, dtype=np.int64)
+    tail = np.zeros(8, dtype=np.int64)
+    for y in range(hh):
+        for x in range(ww):
+            if skel[y, x]:
+                f = y * ww + x
+                dist[f] = 0
+                near[y, x] = f
+                if tail[0] == buf.shape[1]:
+                    grown = np.empty((8, 2 * buf.shape[1]), dtype=np.int64)
+                    grown[:, : buf.shape[1]] = buf
+                    buf = grown
+                buf[0, tail[0]] = f
+                tail[0] += 1
+    live = tail[0]
+    d = 0
+    while live > 0:
+        b = d & 7
+        while head[b] < tail[b]:
+            f = buf[b, head[b]]
+            head[b] += 1
+            live -= 1
+            if dist[f] != d:
+                continue
+            y = f // ww
+            x = f - y * ww
+            src = near[y, x]
+            for dy in range(-1, 2):
+                yy = y + dy
+                if yy < 0 or yy >= hh:
+                    continue
+                for dx in range(-1, 2):
+                    xx = x + dx
+                    if (dx == 0 and dy == 0) or xx < 0 or xx >= ww or not mask[yy, xx]:
+                        continue
+                    nd = d + (7 if dx != 0 and dy != 0 else 5)
+                    g = yy * ww + xx
+                    if nd < dist[g]:
+                        dist[g] = nd
+                        near[yy, xx] = src
+                        nb = nd & 7
+                        if tail[nb] == buf.shape[1]:
+                            # compact the bucket first, grow only if it is really full
+                            k = tail[nb] - head[nb]
+                            if head[nb] > 0:
+                                buf[nb, :k] = buf[nb, head[nb] : tail[nb]].copy()
+                                head[nb] = 0
+                                tail[nb] = k
+                            if tail[nb] == buf.shape[1]:
+                                grown = np.empty((8, 2 * buf.shape[1]), dtype=np.int64)
+                                grown[:, : buf.shape[1]] = buf
+                                buf = grown
+                        buf[nb, tail[nb]] = g
+                        tail[nb] += 1
+                        live += 1
+        head[b] = 0
+        tail[b] = 0
+        d += 1
+    return near
 
 
 def voronoi_partition(
@@ -430,13 +520,13 @@ def _crossing_window(
                         hit = True
                         break
             own[y, x] = hit
-    # dilation by 2 steps of 4-connectivity (what scipy's binary_dilation(iterations=2) does)
+    # dilation by 2 steps of 4-connectivity (what scipy's binary_dilation(iterations=2) does),
+    # painted from the own cells (a fraction of the window)
     allowed = np.zeros(n, dtype=np.bool_)
     for y in range(hh):
         for x in range(ww):
-            if not usable[y, x]:
+            if not own[y, x]:
                 continue
-            found = False
             for dy in range(-2, 3):
                 yy = y + dy
                 if yy < 0 or yy >= hh:
@@ -444,12 +534,8 @@ def _crossing_window(
                 r = 2 - abs(dy)
                 for dx in range(-r, r + 1):
                     xx = x + dx
-                    if 0 <= xx < ww and own[yy, xx]:
-                        found = True
-                        break
-                if found:
-                    break
-            allowed[y * ww + x] = found
+                    if 0 <= xx < ww and usable[yy, xx]:
+                        allowed[yy * ww + xx] = True
     for k in range(med_y.shape[0]):
         if usable[med_y[k], med_x[k]]:
             allowed[med_y[k] * ww + med_x[k]] = True
