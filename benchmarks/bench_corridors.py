@@ -18,9 +18,16 @@ import time
 
 import numpy as np
 
-#: obstacle blobs under 400 cells (20 x 20) are filled: at 1 m/cell they are local-planner
-#: matters, and leaving them makes the near-optimal region too cluttered to count exactly
+#: holes of the region under 400 cells (20 x 20) at 1024² are filled: at 1 m/cell they are
+#: local-planner matters, and leaving them makes the near-optimal region too cluttered to
+#: count exactly. ``random_terrain`` draws features n / 256 cells wide, so the 4096² map is the
+#: same kind of terrain at 4x the resolution: the threshold scales with the cell area.
 MIN_HOLE = 400
+
+
+def min_hole(n: int) -> int:
+    """The hole-filling threshold for an n x n benchmark map (400 cells at 1024²)."""
+    return int(MIN_HOLE * (n / 1024) ** 2)
 
 
 def random_terrain(n: int, seed: int = 0) -> np.ndarray:
@@ -67,7 +74,7 @@ def _child(kind: str, n: int, repeats: int) -> dict:
         plan_corridors(CostGrid(np.ones((64, 64))), (1, 1), (60, 60))  # first-call imports
         for _ in range(repeats):
             t = time.perf_counter()
-            plan = plan_corridors(grid, start, goal, "10%", min_hole_area=MIN_HOLE)
+            plan = plan_corridors(grid, start, goal, "10%", min_hole_area=min_hole(n))
             times.append(time.perf_counter() - t)
         extra = {"corridors": len(plan.corridors), "sequences": plan.num_sequences}
     elif kind == "route_through_array":

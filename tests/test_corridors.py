@@ -305,3 +305,70 @@ def test_symmetric_crossroads_keeps_both_routes(margin):
         ys = [y for cid in s.corridors for _, y in plan.corridor[cid].median]
         sides.add("north" if min(ys) < n // 2 - 0.2 * n else "south")
     assert sides == {"north", "south"}
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_geodesic_nearest_skeleton_is_exact(seed):
+    """Every region cell gets a skeleton cell at the least chamfer (5-7) distance through it."""
+    import heapq
+
+    from scipy import ndimage
+
+    from filterplan.corridors.plan import nearest_skeleton
+
+    rng = np.random.default_rng(seed)
+    mask = ndimage.gaussian_filter(rng.random((28, 34)), 2) > 0.47
+    skel = np.zeros_like(mask)
+    ys, xs = np.nonzero(mask)
+    pick = rng.choice(len(ys), size=min(6, len(ys)), replace=False)
+    skel[ys[pick], xs[pick]] = True
+    h, w = mask.shape
+
+    def chamfer(sources):
+        dist = np.full(mask.shape, np.inf)
+        heap = [(0, y, x) for y, x in sources]
+        for _, y, x in heap:
+            dist[y, x] = 0
+        while heap:
+            d, y, x = heapq.heappop(heap)
+            if d > dist[y, x]:
+                continue
+            for dy in (-1, 0, 1):
+                for dx in (-1, 0, 1):
+                    yy, xx = y + dy, x + dx
+                    if (dy or dx) and 0 <= yy < h and 0 <= xx < w and mask[yy, xx]:
+                        nd = d + (7 if dy and dx else 5)
+                        if nd < dist[yy, xx]:
+                            dist[yy, xx] = nd
+                            heapq.heappush(heap, (nd, yy, xx))
+        return dist
+
+    best = chamfer(list(zip(*np.nonzero(skel), strict=True)))
+    near = nearest_skeleton(skel, mask)
+    assert near.shape == mask.shape
+    assert (near[~mask] == -1).all()
+    from_each = {f: chamfer([divmod(f, w)]) for f in np.flatnonzero(skel)}
+    for y, x in zip(*np.nonzero(mask), strict=True):
+        f = near[y, x]
+        if np.isfinite(best[y, x]):
+            assert skel.ravel()[f]
+            assert from_each[f][y, x] == best[y, x]
+
+
+def test_junction_discs_are_the_union_of_the_discs():
+    from filterplan.corridors.plan import _paint_discs
+
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        h, w = (int(v) for v in rng.integers(5, 40, 2))
+        k = int(rng.integers(1, 6))
+        cells = np.stack([rng.integers(-3, w + 3, k), rng.integers(-3, h + 3, k)], 1)
+        rad = rng.uniform(0, 12, k)
+        x0, y0 = int(rng.integers(-2, 3)), int(rng.integers(-2, 3))
+        got = np.zeros((h, w), bool)
+        _paint_discs(got, x0, y0, cells.astype(np.int64), rad)
+        yy, xx = np.mgrid[0:h, 0:w]
+        want = np.zeros((h, w), bool)
+        for (cx, cy), r in zip(cells, rad, strict=True):
+            want |= (xx - (cx - x0)) ** 2 + (yy - (cy - y0)) ** 2 <= r * r
+        np.testing.assert_array_equal(got, want)

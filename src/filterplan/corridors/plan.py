@@ -282,70 +282,81 @@ def nearest_skeleton(skel: np.ndarray, mask: np.ndarray | None = None) -> np.nda
 @njit(cache=True, nogil=True)
 def _geodesic_nearest(skel, mask):  # pragma: no cover - compiled
     hh, ww = skel.shape
-    n = hh * ww
-    near = np.full((hh, ww), -1, dtype=np.int64)
-    dist = np.full(n, np.iinfo(np.int64).max, dtype=np.int64)
-    # a ring of FIFO buckets: weights 5 and 7 keep every live key within 8 of the smallest
-    cap = 1024
-    buf = np.empty((8, cap), dtype=np.int64)
+    # a padded grid (one blocked cell round the map) needs no bounds checks
+    pw = ww + 2
+    n = (hh + 2) * pw
+    inside = np.zeros(n, dtype=np.bool_)
+    for y in range(hh):
+        for x in range(ww):
+            inside[(y + 1) * pw + x + 1] = mask[y, x]
+    src = np.full(n, -1, dtype=np.int32)  # padded index of the nearest skeleton cell
+    dist = np.full(n, np.iinfo(np.int32).max, dtype=np.int32)
+    offs = np.array([-pw - 1, -pw, -pw + 1, -1, 1, pw - 1, pw, pw + 1], dtype=np.int64)
+    wts = np.array([7, 5, 7, 5, 5, 7, 5, 7], dtype=np.int32)
+    # a ring of 8 FIFO buckets: with weights 5 and 7 every live key is within 7 of the least
+    cap = 4096
+    buf = np.empty((8, cap), dtype=np.int32)
     head = np.zeros(8, dtype=np.int64)
     tail = np.zeros(8, dtype=np.int64)
+    live = 0
     for y in range(hh):
         for x in range(ww):
             if skel[y, x]:
-                f = y * ww + x
+                f = (y + 1) * pw + x + 1
                 dist[f] = 0
-                near[y, x] = f
+                src[f] = f
                 if tail[0] == buf.shape[1]:
-                    grown = np.empty((8, 2 * buf.shape[1]), dtype=np.int64)
+                    grown = np.empty((8, 2 * buf.shape[1]), dtype=np.int32)
                     grown[:, : buf.shape[1]] = buf
                     buf = grown
                 buf[0, tail[0]] = f
                 tail[0] += 1
-    live = tail[0]
+                live += 1
     d = 0
     while live > 0:
         b = d & 7
-        while head[b] < tail[b]:
-            f = buf[b, head[b]]
-            head[b] += 1
+        k = head[b]
+        while k < tail[b]:
+            f = buf[b, k]
+            k += 1
             live -= 1
             if dist[f] != d:
                 continue
-            y = f // ww
-            x = f - y * ww
-            src = near[y, x]
-            for dy in range(-1, 2):
-                yy = y + dy
-                if yy < 0 or yy >= hh:
-                    continue
-                for dx in range(-1, 2):
-                    xx = x + dx
-                    if (dx == 0 and dy == 0) or xx < 0 or xx >= ww or not mask[yy, xx]:
-                        continue
-                    nd = d + (7 if dx != 0 and dy != 0 else 5)
-                    g = yy * ww + xx
-                    if nd < dist[g]:
-                        dist[g] = nd
-                        near[yy, xx] = src
-                        nb = nd & 7
+            s0 = src[f]
+            for j in range(8):
+                g = f + offs[j]
+                nd = d + wts[j]
+                if inside[g] and nd < dist[g]:
+                    dist[g] = nd
+                    src[g] = s0
+                    nb = nd & 7
+                    if tail[nb] == buf.shape[1]:
+                        if nb == b:
+                            head[b] = k  # keep the entries still to be read
+                        used = tail[nb] - head[nb]
+                        if head[nb] > 0:  # compact before growing
+                            buf[nb, :used] = buf[nb, head[nb] : tail[nb]].copy()
+                            if nb == b:
+                                k -= head[nb]
+                            head[nb] = 0
+                            tail[nb] = used
                         if tail[nb] == buf.shape[1]:
-                            # compact the bucket first, grow only if it is really full
-                            k = tail[nb] - head[nb]
-                            if head[nb] > 0:
-                                buf[nb, :k] = buf[nb, head[nb] : tail[nb]].copy()
-                                head[nb] = 0
-                                tail[nb] = k
-                            if tail[nb] == buf.shape[1]:
-                                grown = np.empty((8, 2 * buf.shape[1]), dtype=np.int64)
-                                grown[:, : buf.shape[1]] = buf
-                                buf = grown
-                        buf[nb, tail[nb]] = g
-                        tail[nb] += 1
-                        live += 1
+                            grown = np.empty((8, 2 * buf.shape[1]), dtype=np.int32)
+                            grown[:, : buf.shape[1]] = buf
+                            buf = grown
+                    buf[nb, tail[nb]] = g
+                    tail[nb] += 1
+                    live += 1
         head[b] = 0
         tail[b] = 0
         d += 1
+    near = np.full((hh, ww), -1, dtype=np.int64)
+    for y in range(hh):
+        for x in range(ww):
+            q = src[(y + 1) * pw + x + 1]
+            if q >= 0:
+                qy = q // pw - 1
+                near[y, x] = qy * ww + (q - (qy + 1) * pw - 1)
     return near
 
 
@@ -673,16 +684,20 @@ class _Zone:
 @njit(cache=True, nogil=True)
 def _paint_discs(mask, x0, y0, centres, radii):  # pragma: no cover - compiled
     h, w = mask.shape
+    px, py, pr = -(10**9), -(10**9), -1.0
     for k in range(centres.shape[0]):
         cx, cy, r = centres[k, 0] - x0, centres[k, 1] - y0, radii[k]
+        # inside the disc painted just before (neighbouring cells of a chain): nothing new
+        if math.sqrt((cx - px) ** 2 + (cy - py) ** 2) + r <= pr:
+            continue
+        px, py, pr = cx, cy, r
         r2 = r * r
         ri = int(r)
         for y in range(max(0, cy - ri), min(h, cy + ri + 1)):
             dy = y - cy
-            for x in range(max(0, cx - ri), min(w, cx + ri + 1)):
-                dx = x - cx
-                if dx * dx + dy * dy <= r2:
-                    mask[y, x] = True
+            half = int(math.sqrt(max(0.0, r2 - dy * dy)))
+            for x in range(max(0, cx - half), min(w, cx + half + 1)):
+                mask[y, x] = True
 
 
 def _zones(
