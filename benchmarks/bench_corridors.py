@@ -4,7 +4,9 @@
     .venv/bin/python benchmarks/bench_corridors.py --quick    # 1024² only, fewer repeats
 
 Each measurement runs in a fresh subprocess so that its peak RSS is its own; times are medians
-of the repeats (warm: numba kernels loaded from cache before timing).
+of the repeats (warm: numba kernels loaded from cache before timing). A last "paired" run per
+size alternates the two in one process, so that both meet the same load; its median per-pair
+ratio is the ratio to quote on a shared machine.
 """
 
 from __future__ import annotations
@@ -77,6 +79,26 @@ def _child(kind: str, n: int, repeats: int) -> dict:
             plan = plan_corridors(grid, start, goal, "10%", min_hole_area=min_hole(n))
             times.append(time.perf_counter() - t)
         extra = {"corridors": len(plan.corridors), "sequences": plan.num_sequences}
+    elif kind == "paired":
+        # one after the other, in turn, in one process: both meet the same machine load, and
+        # the median of the per-pair ratios is the fairest ratio a shared machine gives
+        from skimage.graph import route_through_array
+
+        warm_up()
+        grid = CostGrid(cost)
+        plan_corridors(grid, start, goal, "10%", min_hole_area=min_hole(n))
+        ratios = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            route_through_array(cost, start[::-1], goal[::-1], fully_connected=True, geometric=True)
+            t_path = time.perf_counter() - t
+            t = time.perf_counter()
+            plan_corridors(grid, start, goal, "10%", min_hole_area=min_hole(n))
+            t_plan = time.perf_counter() - t
+            times.append((t_path, t_plan))
+            ratios.append(t_plan / t_path)
+        extra = {"ratio_median": statistics.median(ratios), "ratios": ratios}
+        times = [p for p, _ in times]
     elif kind == "route_through_array":
         from skimage.graph import route_through_array
 
@@ -141,6 +163,16 @@ def main() -> None:
             )
             results.append(json.loads(r.stdout.strip().splitlines()[-1]))
             print(json.dumps(results[-1]), file=sys.stderr)
+    paired = {}
+    for n, rep in sizes:
+        r = subprocess.run(
+            [sys.executable, __file__, "--child", "paired", str(n), str(max(rep, 5))],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        paired[n] = json.loads(r.stdout.strip().splitlines()[-1])
+        print(json.dumps(paired[n]), file=sys.stderr)
     r = subprocess.run(
         [sys.executable, __file__, "--child", "count", "0", "0"],
         capture_output=True,
@@ -163,6 +195,12 @@ def main() -> None:
                 f"| {n}² | {x['kind']} | {x['median_s']:.3f} | {x['median_s'] / ref:.2f} | "
                 f"{x['peak_rss_mb']:.0f} | {res} |"
             )
+    print()
+    print("| map | paired runs | median ratio plan / path | ratios |")
+    print("|---|---|---|---|")
+    for n, x in paired.items():
+        rs = ", ".join(f"{v:.2f}" for v in x["ratios"])
+        print(f"| {n}² | {len(x['ratios'])} | {x['ratio_median']:.2f} | {rs} |")
     print()
     print("| stages | sequences counted | median time (s) |")
     print("|---|---|---|")
