@@ -356,7 +356,7 @@ def test_geodesic_nearest_skeleton_is_exact(seed):
 
 
 def test_junction_discs_are_the_union_of_the_discs():
-    from filterplan.corridors.plan import _paint_discs
+    from filterplan.corridors.geometry import paint_discs as _paint_discs
 
     rng = np.random.default_rng(0)
     for _ in range(300):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 from filterplan.maps.grid import CostGrid
@@ -16,6 +17,8 @@ __all__ = [
     "width_profile",
     "boundaries",
     "median_cost",
+    "paint_discs",
+    "junction_zone",
 ]
 
 
@@ -195,3 +198,43 @@ def median_cost(grid: CostGrid, cells: np.ndarray) -> tuple[float, float]:
     c = grid.cost
     cost = step * (c[a[:, 1], a[:, 0]] + c[b[:, 1], b[:, 0]]) / 2.0
     return float(cost.sum()), float(step.sum())
+
+
+@njit(cache=True, nogil=True)
+def paint_discs(mask, x0, y0, centres, radii):  # pragma: no cover - compiled
+    """Set ``mask`` (a window whose top-left cell is (x0, y0)) inside every disc: centres (n, 2)
+    cells (x, y), radii in cells."""
+    h, w = mask.shape
+    px, py, pr = -(10**9), -(10**9), -1.0
+    for k in range(centres.shape[0]):
+        cx, cy, r = centres[k, 0] - x0, centres[k, 1] - y0, radii[k]
+        # inside the disc painted just before (neighbouring cells of a chain): nothing new
+        if math.sqrt((cx - px) ** 2 + (cy - py) ** 2) + r <= pr:
+            continue
+        px, py, pr = cx, cy, r
+        r2 = r * r
+        ri = int(r)
+        for y in range(max(0, cy - ri), min(h, cy + ri + 1)):
+            dy = y - cy
+            half = int(math.sqrt(max(0.0, r2 - dy * dy)))
+            for x in range(max(0, cx - half), min(w, cx + half + 1)):
+                mask[y, x] = True
+
+
+def junction_zone(
+    cells: np.ndarray, radii: np.ndarray, allowed: np.ndarray
+) -> tuple[int, int, np.ndarray]:
+    """An end region's zone: the union of the discs of radius ``radii`` (cells) centred on its
+    ``cells`` (n, 2) (x, y), within ``allowed``; returns (y0, x0, mask of the bounding box)."""
+    hh, ww = allowed.shape
+    cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    rad = np.minimum(np.asarray(radii, dtype=np.float64), max(hh, ww))
+    top = int(math.ceil(rad.max())) if rad.size else 0
+    x0 = max(0, int(cells[:, 0].min()) - top)
+    y0 = max(0, int(cells[:, 1].min()) - top)
+    x1 = min(ww, int(cells[:, 0].max()) + top + 1)
+    y1 = min(hh, int(cells[:, 1].max()) + top + 1)
+    mask = np.zeros((y1 - y0, x1 - x0), dtype=np.bool_)
+    paint_discs(mask, x0, y0, cells, rad)
+    mask &= allowed[y0:y1, x0:x1]
+    return y0, x0, mask

@@ -207,7 +207,7 @@ class CorridorPlan(_Model):
     options: dict[str, Any] = Field(default_factory=dict)
 
     # -- derived views --------------------------------------------------------------------
-    _CACHED = ("corridor", "end_region", "crossings", "graph")
+    _CACHED = ("corridor", "end_region", "crossings", "graph", "zones")
 
     def model_copy(self, *, update: dict[str, Any] | None = None, deep: bool = False):
         """A copy (pydantic's), without the cached views of the original."""
@@ -265,6 +265,27 @@ class CorridorPlan(_Model):
     def region_mask(self) -> np.ndarray:
         """The navigation region as a boolean (H, W) array."""
         return rle_decode(self.region_rle, (self.map.height, self.map.width))
+
+    @cached_property
+    def zones(self) -> dict[str, np.ndarray]:
+        """Each end region's zone, cells (k, 2) (x, y): where routes change corridor there.
+
+        The union of the maximal discs centred on the region's cells, as the planner measured
+        crossing costs with (docs/corridors.md), rebuilt from the plan alone.
+        """
+        from filterplan.corridors.geometry import junction_zone
+        from filterplan.corridors.plan import ZONE_MARGIN
+        from filterplan.corridors.skeleton import BorderDistance
+
+        mask = self.region_mask()
+        border = BorderDistance(mask)
+        out = {}
+        for r in self.end_regions:
+            cells = np.asarray(r.cells, dtype=np.int64).reshape(-1, 2)
+            y0, x0, m = junction_zone(cells, border(cells) + ZONE_MARGIN, mask)
+            ys, xs = np.nonzero(m)
+            out[r.id] = np.concatenate([np.stack([xs + x0, ys + y0], axis=1), cells])
+        return out
 
     @cached_property
     def graph(self) -> nx.DiGraph:

@@ -19,6 +19,7 @@ from scipy import ndimage
 from filterplan.corridors.enumeration import Crossing, SequenceCounts, count_sequences, min_cost_to
 from filterplan.corridors.geometry import (
     boundaries,
+    junction_zone,
     median_cost,
     repair_median,
     turning_points,
@@ -40,7 +41,10 @@ from filterplan.corridors.skeleton import attach_to_skeleton, medial_skeleton, s
 from filterplan.errors import FilterplanError, InputError
 from filterplan.maps.grid import CostGrid
 
-__all__ = ["plan_corridors", "PlanningResult"]
+__all__ = ["plan_corridors", "PlanningResult", "ZONE_MARGIN"]
+
+#: cells added to the radius of an end region's maximal discs to make its zone (docs/corridors.md)
+ZONE_MARGIN = 2.0
 
 
 @dataclass
@@ -681,25 +685,6 @@ class _Zone:
         return a[self.y0 : self.y0 + self.mask.shape[0], self.x0 : self.x0 + self.mask.shape[1]]
 
 
-@njit(cache=True, nogil=True)
-def _paint_discs(mask, x0, y0, centres, radii):  # pragma: no cover - compiled
-    h, w = mask.shape
-    px, py, pr = -(10**9), -(10**9), -1.0
-    for k in range(centres.shape[0]):
-        cx, cy, r = centres[k, 0] - x0, centres[k, 1] - y0, radii[k]
-        # inside the disc painted just before (neighbouring cells of a chain): nothing new
-        if math.sqrt((cx - px) ** 2 + (cy - py) ** 2) + r <= pr:
-            continue
-        px, py, pr = cx, cy, r
-        r2 = r * r
-        ri = int(r)
-        for y in range(max(0, cy - ri), min(h, cy + ri + 1)):
-            dy = y - cy
-            half = int(math.sqrt(max(0.0, r2 - dy * dy)))
-            for x in range(max(0, cx - half), min(w, cx + half + 1)):
-                mask[y, x] = True
-
-
 def _zones(
     regions: list[_Region],
     dist: Any,
@@ -727,15 +712,8 @@ def _zones(
             zones.append(None)  # merged into another region, or on no corridor
             continue
         cells = reg.cells.reshape(-1, 2)
-        rad = np.minimum(dist(cells), max(hh, ww)) + 2.0
-        top = int(math.ceil(rad.max()))
-        x0 = max(0, int(cells[:, 0].min()) - top)
-        y0 = max(0, int(cells[:, 1].min()) - top)
-        x1 = min(ww, int(cells[:, 0].max()) + top + 1)
-        y1 = min(hh, int(cells[:, 1].max()) + top + 1)
-        mask = np.zeros((y1 - y0, x1 - x0), dtype=np.bool_)
-        _paint_discs(mask, x0, y0, cells.astype(np.int64), rad.astype(np.float64))
-        mask &= usable[y0:y1, x0:x1]
+        y0, x0, mask = junction_zone(cells, dist(cells) + ZONE_MARGIN, usable)
+        y1, x1 = y0 + mask.shape[0], x0 + mask.shape[1]
         zones.append(_Zone(y0, x0, mask))
         if r in (si, gi) or not mask.any():
             continue

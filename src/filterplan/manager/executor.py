@@ -221,9 +221,13 @@ def corridor_route(
     x0, x1 = max(0, min(px) - m), min(w, max(px) + m + 1)
     y0, y1 = max(0, min(py) - m), min(h, max(py) + m + 1)
     own = ndimage.binary_dilation(part[y0:y1, x0:x1], iterations=pad) if pad else part[y0:y1, x0:x1]
-    yy, xx = np.mgrid[y0:y1, x0:x1]
+    ends = np.zeros_like(own)
     for cx, cy in (a, *targets):
-        own |= (xx - cx) ** 2 + (yy - cy) ** 2 <= reach * reach
+        if 0 <= cx - x0 < x1 - x0 and 0 <= cy - y0 < y1 - y0:
+            ends[cy - y0, cx - x0] = True
+    r = np.arange(-reach, reach + 1)
+    disc = r[:, None] ** 2 + r[None, :] ** 2 <= reach * reach
+    own |= ndimage.binary_dilation(ends, structure=disc)
     allowed = own & np.isfinite(grid.cost[y0:y1, x0:x1])
     if blocked is not None:
         allowed &= ~blocked[y0:y1, x0:x1]
@@ -611,8 +615,11 @@ class Executor:
         known = self._known_mask()
         route = self._planned_route(task, known)
         if route is None:
+            # the rover may cross its end regions to reach the corridor: a region that took in
+            # a contracted stub can be longer than the corridor's own margin (docs/corridors.md)
+            via = [tuple(p) for r in c.ends(d["direction"]) for p in plan.zones[r].tolist()]
             route = corridor_route(
-                self.ctx.grid, self.ctx.corridor_of_cell, k, self.rover_cell, target, known
+                self.ctx.grid, self.ctx.corridor_of_cell, k, self.rover_cell, target, known, via=via
             )
         self.pg.emit(self.pg.event_of(task, "start"), self.t)
         d["entry_cell"] = self.rover_cell
@@ -654,8 +661,9 @@ class Executor:
         if len(chain) == 1:
             return None
         plan, index = self.ctx.plan, self.ctx.index
-        places = [pg.node(t)["place_to"] for t in chain[:-1]]
-        via = [tuple(p) for q in places for p in plan.end_region[q].cells]
+        places = [pg.node(t)["place_to"] for t in chain[:-1]]  # where the path is cut
+        ends = [pg.node(chain[0])["place_from"], pg.node(chain[-1])["place_to"]]
+        via = [tuple(p) for q in [*places, *ends] for p in plan.zones[q].tolist()]
         last = pg.node(chain[-1])
         route = corridor_route(
             self.ctx.grid,
@@ -684,14 +692,16 @@ class Executor:
         return GridPath(cells=[tuple(c) for c in parts[0]], cost=0.0)
 
     def _arrival(self, c: Any, direction: int) -> list[Cell]:
-        """Where a crossing ends: its median's end, or any skeleton cell of the end region it
+        """Where a crossing ends: its median's end, or any cell of the zone of the end region it
         leads to, whichever is cheapest to reach (the goal itself for the goal region)."""
         plan = self.ctx.plan
         dst = c.ends(direction)[1]
         if dst == plan.goal_region:
             return [tuple(plan.goal)]
         end = tuple(c.median[-1] if direction > 0 else c.median[0])
-        return [end, *(tuple(p) for p in plan.end_region[dst].cells if tuple(p) != end)]
+        # the first cell of the next junction's zone the rover reaches (the planner's costs
+        # end there too): no detour to the skeleton's node cells
+        return [end, *(tuple(p) for p in plan.zones[dst].tolist() if tuple(p) != end)]
 
     def _record(self, dr: Drive) -> None:
         traj = self.out.trajectories[self.rover]
