@@ -1,8 +1,9 @@
 """`plan_corridors`: from a cost grid to a corridor plan.
 
 region (two bounded navigation functions) -> skeleton -> corridors (repaired medians, split where
-the cost to goal is not monotonic) -> exact count of the near-optimal sequences -> removal of
-everything no sequence uses -> simplification to a fixed point -> annotations.
+the cost to goal is not monotonic, very short ones contracted) -> junction zones and directional
+crossing costs (potential drop + regret) -> exact count of the near-optimal sequences -> removal
+of everything no sequence uses -> merges to a fixed point -> annotations (docs/corridors.md).
 """
 
 from __future__ import annotations
@@ -702,7 +703,7 @@ def _zones(
     the zone even when it cuts the corner; the Voronoi cells of a junction are much smaller
     and good paths often miss them. The portal is the zone's drivable cell with the lowest
     T = g + h (start and goal are their own portals); it only serves as the region's
-    reference point (its cost to goal is the region's potential in :func:`_crossing_costs`).
+    reference point (its cost to goal is the region's potential, :func:`_potentials`).
     """
     hh, ww = usable.shape
     portals = np.array([reg.rep for reg in regions], dtype=np.int64).reshape(-1, 2)
