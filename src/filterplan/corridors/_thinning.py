@@ -26,7 +26,9 @@ image where scikit-image stops.
 
 The lookup table is scikit-image's, not the paper's: at 25 of the 256 neighbourhoods its
 verdict differs from Zhang and Suen's conditions (it is hand-made; scikit-image issue #6175
-asks how it was generated). ``tests/test_thinning.py`` compares against scikit-image directly.
+asks how it was generated). The table here is built from the paper's conditions plus those 25
+exceptions, written as patterns of our own (scikit-image is BSD-3-Clause licensed; its code is
+not copied). ``tests/test_thinning.py`` compares against scikit-image directly.
 """
 
 from __future__ import annotations
