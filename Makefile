@@ -9,6 +9,8 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[all]'
+	@echo "compiling the numba kernels once (about 20 s)"
+	$(BIN)/python -c "from filterplan.corridors.plan import warm_up; warm_up()"
 	touch $(STAMP)
 
 venv: $(STAMP)

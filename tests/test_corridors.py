@@ -372,3 +372,9 @@ def test_junction_discs_are_the_union_of_the_discs():
         for (cx, cy), r in zip(cells, rad, strict=True):
             want |= (xx - (cx - x0)) ** 2 + (yy - (cy - y0)) ** 2 <= r * r
         np.testing.assert_array_equal(got, want)
+
+
+def test_warm_up_compiles_every_kernel_a_plan_uses():
+    from filterplan.corridors.plan import warm_up
+
+    warm_up()  # cheap once cached; make runs it at installation

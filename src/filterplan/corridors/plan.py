@@ -42,7 +42,7 @@ from filterplan.corridors.skeleton import attach_to_skeleton, medial_skeleton, s
 from filterplan.errors import FilterplanError, InputError
 from filterplan.maps.grid import CostGrid
 
-__all__ = ["plan_corridors", "PlanningResult", "ZONE_MARGIN"]
+__all__ = ["plan_corridors", "PlanningResult", "ZONE_MARGIN", "warm_up"]
 
 #: cells added to the radius of an end region's maximal discs to make its zone (docs/corridors.md)
 ZONE_MARGIN = 2.0
@@ -262,6 +262,22 @@ def plan_corridors_full(
         si=si,
         gi=gi,
     )
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) every kernel a plan uses, on a small map.
+
+    The first plan in a fresh installation otherwise spends some 20 s compiling; ``make``
+    runs this once at installation so that users never wait for it.
+    """
+    from filterplan.navigation import warm_up as warm_navigation
+
+    warm_navigation()
+    cost = np.ones((40, 60))
+    cost[8:16, 20:40] = np.inf
+    cost[24:32, 10:25] = np.inf
+    cost[24:32, 35:50] = np.inf
+    plan_corridors(CostGrid(cost), (2, 20), (57, 20), "30%", min_hole_area=0)
 
 
 def nearest_skeleton(skel: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
