@@ -259,6 +259,53 @@ def _heap_push(keys, nodes, size, key, node):
     nodes[i] = node
 
 
+@njit(cache=True, inline="always")
+def _heap_new(n):
+    cap = 1024
+    while cap < n:
+        cap *= 2
+    return np.empty(cap, dtype=np.float64), np.empty(cap, dtype=np.int64)
+
+
+@njit(cache=True, inline="always")
+def _heap_grow(keys, nodes):
+    cap = keys.shape[0]
+    return (
+        np.concatenate((keys, np.empty(cap, dtype=np.float64))),
+        np.concatenate((nodes, np.empty(cap, dtype=np.int64))),
+    )
+
+
+@njit(cache=True, inline="always")
+def _heap_pop(keys, nodes, size):
+    # Remove the root: sift the last entry down from the root through the hole; new size.
+    size -= 1
+    if size > 0:
+        key = keys[size]
+        node = nodes[size]
+        i = 0
+        while True:
+            c = 4 * i + 1
+            if c >= size:
+                break
+            best = c
+            bk = keys[c]
+            last = c + 4 if c + 4 <= size else size
+            for j in range(c + 1, last):
+                kj = keys[j]
+                if kj < bk:
+                    bk = kj
+                    best = j
+            if bk >= key:
+                break
+            keys[i] = bk
+            nodes[i] = nodes[best]
+            i = best
+        keys[i] = key
+        nodes[i] = node
+    return size
+
+
 @njit(cache=True, nogil=True)
 def dijkstra_heap(
     cost: np.ndarray,
@@ -280,11 +327,8 @@ def dijkstra_heap(
     """
     h = cost.shape[0] // w
     inv_w = 1.0 / w
-    cap = 1024
-    while cap < sources.shape[0] + 8:
-        cap *= 2
-    keys = np.empty(cap, dtype=np.float64)
-    nodes = np.empty(cap, dtype=np.int64)
+    # room for every source at once: seeding never grows the heap
+    keys, nodes = _heap_new(sources.shape[0] + 8)
     size = 0
     out_v = np.empty(8, dtype=np.int64)
     out_d = np.empty(8, dtype=np.float64)
@@ -294,10 +338,6 @@ def dijkstra_heap(
         v = seeds[k] if seeded else 0.0
         if v < dist[s]:
             dist[s] = v
-            if size + 1 > cap:
-                keys = np.concatenate((keys, np.empty(cap, dtype=np.float64)))
-                nodes = np.concatenate((nodes, np.empty(cap, dtype=np.int64)))
-                cap *= 2
             _heap_push(keys, nodes, size, v, s)
             size += 1
     while size > 0:
@@ -305,39 +345,13 @@ def dijkstra_heap(
         if d > bound:
             break
         u = nodes[0]
-        size -= 1
-        if size > 0:
-            # Sift the last entry down from the root through the hole.
-            key = keys[size]
-            node = nodes[size]
-            i = 0
-            while True:
-                c = 4 * i + 1
-                if c >= size:
-                    break
-                best = c
-                bk = keys[c]
-                last = c + 4 if c + 4 <= size else size
-                for j in range(c + 1, last):
-                    kj = keys[j]
-                    if kj < bk:
-                        bk = kj
-                        best = j
-                if bk >= key:
-                    break
-                keys[i] = bk
-                nodes[i] = nodes[best]
-                i = best
-            keys[i] = key
-            nodes[i] = node
+        size = _heap_pop(keys, nodes, size)
         if d != dist[u]:
             continue  # stale entry
         if u == target:
             bound = min(bound, then_ratio * d + then_add)
-        if size + 8 > cap:
-            keys = np.concatenate((keys, np.empty(cap, dtype=np.float64)))
-            nodes = np.concatenate((nodes, np.empty(cap, dtype=np.int64)))
-            cap *= 2
+        if size + 8 > keys.shape[0]:
+            keys, nodes = _heap_grow(keys, nodes)
         m = _relax_all(u, d, cost, w, h, inv_w, half_orth, half_diag, dist, out_v, out_d)
         for j in range(m):
             _heap_push(keys, nodes, size, out_d[j], out_v[j])
@@ -370,11 +384,8 @@ def astar_to_targets(
     """
     h = cost.shape[0] // w
     inv_w = 1.0 / w
-    cap = 1024
-    while cap < sources.shape[0] + 8:
-        cap *= 2
-    keys = np.empty(cap, dtype=np.float64)
-    nodes = np.empty(cap, dtype=np.int64)
+    # room for every source at once: seeding never grows the heap
+    keys, nodes = _heap_new(sources.shape[0] + 8)
     size = 0
     out_v = np.empty(8, dtype=np.int64)
     out_d = np.empty(8, dtype=np.float64)
@@ -384,10 +395,6 @@ def astar_to_targets(
         key = v + pot[s]
         if v < dist[s] and key <= bound:
             dist[s] = v
-            if size + 1 > cap:
-                keys = np.concatenate((keys, np.empty(cap, dtype=np.float64)))
-                nodes = np.concatenate((nodes, np.empty(cap, dtype=np.int64)))
-                cap *= 2
             _heap_push(keys, nodes, size, key, s)
             size += 1
     while size > 0:
@@ -395,39 +402,14 @@ def astar_to_targets(
         if key0 > bound:
             return np.inf
         u = nodes[0]
-        size -= 1
-        if size > 0:
-            key = keys[size]
-            node = nodes[size]
-            i = 0
-            while True:
-                c = 4 * i + 1
-                if c >= size:
-                    break
-                best = c
-                bk = keys[c]
-                last = c + 4 if c + 4 <= size else size
-                for j in range(c + 1, last):
-                    kj = keys[j]
-                    if kj < bk:
-                        bk = kj
-                        best = j
-                if bk >= key:
-                    break
-                keys[i] = bk
-                nodes[i] = nodes[best]
-                i = best
-            keys[i] = key
-            nodes[i] = node
+        size = _heap_pop(keys, nodes, size)
         d = dist[u]
         if key0 != d + pot[u]:
             continue  # stale entry
         if is_target[u]:
             return key0
-        if size + 8 > cap:
-            keys = np.concatenate((keys, np.empty(cap, dtype=np.float64)))
-            nodes = np.concatenate((nodes, np.empty(cap, dtype=np.int64)))
-            cap *= 2
+        if size + 8 > keys.shape[0]:
+            keys, nodes = _heap_grow(keys, nodes)
         m = _relax_all(u, d, cost, w, h, inv_w, half_orth, half_diag, dist, out_v, out_d)
         for j in range(m):
             v = out_v[j]
