@@ -87,7 +87,7 @@
               (= (crossing_cost c23 r13) 222)
               (= (crossing_cost c24 r13) 244)
               (= (crossing_cost c25 r14) 269)
-              (= (crossing_cost c26 r14) 932)
+              (= (crossing_cost c26 r14) 939)
               (= (crossing_cost c27 r15) 575)
               (= (crossing_cost c2 rstart) 0)
               (= (crossing_cost c4 rstart) 0)

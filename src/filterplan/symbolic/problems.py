@@ -321,10 +321,12 @@ def to_problem(
         problem.add_fluent(ctime, default_initial_value=0)
         for x in plan.crossings:
             secs = plan.corridor[x.corridor].cost_of(x.direction)
+            # a crossing takes some time: PDDL 2.1 planners may reject zero-length actions,
+            # and a plan's cost can put 0 on a step between overlapping junction discs
             d = (
-                Fraction(round(secs * _TIME_RESOLUTION), _TIME_RESOLUTION)
+                Fraction(max(1, round(secs * _TIME_RESOLUTION)), _TIME_RESOLUTION)
                 if durations == "seconds"
-                else units[x.corridor][x.src]
+                else max(1, units[x.corridor][x.src])
             )
             problem.set_initial_value(ctime(corrs[x.corridor], places[x.src]), d)
         act = DurativeAction("cross", **_cross_params(robot_t, corr_t, place_t))
