@@ -685,18 +685,6 @@ class _Zone:
     x0: int
     mask: np.ndarray  # bool, the disc's bounding box from (x0, y0)
 
-    def paste(self, y0: int, x0: int, shape: tuple[int, int]) -> np.ndarray:
-        """The disc as a mask of the window of ``shape`` at (x0, y0)."""
-        out = np.zeros(shape, dtype=bool)
-        h, w = self.mask.shape
-        ya, xa = max(self.y0, y0), max(self.x0, x0)
-        yb, xb = min(self.y0 + h, y0 + shape[0]), min(self.x0 + w, x0 + shape[1])
-        if ya < yb and xa < xb:
-            out[ya - y0 : yb - y0, xa - x0 : xb - x0] = self.mask[
-                ya - self.y0 : yb - self.y0, xa - self.x0 : xb - self.x0
-            ]
-        return out
-
     def window(self, a: np.ndarray) -> np.ndarray:
         """The part of a map-sized array under the disc's bounding box."""
         return a[self.y0 : self.y0 + self.mask.shape[0], self.x0 : self.x0 + self.mask.shape[1]]
@@ -721,7 +709,6 @@ def _zones(
     T = g + h (start and goal are their own portals); it only serves as the region's
     reference point (its cost to goal is the region's potential, :func:`_potentials`).
     """
-    hh, ww = usable.shape
     portals = np.array([reg.rep for reg in regions], dtype=np.int64).reshape(-1, 2)
     zones: list[_Zone | None] = []
     for r, reg in enumerate(regions):
