@@ -18,6 +18,7 @@ cost-to-goal lower bounds, so sequences come out in non-decreasing cost.
 
 from __future__ import annotations
 
+import gc
 import heapq
 import itertools
 from collections.abc import Iterator, Sequence
@@ -317,7 +318,14 @@ def count_sequences(
     """Exact number of near-optimal sequences and the usage of every crossing and connection."""
     if start == goal:
         return SequenceCounts(total=1, best_cost=0, crossing_usage=[0] * len(crossings))
-    ex = _Expansion(crossings, start, goal, bound)
+    # tens of thousands of small tuples and no cycles: the cyclic collector only costs here
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        ex = _Expansion(crossings, start, goal, bound)
+    finally:
+        if enabled:
+            gc.enable()
     usage = [0] * len(crossings)
     if not ex.ok:
         return SequenceCounts(total=0, best_cost=None, crossing_usage=usage)

@@ -8,6 +8,7 @@ of everything no sequence uses -> merges to a fixed point -> annotations (docs/c
 
 from __future__ import annotations
 
+import gc
 import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -110,6 +111,29 @@ def plan_corridors_full(
     cost_scale: float | None = None,
 ) -> PlanningResult:
     """:func:`plan_corridors`, also returning the region, skeleton and cell-to-corridor map."""
+    # Planning makes hundreds of thousands of small Python objects and no reference cycles
+    # that matter: the cyclic collector's passes only cost time (spikes of 0.1 s measured).
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _plan(
+            grid, start, goal, margin, min_hole_area, monotonic_tolerance, simplify, cost_scale
+        )
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _plan(
+    grid: CostGrid,
+    start: Any,
+    goal: Any,
+    margin: str | float,
+    min_hole_area: int,
+    monotonic_tolerance: float | None,
+    simplify: bool,
+    cost_scale: float | None,
+) -> PlanningResult:
     from filterplan.navigation import extract_path
 
     if not isinstance(grid, CostGrid):

@@ -9,6 +9,7 @@ first-call compile would cost more than the whole extraction on typical maps.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -106,24 +107,37 @@ def attach_to_skeleton(
     if not skel.any():
         skel[path[:, 1], path[:, 0]] = True
         return skel
-    sub = CostGrid(np.where(usable, grid.cost, np.inf), resolution=grid.resolution)
-    near = ndimage.binary_dilation(skel, structure=_EIGHT)
+    hh, ww = skel.shape
+    finite = grid.cost[usable]
+    cmin = float(finite.min()) if finite.size else 1.0
+
+    def near_skeleton(px: int, py: int) -> bool:
+        return bool(skel[max(0, py - 1) : py + 2, max(0, px - 1) : px + 2].any())
+
     for cell in cells:
         x, y = cell
         if skel[y, x]:
             continue
         seq = path if tuple(path[0]) == tuple(cell) else path[::-1]
-        touch = next((k for k, (px, py) in enumerate(seq) if near[py, px]), len(seq) - 1)
+        touch = next((k for k, (px, py) in enumerate(seq) if near_skeleton(px, py)), len(seq) - 1)
         prefix = seq[: touch + 1]
         link = prefix
+        # the optimal path's way to the skeleton bounds the cheapest link: a local sweep, in
+        # the window that bound can reach (cheapest step: a cell at the least cost)
+        bound = path_cost(grid, prefix) * 1.5 + 1e-9
+        r = int(math.ceil(bound / (cmin * grid.resolution))) + 2
+        x0, x1 = max(0, x - r), min(ww, x + r + 1)
+        y0, y1 = max(0, y - r), min(hh, y + r + 1)
+        win = (slice(y0, y1), slice(x0, x1))
+        sub = CostGrid(np.where(usable[win], grid.cost[win], np.inf), resolution=grid.resolution)
         try:
-            # the optimal path's way to the skeleton bounds the cheapest link: a local sweep
-            nav = navigation_function(sub, cell, bound=path_cost(sub, prefix) * 1.5 + 1e-9)
-            dist = np.where(skel, nav, np.inf)
+            nav = navigation_function(sub, (x - x0, y - y0), bound=bound)
+            dist = np.where(skel[win], nav, np.inf)
             k = int(np.argmin(dist))
             if np.isfinite(dist.flat[k]):
-                target = (k % skel.shape[1], k // skel.shape[1])
-                link = np.asarray(extract_path(sub, nav, target).cells, dtype=np.int64)
+                target = (k % dist.shape[1], k // dist.shape[1])
+                local = np.asarray(extract_path(sub, nav, target).cells, dtype=np.int64)
+                link = local + np.array([x0, y0], dtype=np.int64)
         except FilterplanError:
             pass
         skel[link[:, 1], link[:, 0]] = True
