@@ -180,6 +180,7 @@ def _plan(
     pool = ThreadPoolExecutor(max_workers=1)
     near_job = pool.submit(nearest_skeleton, skel, reg.mask)
     pool.shutdown(wait=False)
+    dist = _SkeletonDistance(dist, skel)
     sg = skeleton_graph(skel, dist, [start, goal])
 
     regions: list[_Region] = []
@@ -286,6 +287,30 @@ def _plan(
         si=si,
         gi=gi,
     )
+
+
+class _SkeletonDistance:
+    """Border distances with those of every skeleton cell computed once, in one query.
+
+    End regions, zones, contraction and widths ask for distances of skeleton cells hundreds of
+    times; one k-d tree query for all of them replaces those calls. Other cells (repaired
+    medians) go to the tree.
+    """
+
+    def __init__(self, dist: Any, skel: np.ndarray) -> None:
+        self._dist = dist
+        self._map = np.full(skel.shape, np.nan)
+        ys, xs = np.nonzero(skel)
+        if ys.size:
+            self._map[ys, xs] = dist(np.stack([xs, ys], axis=1))
+
+    def __call__(self, cells: np.ndarray) -> np.ndarray:
+        cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+        out = self._map[cells[:, 1], cells[:, 0]]
+        missing = np.isnan(out)
+        if missing.any():
+            out[missing] = self._dist(cells[missing])
+        return out
 
 
 def warm_up() -> None:
