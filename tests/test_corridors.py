@@ -375,6 +375,18 @@ def test_junction_discs_are_the_union_of_the_discs():
 
 
 def test_warm_up_compiles_every_kernel_a_plan_uses():
-    from filterplan.corridors.plan import warm_up
+    """In a fresh interpreter (other tests may have compiled them already)."""
+    import subprocess
+    import sys
 
-    warm_up()  # cheap once cached; make runs it at installation
+    code = """
+from filterplan.corridors import _thinning, enumeration, geometry, plan, skeleton
+from filterplan.navigation import _kernels
+plan.warm_up()
+kernels = [_kernels.dijkstra_buckets, _kernels.dijkstra_heap, _kernels.astar_to_targets,
+           _thinning._thin, skeleton._trace_chains, geometry.paint_discs,
+           plan._geodesic_nearest, plan._crossing_window, enumeration._dense_counts]
+print([k.py_func.__name__ for k in kernels if not k.signatures])
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
