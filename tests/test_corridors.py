@@ -390,3 +390,28 @@ print([k.py_func.__name__ for k in kernels if not k.signatures])
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_plan_zones_are_the_junction_discs():
+    from filterplan.corridors.skeleton import BorderDistance
+
+    cost, _ = staged_map([[1.0, 1.2], [1.0, 1.1]])
+    plan = plan_corridors(CostGrid(cost), (2, H // 2), (cost.shape[1] - 3, H // 2), "20%")
+    mask = plan.region_mask()
+    border = BorderDistance(mask)
+    for r in plan.end_regions:
+        zone = plan.zones[r.id]
+        inside = {tuple(p) for p in zone.tolist()}
+        assert {tuple(p) for p in r.cells} <= inside
+        assert mask[zone[:, 1], zone[:, 0]].all()
+        # exactly the region's cells within (distance to the border + 2) of a region cell
+        cells = np.asarray(r.cells, dtype=float)
+        rad = border(cells) + 2.0
+        ys, xs = np.nonzero(mask)
+        d2 = (xs[:, None] - cells[None, :, 0]) ** 2 + (ys[:, None] - cells[None, :, 1]) ** 2
+        want = {
+            (int(x), int(y))
+            for x, y, hit in zip(xs, ys, (d2 <= rad**2).any(axis=1), strict=True)
+            if hit
+        }
+        assert inside == want | {tuple(p) for p in r.cells}
