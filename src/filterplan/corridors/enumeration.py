@@ -22,6 +22,7 @@ import gc
 import heapq
 import itertools
 from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import networkx as nx
@@ -226,6 +227,19 @@ def _path_count_unbudgeted(n: int, trans: list[tuple[int, int, int, int]], s0: i
     return max(counts) if counts else 0
 
 
+@contextmanager
+def paused_gc() -> Iterator[None]:
+    """Pause Python's cyclic garbage collector: work that makes hundreds of thousands of small
+    objects and no reference cycles pays only for its passes (spikes of 0.1 s measured)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
 #: Above this many (state, budget) cells the dense compiled counter would need too much
 #: memory (two int64 arrays of this size); the per-state Python counter takes over.
 _MAX_DENSE = 20_000_000
@@ -318,14 +332,8 @@ def count_sequences(
     """Exact number of near-optimal sequences and the usage of every crossing and connection."""
     if start == goal:
         return SequenceCounts(total=1, best_cost=0, crossing_usage=[0] * len(crossings))
-    # tens of thousands of small tuples and no cycles: the cyclic collector only costs here
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with paused_gc():  # tens of thousands of small tuples, no cycles
         ex = _Expansion(crossings, start, goal, bound)
-    finally:
-        if enabled:
-            gc.enable()
     usage = [0] * len(crossings)
     if not ex.ok:
         return SequenceCounts(total=0, best_cost=None, crossing_usage=usage)

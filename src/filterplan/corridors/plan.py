@@ -8,7 +8,6 @@ of everything no sequence uses -> merges to a fixed point -> annotations (docs/c
 
 from __future__ import annotations
 
-import gc
 import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -18,7 +17,13 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from filterplan.corridors.enumeration import Crossing, SequenceCounts, count_sequences, min_cost_to
+from filterplan.corridors.enumeration import (
+    Crossing,
+    SequenceCounts,
+    count_sequences,
+    min_cost_to,
+    paused_gc,
+)
 from filterplan.corridors.geometry import (
     boundaries,
     junction_zone,
@@ -111,17 +116,10 @@ def plan_corridors_full(
     cost_scale: float | None = None,
 ) -> PlanningResult:
     """:func:`plan_corridors`, also returning the region, skeleton and cell-to-corridor map."""
-    # Planning makes hundreds of thousands of small Python objects and no reference cycles
-    # that matter: the cyclic collector's passes only cost time (spikes of 0.1 s measured).
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with paused_gc():
         return _plan(
             grid, start, goal, margin, min_hole_area, monotonic_tolerance, simplify, cost_scale
         )
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def _plan(

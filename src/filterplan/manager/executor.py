@@ -198,7 +198,7 @@ def corridor_route(
     *,
     pad: int = 2,
     reach: int = 3,
-    via: Sequence[Cell] = (),
+    via: Any = (),
 ):
     """The best path from ``a`` to ``b`` (a cell, or a list of cells: the cheapest to reach)
     staying in corridor(s) ``k`` (their cells, ``pad`` more, ``reach`` cells round the ends,
@@ -208,23 +208,24 @@ def corridor_route(
 
     a = (int(a[0]), int(a[1]))
     many = len(b) > 0 and not isinstance(b[0], int | np.integer)
-    targets = [(int(x), int(y)) for x, y in (b if many else [b])]
+    # targets and via cells come by the thousand (junction zones): handled as arrays
+    targets = np.asarray(b if many else [b], dtype=np.int64).reshape(-1, 2)
     ks = [k] if isinstance(k, int | np.integer) else list(k)
     part = np.isin(corridor_of_cell, ks)
-    for x, y in via:
-        part[int(y), int(x)] = True
+    if len(via):
+        v = np.asarray(via, dtype=np.int64).reshape(-1, 2)
+        part[v[:, 1], v[:, 0]] = True
     ys, xs = np.nonzero(part)
     m = pad + reach + 1
     h, w = grid.shape
-    px = [*xs.tolist(), a[0], *(t[0] for t in targets)]
-    py = [*ys.tolist(), a[1], *(t[1] for t in targets)]
-    x0, x1 = max(0, min(px) - m), min(w, max(px) + m + 1)
-    y0, y1 = max(0, min(py) - m), min(h, max(py) + m + 1)
+    px = np.concatenate([xs, [a[0]], targets[:, 0]])
+    py = np.concatenate([ys, [a[1]], targets[:, 1]])
+    x0, x1 = max(0, int(px.min()) - m), min(w, int(px.max()) + m + 1)
+    y0, y1 = max(0, int(py.min()) - m), min(h, int(py.max()) + m + 1)
     own = ndimage.binary_dilation(part[y0:y1, x0:x1], iterations=pad) if pad else part[y0:y1, x0:x1]
     ends = np.zeros_like(own)
-    for cx, cy in (a, *targets):
-        if 0 <= cx - x0 < x1 - x0 and 0 <= cy - y0 < y1 - y0:
-            ends[cy - y0, cx - x0] = True
+    pts = np.concatenate([[a], targets]) - np.array([x0, y0])
+    ends[pts[:, 1], pts[:, 0]] = True  # every point is inside the window by construction
     r = np.arange(-reach, reach + 1)
     disc = r[:, None] ** 2 + r[None, :] ** 2 <= reach * reach
     own |= ndimage.binary_dilation(ends, structure=disc)
@@ -232,17 +233,18 @@ def corridor_route(
     if blocked is not None:
         allowed &= ~blocked[y0:y1, x0:x1]
     la = (a[0] - x0, a[1] - y0)
-    local = [(t[0] - x0, t[1] - y0) for t in targets]
-    local = [
-        t for t in local if 0 <= t[0] < x1 - x0 and 0 <= t[1] < y1 - y0 and allowed[t[1], t[0]]
-    ]
-    if not allowed[la[1], la[0]] or not local:
+    local = targets - np.array([x0, y0])
+    local = local[allowed[local[:, 1], local[:, 0]]]
+    if not allowed[la[1], la[0]] or not len(local):
         return None
-    if la in local:
+    if ((local[:, 0] == la[0]) & (local[:, 1] == la[1])).any():
         return GridPath(cells=[a], cost=0.0)
     sub = CostGrid(np.where(allowed, grid.cost[y0:y1, x0:x1], np.inf), resolution=grid.resolution)
-    nav = navigation_function(sub, la, stop_at=local[0] if len(local) == 1 else None)
-    best = min(local, key=lambda t: (nav[t[1], t[0]], t))
+    stop = tuple(local[0].tolist()) if len(local) == 1 else None
+    nav = navigation_function(sub, la, stop_at=stop)
+    # the cheapest target, ties broken by (x, y)
+    k0 = int(np.lexsort((local[:, 1], local[:, 0], nav[local[:, 1], local[:, 0]]))[0])
+    best = (int(local[k0, 0]), int(local[k0, 1]))
     if not np.isfinite(nav[best[1], best[0]]):
         return None
     p = extract_path(sub, nav, best)
@@ -617,7 +619,7 @@ class Executor:
         if route is None:
             # the rover may cross its end regions to reach the corridor: a region that took in
             # a contracted stub can be longer than the corridor's own margin (docs/corridors.md)
-            via = [tuple(p) for r in c.ends(d["direction"]) for p in plan.zones[r].tolist()]
+            via = np.concatenate([plan.zones[r] for r in c.ends(d["direction"])])
             route = corridor_route(
                 self.ctx.grid, self.ctx.corridor_of_cell, k, self.rover_cell, target, known, via=via
             )
@@ -663,7 +665,7 @@ class Executor:
         plan, index = self.ctx.plan, self.ctx.index
         places = [pg.node(t)["place_to"] for t in chain[:-1]]  # where the path is cut
         ends = [pg.node(chain[0])["place_from"], pg.node(chain[-1])["place_to"]]
-        via = [tuple(p) for q in [*places, *ends] for p in plan.zones[q].tolist()]
+        via = np.concatenate([plan.zones[q] for q in [*places, *ends]])
         last = pg.node(chain[-1])
         route = corridor_route(
             self.ctx.grid,
@@ -691,17 +693,17 @@ class Executor:
             pg.node(t)["planned"] = [tuple(c) for c in part]
         return GridPath(cells=[tuple(c) for c in parts[0]], cost=0.0)
 
-    def _arrival(self, c: Any, direction: int) -> list[Cell]:
+    def _arrival(self, c: Any, direction: int) -> np.ndarray:
         """Where a crossing ends: its median's end, or any cell of the zone of the end region it
         leads to, whichever is cheapest to reach (the goal itself for the goal region)."""
         plan = self.ctx.plan
         dst = c.ends(direction)[1]
         if dst == plan.goal_region:
-            return [tuple(plan.goal)]
-        end = tuple(c.median[-1] if direction > 0 else c.median[0])
+            return np.asarray([plan.goal], dtype=np.int64)
+        end = np.asarray([c.median[-1] if direction > 0 else c.median[0]], dtype=np.int64)
         # the first cell of the next junction's zone the rover reaches (the planner's costs
         # end there too): no detour to the skeleton's node cells
-        return [end, *(tuple(p) for p in plan.zones[dst].tolist() if tuple(p) != end)]
+        return np.concatenate([end, plan.zones[dst]])
 
     def _record(self, dr: Drive) -> None:
         traj = self.out.trajectories[self.rover]
@@ -723,7 +725,7 @@ class Executor:
                 cell=cell,
             )
 
-    def _on_rover_moved(self, task: str, dr: Drive, target: Cell | None) -> None:
+    def _on_rover_moved(self, task: str, dr: Drive, target: np.ndarray | None) -> None:
         pg = self.pg
         d = pg.node(task)
         self._record(dr)
