@@ -363,6 +363,27 @@ class CorridorPlan(_Model):
                 travel_cost=float(sum(self.corridor[c.corridor].median_cost for c in seq)),
             )
 
+    def route(
+        self,
+        sequence: Sequence | list[tuple[str, int]],
+        grid: Any,
+        *,
+        start: Any = None,
+    ) -> Any:
+        """The best grid path that stays in a sequence's corridors (a ``GridPath``).
+
+        ``sequence`` is a :class:`Sequence` or ``(corridor_id, direction)`` pairs (the rest of
+        one, say); ``start`` a cell (default: the plan's start). The path is 8-connected, cuts
+        no corner and uses only passable cells of the corridors and of their end regions'
+        zones, from ``start`` to the plan's goal; NoPathError if they hold none.
+
+        >>> plan.route(plan.best(), grid).cost  # doctest: +SKIP
+        122.57
+        """
+        from filterplan.corridors.routes import sequence_route
+
+        return sequence_route(self, sequence, grid, start=start)
+
     def k_best(self, k: int) -> list[Sequence]:
         """The k cheapest near-optimal sequences (fewer if the plan has fewer)."""
         return list(self.sequences(limit=k))

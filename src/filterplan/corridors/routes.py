@@ -1,0 +1,102 @@
+"""Routes: the best grid path a corridor sequence stands for.
+
+A sequence's *tube* is the set of cells of its corridors and of its end regions' zones; its
+route is the cheapest 8-connected path (no corner cutting) from the start to the goal through
+the tube's passable cells. The search runs on the tube's bounding box only.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from filterplan.errors import InputError, NoPathError
+
+if TYPE_CHECKING:
+    from filterplan.corridors.model import CorridorPlan, Sequence
+    from filterplan.maps.grid import CostGrid
+    from filterplan.navigation.paths import GridPath
+
+__all__ = ["sequence_route", "tube_mask"]
+
+
+def _pairs(plan: CorridorPlan, sequence: Any) -> list[tuple[str, int]]:
+    if hasattr(sequence, "corridors") and hasattr(sequence, "directions"):
+        pairs = list(zip(sequence.corridors, sequence.directions, strict=True))
+    else:
+        try:
+            pairs = [(str(c), int(d)) for c, d in sequence]
+        except (TypeError, ValueError):
+            raise InputError(
+                "sequence must be a Sequence or (corridor id, direction) pairs"
+            ) from None
+    for cid, d in pairs:
+        if cid not in plan.corridor:
+            raise InputError(f"sequence names corridor {cid!r}, which the plan does not have")
+        if d not in (1, -1):
+            raise InputError(f"direction of {cid} must be 1 or -1, got {d}")
+    return pairs
+
+
+def tube_mask(plan: CorridorPlan, sequence: Any) -> np.ndarray:
+    """(H, W) bool: the cells of a sequence's corridors and of its end regions' zones.
+
+    >>> tube_mask(plan, plan.best()).sum()  # doctest: +SKIP
+    50213
+    """
+    pairs = _pairs(plan, sequence)
+    part = plan.corridor_partition()
+    index = {c.id: n for n, c in enumerate(plan.corridors)}
+    mask = np.isin(part, [index[cid] for cid, _ in pairs])
+    places = {r for cid, d in pairs for r in plan.corridor[cid].ends(d)}
+    if not pairs:
+        places = {plan.start_region}
+    zones = plan.zones
+    for r in places:
+        cells = zones[r]
+        mask[cells[:, 1], cells[:, 0]] = True
+    for c in pairs:  # a median's own cells always belong to its corridor
+        med = np.asarray(plan.corridor[c[0]].median, dtype=np.int64).reshape(-1, 2)
+        mask[med[:, 1], med[:, 0]] = True
+    return mask
+
+
+def sequence_route(
+    plan: CorridorPlan,
+    sequence: Sequence | list[tuple[str, int]],
+    grid: CostGrid,
+    *,
+    start: Any = None,
+) -> GridPath:
+    """The cheapest path from ``start`` (default the plan's) to the goal inside the tube.
+
+    >>> sequence_route(plan, plan.best(), grid).cost  # doctest: +SKIP
+    122.57
+    """
+    from filterplan.maps.grid import CostGrid
+    from filterplan.navigation.paths import GridPath, shortest_path
+
+    if not isinstance(grid, CostGrid):
+        raise InputError(f"grid must be a CostGrid, got {type(grid).__name__}")
+    if grid.shape != (plan.map.height, plan.map.width):
+        raise InputError(
+            f"grid is {grid.width}x{grid.height}, the plan was made on a "
+            f"{plan.map.width}x{plan.map.height} map"
+        )
+    s = plan.start if start is None else grid.check_cell(start, "start")
+    g = plan.goal
+    mask = tube_mask(plan, sequence)
+    mask[s[1], s[0]] = True
+    mask[g[1], g[0]] = True
+    ys, xs = np.nonzero(mask)
+    y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
+    sub = np.where(mask[y0:y1, x0:x1], grid.cost[y0:y1, x0:x1], np.inf)
+    if not np.isfinite(sub[s[1] - y0, s[0] - x0]):
+        raise InputError(f"start {s} is inside an obstacle")
+    window = CostGrid(sub, resolution=grid.resolution)
+    try:
+        path = shortest_path(window, (s[0] - x0, s[1] - y0), (g[0] - x0, g[1] - y0))
+    except NoPathError:
+        raise NoPathError(f"no path from {s} to the goal inside the sequence's corridors") from None
+    return GridPath(cells=[(x + int(x0), y + int(y0)) for x, y in path.cells], cost=path.cost)

@@ -1,0 +1,46 @@
+"""CorridorPlan.route: the best grid path inside a sequence's corridors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from filterplan import CostGrid, plan_corridors
+from filterplan.corridors.routes import tube_mask
+from filterplan.errors import InputError
+from filterplan.navigation import path_cost, shortest_path
+from tests.test_corridors import H, staged_map
+
+
+def test_route_of_each_sequence_is_a_valid_path_in_its_tube():
+    cost, _ = staged_map([[1.0, 1.2], [1.0, 1.1]])
+    grid = CostGrid(cost)
+    start, goal = (2, H // 2), (cost.shape[1] - 3, H // 2)
+    plan = plan_corridors(grid, start, goal, "40%")
+    best = shortest_path(grid, start, goal).cost
+    routes = [plan.route(s, grid) for s in plan.sequences()]
+    assert routes[0].cost == pytest.approx(best, rel=1e-9)
+    for s, r in zip(plan.sequences(), routes, strict=True):
+        assert r.cells[0] == start and r.cells[-1] == goal
+        assert path_cost(grid, r.cells) == pytest.approx(r.cost, rel=1e-9)
+        tube = tube_mask(plan, s)
+        assert all(tube[y, x] for x, y in r.cells)
+    # four tunnel combinations, four different routes
+    assert len({tuple(r.cells) for r in routes}) == len(routes) == 4
+
+
+def test_route_from_a_later_cell_and_bad_inputs():
+    cost, _ = staged_map([[1.0, 1.2]])
+    grid = CostGrid(cost)
+    start, goal = (2, H // 2), (cost.shape[1] - 3, H // 2)
+    plan = plan_corridors(grid, start, goal, "40%")
+    seq = plan.best()
+    r = plan.route(seq, grid)
+    mid = r.cells[len(r.cells) // 2]
+    rest = plan.route(seq, grid, start=mid)
+    assert rest.cells[0] == mid and rest.cells[-1] == goal
+    assert rest.cost < r.cost
+    with pytest.raises(InputError, match="corridor"):
+        plan.route([("c999", 1)], grid)
+    with pytest.raises(InputError, match="map"):
+        plan.route(seq, CostGrid(np.ones((5, 5))))
