@@ -133,6 +133,11 @@ def test_no_way_round_a_region_across_the_map(crossroads):
     assert cp0.expected_cost == pytest.approx(cp0.nominal.cost)
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="route-level plan: the outdoor patch now lies inside one corridor that every "
+    "sequence crosses; the missions issue (update operator) reworks this scenario",
+)
 def test_outdoor_detour_from_the_patch_entry(outdoor):
     sc, result = outdoor
     plan = result.plan
@@ -191,6 +196,11 @@ def test_choice_tree_merges_shared_prefixes():
         build_choice_tree([])
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="route-level plan: the outdoor patch now lies inside one corridor that every "
+    "sequence crosses; the missions issue (update operator) reworks this scenario",
+)
 def test_task_alternatives_are_the_plans_sequences_within_the_bound(outdoor):
     from filterplan.symbolic import to_problem
 

@@ -168,6 +168,8 @@ def test_json_round_trip_exact_and_byte_stable(tmp_path):
     a.save(p)
     assert CorridorPlan.load(p) == a
     with pytest.raises(InputError, match="invalid corridor plan"):
+        CorridorPlan.from_json('{"format_version": 3}')
+    with pytest.raises(InputError, match="format_version 2 is not supported"):
         CorridorPlan.from_json('{"format_version": 2}')
     with pytest.raises(InputError, match="format_version 1 is not supported"):
         CorridorPlan.from_json('{"format_version": 1}')
@@ -379,14 +381,22 @@ def test_warm_up_compiles_every_kernel_a_plan_uses():
     import subprocess
     import sys
 
+    # every numba dispatcher of the package, found by walking its modules (none listed by hand)
     code = """
-from filterplan.corridors import _thinning, enumeration, geometry, plan, skeleton
-from filterplan.navigation import _kernels
-plan.warm_up()
-kernels = [_kernels.dijkstra_buckets, _kernels.dijkstra_heap, _kernels.astar_to_targets,
-           _thinning._thin, skeleton._trace_chains, geometry.paint_discs,
-           plan._geodesic_nearest, plan._crossing_window, enumeration._dense_counts]
-print([k.py_func.__name__ for k in kernels if not k.signatures])
+import importlib, pkgutil
+import filterplan
+from numba.core.registry import CPUDispatcher
+mods = [importlib.import_module(m.name)
+        for m in pkgutil.walk_packages(filterplan.__path__, 'filterplan.')
+        if m.name.split('.')[1] in ('corridors', 'navigation')]
+kernels = {id(v): v for mod in mods for v in vars(mod).values() if isinstance(v, CPUDispatcher)}
+# helpers called only from other kernels compile inside their callers
+inner = {n for k in kernels.values() for n in k.py_func.__code__.co_names}
+kernels = {i: k for i, k in kernels.items() if k.py_func.__name__ not in inner}
+assert len(kernels) >= 9, len(kernels)
+from filterplan.corridors.plan import warm_up
+warm_up()
+print(sorted(k.py_func.__name__ for k in kernels.values() if not k.signatures))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

@@ -93,6 +93,11 @@ def test_corridor_cells_from_a_plan_alone(crossroads):
     assert uncertain_corridors(sc, plan) == uncertain_corridors(sc, result)
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="route-level plan: the outdoor patch now lies inside one corridor that every "
+    "sequence crosses; the missions issue (update operator) reworks this scenario",
+)
 def test_outdoor_scenario_patch_on_the_best_route():
     sc = load_scenario(SCENARIOS / "outdoor.yaml")
     assert sc.map_path == (SCENARIOS.parent / "outdoor" / "outdoor.png").resolve()

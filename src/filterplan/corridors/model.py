@@ -32,7 +32,14 @@ __all__ = [
     "BACKWARD",
     "rle_encode",
     "rle_decode",
+    "labels_encode",
+    "labels_decode",
+    "RouteChoiceInfo",
+    "FORMAT_VERSION",
 ]
+
+#: plan file format: 3 since corridors hold their cells and route-level choices (this release)
+FORMAT_VERSION = 3
 
 FORWARD = 1  #: entry -> exit: down the cost-to-goal
 BACKWARD = -1  #: exit -> entry
@@ -72,6 +79,34 @@ def rle_decode(runs: list[int], shape: tuple[int, int]) -> np.ndarray:
     if flat.size != shape[0] * shape[1]:
         raise InputError(f"region encoding has {flat.size} cells, expected {shape[0] * shape[1]}")
     return flat.reshape(shape)
+
+
+def labels_encode(labels: np.ndarray) -> list[int]:
+    """Run-length code of an int label raster (-1 = none), row-major: [value + 1, run, ...].
+
+    >>> labels_encode(np.array([[-1, -1, 0], [0, 1, 1]]))
+    [0, 2, 1, 2, 2, 2]
+    """
+    flat = np.asarray(labels, dtype=np.int64).ravel() + 1
+    if flat.size == 0:
+        return []
+    change = np.flatnonzero(np.diff(flat)) + 1
+    starts = np.concatenate([[0], change])
+    runs = np.diff(np.concatenate([starts, [flat.size]]))
+    return np.stack([flat[starts], runs], axis=1).ravel().tolist()
+
+
+def labels_decode(code: list[int], shape: tuple[int, int]) -> np.ndarray:
+    """Inverse of :func:`labels_encode` (int32, -1 = none)."""
+    arr = np.asarray(code, dtype=np.int64).reshape(-1, 2)
+    if arr.size and ((arr[:, 1] < 0).any() or (arr[:, 0] < 0).any()):
+        raise InputError("corridor cell encoding has negative values")
+    if int(arr[:, 1].sum()) != shape[0] * shape[1]:
+        raise InputError(
+            f"corridor cell encoding has {int(arr[:, 1].sum())} cells, "
+            f"expected {shape[0] * shape[1]}"
+        )
+    return (np.repeat(arr[:, 0], arr[:, 1]) - 1).astype(np.int32).reshape(shape)
 
 
 class _Model(BaseModel):
@@ -178,11 +213,22 @@ class MapInfo(_Model):
     origin: Point
 
 
+class RouteChoiceInfo(_Model):
+    """Which holes of the region became route choices (corridors/significance.py)."""
+
+    holes: int = Field(description="holes of the navigation region, noise included")
+    kept: int = Field(description="holes that are route choices; the others lie in a corridor")
+    mean_width: float = Field(description="the region's mean width (area / optimal length), m")
+    threshold: float = Field(description="way-round length a hole needs to be a choice, m")
+
+
 class CorridorPlan(_Model):
     """The set of near-optimal corridor sequences from start to goal, as a topological plan."""
 
-    format_version: Literal[2] = Field(
-        2, description="2: directional crossing costs (plans of version 1 must be re-planned)"
+    format_version: Literal[3] = Field(
+        3,
+        description="3: corridors hold their cells, route-level choices (plans of versions 1 "
+        "and 2 must be planned again)",
     )
     map: MapInfo
     start: Cell
@@ -204,6 +250,11 @@ class CorridorPlan(_Model):
     end_regions: list[EndRegion]
     connections: list[Connection]
     region_rle: list[int] = Field(description="navigation region mask, run lengths")
+    corridor_cells: list[int] = Field(
+        description="which corridor each cell belongs to (index into corridors, row-major, "
+        "run-length coded as [index + 1, run, ...], 0 = none); routes stay in these cells"
+    )
+    route_choices: RouteChoiceInfo
     options: dict[str, Any] = Field(default_factory=dict)
 
     # -- derived views --------------------------------------------------------------------
@@ -245,22 +296,12 @@ class CorridorPlan(_Model):
         return out
 
     def corridor_partition(self) -> np.ndarray:
-        """(H, W) int: index into ``corridors`` of the nearest median cell, -1 outside the region.
+        """(H, W) int32: index into ``corridors`` of the corridor each cell belongs to, -1 none.
 
-        Rebuilt from the plan alone (for plans read from JSON); the planner's own
-        ``PlanningResult.corridor_of_cell`` follows the skeleton and may differ near end regions.
+        Cells of a corridor are the cells whose nearest skeleton cell (through the region) is
+        on its median; holes that are not route choices lie inside the corridor around them.
         """
-        from scipy import ndimage
-
-        shape = (self.map.height, self.map.width)
-        if not self.corridors:
-            return np.full(shape, -1, dtype=np.int32)
-        lab = np.zeros(shape, dtype=np.int32)
-        for n, c in enumerate(self.corridors, start=1):
-            cells = np.asarray(c.median, dtype=np.int64)
-            lab[cells[:, 1], cells[:, 0]] = n
-        _, idx = ndimage.distance_transform_edt(lab == 0, return_indices=True)
-        return np.where(self.region_mask(), lab[idx[0], idx[1]] - 1, -1).astype(np.int32)
+        return labels_decode(self.corridor_cells, (self.map.height, self.map.width))
 
     def region_mask(self) -> np.ndarray:
         """The navigation region as a boolean (H, W) array."""
@@ -273,11 +314,11 @@ class CorridorPlan(_Model):
         The union of the maximal discs centred on the region's cells, as the planner measured
         crossing costs with (docs/corridors.md), rebuilt from the plan alone.
         """
+        from filterplan.corridors.costs import ZONE_MARGIN
         from filterplan.corridors.geometry import junction_zone
-        from filterplan.corridors.plan import ZONE_MARGIN
         from filterplan.corridors.skeleton import BorderDistance
 
-        mask = self.region_mask()
+        mask = self.corridor_partition() >= 0
         border = BorderDistance(mask)
         out = {}
         for r in self.end_regions:
@@ -413,10 +454,11 @@ class CorridorPlan(_Model):
             version = json.loads(text).get("format_version")
         except (ValueError, AttributeError):
             version = None
-        if version is not None and version != 2:
+        if version is not None and version != FORMAT_VERSION:
             raise InputError(
                 f"corridor plan format_version {version} is not supported (this filterplan "
-                f"reads version 2, with directional crossing costs); plan it again"
+                f"reads version {FORMAT_VERSION}, with corridor cells and route-level "
+                "choices); plan it again"
             )
         try:
             return cls.model_validate_json(text)

@@ -23,6 +23,7 @@ __all__ = [
     "SkeletonGraph",
     "Branch",
     "BorderDistance",
+    "SkeletonDistance",
     "medial_skeleton",
     "skeleton_graph",
     "attach_to_skeleton",
@@ -48,7 +49,7 @@ class SkeletonGraph:
     skeleton: np.ndarray  # bool (H, W)
     clusters: list[np.ndarray]  # per cluster: (k, 2) cells (x, y)
     branches: list[Branch]
-    distance: BorderDistance  # distance (cells) from cells to the region's border
+    distance: BorderDistance | SkeletonDistance  # distance (cells) to the region's border
 
 
 class BorderDistance:
@@ -74,6 +75,31 @@ class BorderDistance:
             return np.full(len(cells), np.inf)
         d, _ = self._tree.query(cells)
         return np.asarray(d, dtype=np.float64)
+
+
+class SkeletonDistance:
+    """Border distances with those of every skeleton cell computed once, in one query.
+
+    End regions, zones, contraction and widths ask for distances of skeleton cells hundreds of
+    times; one k-d tree query for all of them replaces those calls. Other cells (repaired
+    medians) go to the tree.
+    """
+
+    def __init__(self, dist: BorderDistance, skel: np.ndarray) -> None:
+        self._dist = dist
+        self._map = np.full(skel.shape, np.nan)
+        ys, xs = np.nonzero(skel)
+        if ys.size:
+            self._map[ys, xs] = dist(np.stack([xs, ys], axis=1))
+
+    def __call__(self, cells: np.ndarray) -> np.ndarray:
+        """Distances (cells) for an (n, 2) array of cells (x, y)."""
+        cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+        out = self._map[cells[:, 1], cells[:, 0]]
+        missing = np.isnan(out)
+        if missing.any():
+            out[missing] = self._dist(cells[missing])
+        return out
 
 
 def medial_skeleton(mask: np.ndarray) -> tuple[np.ndarray, BorderDistance]:
@@ -272,7 +298,7 @@ def spread_labels(skel, lab):
 
 
 def skeleton_graph(
-    skel: np.ndarray, distance: BorderDistance, forced: list[tuple[int, int]]
+    skel: np.ndarray, distance: BorderDistance | SkeletonDistance, forced: list[tuple[int, int]]
 ) -> SkeletonGraph:
     """Split a skeleton into node clusters and branches; ``forced`` cells are always nodes."""
     deg = _degree(skel)
