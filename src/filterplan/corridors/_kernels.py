@@ -95,44 +95,20 @@ def geodesic_nearest(skel, mask):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def crossing_window(
-    part, lab, usable, cost, g, h, labels, a1, b1, za, zay, zax, zb, zby, zbx, med_y, med_x
-):  # pragma: no cover - compiled
+def crossing_window(cut, own, usable, cost, g, h, za, zay, zax, zb, zby, zbx):  # pragma: no cover
     """One corridor's search window, flattened: step costs (+inf off the allowed cells), the
     cost to goal as A* heuristic, and for each direction the seeds (cells of the start disc,
-    at their cost from the start) and the target cells (of the end disc)."""
-    hh, ww = part.shape
+    at their cost from the start) and the target cells (of the end disc).
+
+    Allowed: usable cells but those of other corridors' cross-cuts (``cut`` >= 0 and != own),
+    so that a path can cross only this corridor, and other corridors only near their ends."""
+    hh, ww = usable.shape
     n = hh * ww
-    own = np.zeros((hh, ww), dtype=np.bool_)
-    for y in range(hh):
-        for x in range(ww):
-            p = part[y, x]
-            hit = lab[y, x] == a1 or lab[y, x] == b1
-            if not hit and p >= 0:
-                for q in labels:
-                    if p == q:
-                        hit = True
-                        break
-            own[y, x] = hit
-    # dilation by 2 steps of 4-connectivity (what scipy's binary_dilation(iterations=2) does),
-    # painted from the own cells (a fraction of the window)
     allowed = np.zeros(n, dtype=np.bool_)
     for y in range(hh):
         for x in range(ww):
-            if not own[y, x]:
-                continue
-            for dy in range(-2, 3):
-                yy = y + dy
-                if yy < 0 or yy >= hh:
-                    continue
-                r = 2 - abs(dy)
-                for dx in range(-r, r + 1):
-                    xx = x + dx
-                    if 0 <= xx < ww and usable[yy, xx]:
-                        allowed[yy * ww + xx] = True
-    for k in range(med_y.shape[0]):
-        if usable[med_y[k], med_x[k]]:
-            allowed[med_y[k] * ww + med_x[k]] = True
+            c = cut[y, x]
+            allowed[y * ww + x] = usable[y, x] and (c < 0 or c == own)
     sub_cost = np.full(n, np.inf)
     pot = np.full(n, np.inf)
     in_a = np.zeros(n, dtype=np.bool_)

@@ -231,6 +231,7 @@ def assemble(
     near: np.ndarray,
     dist: SkeletonDistance,
     choices: RouteChoices,
+    cut: np.ndarray,
     scale: float,
     options: dict,
 ) -> tuple[CorridorPlan, np.ndarray]:
@@ -271,10 +272,23 @@ def assemble(
         connections=_connections(counts, by_k, flip),
         region_rle=rle_encode(reg.mask),
         corridor_cells=labels_encode(partition),
+        cuts=labels_encode(_final_cuts(cut, topo, order)),
         route_choices=_choice_info(choices, grid.resolution),
         options=options,
     )
     return plan, partition
+
+
+def _final_cuts(cut: np.ndarray, topo: Topology, order: list[Oriented]) -> np.ndarray:
+    """Cross-cuts relabelled: the plan's corridor index, or len(corridors) for a corridor
+    that no sequence uses (its cut always blocks)."""
+    top = max([int(cut.max()) if cut.size else -1] + [p for c in topo.corridors for p in c.pieces])
+    lut = np.full(top + 2, len(order), dtype=np.int32)
+    lut[-1] = -1  # index -1 (no cut) reads the last entry
+    for n, o in enumerate(order):
+        for piece in topo.corridors[o.k].pieces:
+            lut[piece] = n
+    return lut[cut]
 
 
 def _choice_info(choices: RouteChoices, resolution: float) -> RouteChoiceInfo:
@@ -320,6 +334,7 @@ def trivial_plan(
         connections=[],
         region_rle=rle_encode(reg.mask),
         corridor_cells=labels_encode(np.full(grid.shape, -1, dtype=np.int32)),
+        cuts=labels_encode(np.full(grid.shape, -1, dtype=np.int32)),
         route_choices=RouteChoiceInfo(holes=0, kept=0, mean_width=0.0, threshold=0.0),
         options=options,
     )

@@ -22,9 +22,8 @@ from scipy import ndimage
 
 from filterplan.corridors._kernels import crossing_window
 from filterplan.corridors.geometry import junction_zone
-from filterplan.corridors.partition import voronoi_partition
 from filterplan.corridors.skeleton import SkeletonDistance
-from filterplan.corridors.topology import CorridorDraft, Topology
+from filterplan.corridors.topology import Topology
 from filterplan.maps.grid import CostGrid
 
 __all__ = [
@@ -47,6 +46,14 @@ class Zone:
     y0: int
     x0: int
     mask: np.ndarray  # bool, the disc's bounding box from (x0, y0)
+
+    @property
+    def box(self) -> tuple[slice, slice]:
+        """The disc's bounding box as (rows, columns) slices of the map."""
+        return (
+            slice(self.y0, self.y0 + self.mask.shape[0]),
+            slice(self.x0, self.x0 + self.mask.shape[1]),
+        )
 
     def window(self, a: np.ndarray) -> np.ndarray:
         """The part of a map-sized array under the disc's bounding box."""
@@ -93,24 +100,10 @@ def junction_zones(
     return portals, zones
 
 
-def _spurs(corrs: list[CorridorDraft], protected: tuple[int, ...]) -> dict[int, list[int]]:
-    """Dead-end corridors hanging off each end region (their cells belong to the crossing)."""
-    degree: dict[int, int] = {}
-    for c in corrs:
-        degree[c.a] = degree.get(c.a, 0) + 1
-        degree[c.b] = degree.get(c.b, 0) + 1
-    spurs_at: dict[int, list[int]] = {}
-    for k, c in enumerate(corrs):
-        for end, other in ((c.a, c.b), (c.b, c.a)):
-            if degree[end] == 1 and end not in protected:
-                spurs_at.setdefault(other, []).append(k)
-    return spurs_at
-
-
-def _window(c: CorridorDraft, boxes: list, shape: tuple[int, int]) -> tuple[slice, slice]:
-    """The bounding box (+3 cells) of a crossing's median and its allowed cells' boxes."""
-    ys = [int(c.cells[:, 1].min()), int(c.cells[:, 1].max()) + 1]
-    xs = [int(c.cells[:, 0].min()), int(c.cells[:, 0].max()) + 1]
+def _window(cells: np.ndarray, boxes: list, shape: tuple[int, int]) -> tuple[slice, slice]:
+    """The bounding box (+3 cells) of a median and of the given boxes (slices or None)."""
+    ys = [int(cells[:, 1].min()), int(cells[:, 1].max()) + 1]
+    xs = [int(cells[:, 0].min()), int(cells[:, 0].max()) + 1]
     for box in boxes:
         if box is not None:
             ys += [box[0].start, box[0].stop]
@@ -122,11 +115,38 @@ def _window(c: CorridorDraft, boxes: list, shape: tuple[int, int]) -> tuple[slic
     )
 
 
+def _through(
+    sub: CostGrid,
+    seeds: np.ndarray,
+    init: np.ndarray,
+    cut: np.ndarray,
+    target: np.ndarray,
+    pot: np.ndarray,
+    bound: float,
+) -> float:
+    """Best cost of a path from the seeds (at their initial costs) across the corridor's cut
+    (flat cells; none for a dead end) into a target cell, plus the cost to goal there."""
+    from filterplan.navigation import cheapest_to_targets, navigation_function
+
+    w = sub.width
+    cells = np.stack([seeds % w, seeds // w], axis=1)
+    heuristic = pot.reshape(sub.shape)
+    targets = target.reshape(sub.shape)
+    if cut.size:
+        # first to every cell of the cut, then on from there: the path must cross it
+        dist = navigation_function(sub, sources=cells, initial=init, bound=bound).ravel()[cut]
+        ok = np.isfinite(dist) & np.isfinite(pot[cut])
+        if not ok.any():
+            return math.inf
+        cells, init = np.stack([cut[ok] % w, cut[ok] // w], axis=1), dist[ok]
+    return cheapest_to_targets(sub, cells, targets, heuristic, initial=init, bound=bound)
+
+
 def crossing_regrets(
     grid: CostGrid,
     usable: np.ndarray,
-    mask: np.ndarray,
-    near: np.ndarray,
+    part: np.ndarray,
+    cut: np.ndarray,
     topo: Topology,
     zones: list[Zone | None],
     g: np.ndarray,
@@ -135,48 +155,40 @@ def crossing_regrets(
 ) -> list[tuple[float | None, float | None]]:
     """The regret of crossing each corridor a -> b and b -> a (None: not measurable).
 
-    The path stays in the corridor's cells (its own, its dead-end spurs', those of its two end
-    regions, plus 2 cells); the discs only say where it may start and end. A regret above the
-    margin puts the crossing on no sequence; it is then only known to exceed the margin and is
-    recorded as margin + 1 s. The search is an A* (h is consistent on any restriction of the
-    grid) that never expands beyond the reference + margin.
+    The path may use any usable cell but the cross-cuts of other corridors (``cut``,
+    :mod:`filterplan.corridors.cuts`), so it crosses this corridor and no other; it starts
+    in a's zone at its cost from the start and ends on entering b's zone, then goes on at its
+    cost to goal. The search window is the corridor's cells (``part``) and its ends' zones.
+    A regret above the margin puts the crossing on no sequence; it is then only known to
+    exceed the margin and is recorded as margin + 1 s. The search is an A* (h is consistent
+    on any restriction of the grid) that never expands beyond the reference + margin.
     """
-    from filterplan.navigation import _kernels, half_steps
 
-    corrs, regions = topo.corridors, topo.regions
-    half_orth, half_diag = half_steps(grid.resolution)
-    part = voronoi_partition(near, [c.cells for c in corrs], mask)
+    corrs = topo.corridors
     boxes = ndimage.find_objects(part + 1)
     hh, ww = grid.shape
-    lab = np.zeros(hh * ww, dtype=np.int32)
-    for r, reg in enumerate(regions):
-        lab[reg.cells[:, 1] * ww + reg.cells[:, 0]] = r + 1
-    lab = lab[near].reshape(hh, ww)  # end region owning each cell's nearest skeleton cell
-    lab[~mask] = 0
-    region_boxes = ndimage.find_objects(lab)
     t_all = g + h
     best_through = {
         r: float(np.min(z.window(t_all)[z.mask], initial=np.inf))
         for r, z in enumerate(zones)
         if z is not None
     }
-    spurs_at = _spurs(corrs, (topo.start, topo.goal))
     too_much = margin_s + 1.0
 
     def measure(k: int) -> tuple[float | None, float | None]:
         c = corrs[k]
-        labels = sorted({k, *spurs_at.get(c.a, ()), *spurs_at.get(c.b, ())})
-        own = [boxes[j] if j < len(boxes) else None for j in labels]
-        ends = [region_boxes[r] if r < len(region_boxes) else None for r in (c.a, c.b)]
-        win = _window(c, own + ends, (hh, ww))
-        y0, x0 = win[0].start, win[1].start
         za, zb = zones[c.a], zones[c.b]
+        own = boxes[k] if k < len(boxes) else None
+        zbox = [z.box for z in (za, zb)]
+        win = _window(c.cells, [own, *zbox], (hh, ww))
+        y0, x0 = win[0].start, win[1].start
         sub_cost, pot, seeds_a, init_a, into_b, seeds_b, init_b, into_a = crossing_window(
-            part[win], lab[win], usable[win], grid.cost[win], g[win], h[win],
-            np.asarray(labels, dtype=np.int32), c.a + 1, c.b + 1,
+            cut[win], k, usable[win], grid.cost[win], g[win], h[win],
             za.mask, za.y0 - y0, za.x0 - x0, zb.mask, zb.y0 - y0, zb.x0 - x0,
-            c.cells[:, 1] - y0, c.cells[:, 0] - x0,
         )  # fmt: skip
+        shape = (win[0].stop - y0, win[1].stop - x0)
+        sub = CostGrid(sub_cost.reshape(shape), resolution=grid.resolution)
+        own_cut = np.flatnonzero((cut[win].ravel() == k) & np.isfinite(sub_cost))
         out: list[float | None] = []
         ways = ((seeds_a, init_a, into_b, c.a), (seeds_b, init_b, into_a, c.b))
         for seeds, init, target, r in ways:
@@ -184,16 +196,46 @@ def crossing_regrets(
             if not seeds.size or not math.isfinite(ref):
                 out.append(None)
                 continue
-            through = _kernels.astar_to_targets(
-                sub_cost, win[1].stop - x0, seeds, init, half_orth, half_diag, pot, target,
-                ref + margin_s, np.full(sub_cost.shape[0], np.inf),
-            )  # fmt: skip
+            through = _through(sub, seeds, init, own_cut, target, pot, ref + margin_s)
             out.append(max(0.0, through - ref) if math.isfinite(through) else too_much)
         return out[0], out[1]
 
     # the kernels release the GIL: two corridors at a time on two cores
     with ThreadPoolExecutor(max_workers=2) as pool:
         return list(pool.map(measure, range(len(corrs))))
+
+
+def feasible_potentials(
+    p0: np.ndarray, edges: list[tuple[int, int, int]], start: int
+) -> np.ndarray:
+    """The largest potentials P <= p0 with P(b) <= P(a) + w for every edge (a, b, w >= 0).
+
+    A crossing then costs P(a) - P(b) + w >= 0 and the costs still telescope; regions whose
+    reference cost to goal would make an uphill crossing negative are lowered just enough
+    (a multi-source Dijkstra seeded with p0). The start keeps p0: it is never re-entered.
+
+    >>> feasible_potentials(np.array([10, 8, 9]), [(0, 1, 0), (1, 2, 0)], 0).tolist()
+    [10, 8, 8]
+    """
+    import heapq
+
+    pot = np.asarray(p0, dtype=np.int64).copy()
+    out: dict[int, list[tuple[int, int]]] = {}
+    for a, b, w in edges:
+        out.setdefault(a, []).append((b, w))
+    heap = [(int(v), r) for r, v in enumerate(pot)]
+    heapq.heapify(heap)
+    done = np.zeros(len(pot), dtype=bool)
+    while heap:
+        v, r = heapq.heappop(heap)
+        if done[r] or v != pot[r]:
+            continue
+        done[r] = True
+        for b, w in out.get(r, ()):
+            if b != start and v + w < pot[b]:
+                pot[b] = v + w
+                heapq.heappush(heap, (int(pot[b]), b))
+    return pot
 
 
 def crossing_costs(
@@ -205,24 +247,32 @@ def crossing_costs(
 ) -> tuple[list[CrossingCost], np.ndarray]:
     """Integer costs of every crossing and the regions' potentials (plan units).
 
-    A crossing A -> B costs ``max(0, P(A) - P(B) + round(regret * scale))`` with
-    ``P = round(h(portal) * scale)`` (0 at the goal): the telescoping is exact in units too.
-    Where a regret could not be measured, the median's travel time stands in for the cost.
+    A crossing A -> B costs ``P(A) - P(B) + round(regret * scale)``: the potentials telescope,
+    so a sequence costs the optimum plus its regrets, exactly, in units too. P starts as the
+    cost to goal at each region's portal (0 at the goal) and is lowered where a crossing would
+    otherwise be negative (:func:`feasible_potentials`). Where a regret could not be measured,
+    the median's travel time stands in for the cost.
     """
     p0 = np.rint(h[portals[:, 1], portals[:, 0]] * scale)
-    pot = np.where(np.isfinite(p0), p0, 0).astype(np.int64)
-    pot[topo.goal] = 0
-    out = []
+    p0 = np.where(np.isfinite(p0), p0, 0).astype(np.int64)
+    p0[topo.goal] = 0
+    ways = []
     for c, (fwd, back) in zip(topo.corridors, regrets, strict=True):
-        drop = float(pot[c.a] - pot[c.b]) / scale
+        drop = float(p0[c.a] - p0[c.b]) / scale
         fwd = max(0.0, c.median_cost - drop) if fwd is None else fwd
         back = max(0.0, c.median_cost + drop) if back is None else back
-        out.append(
-            CrossingCost(
-                units=max(0, int(pot[c.a] - pot[c.b]) + int(round(fwd * scale))),
-                units_back=max(0, int(pot[c.b] - pot[c.a]) + int(round(back * scale))),
-                regret=fwd,
-                regret_back=back,
-            )
+        ways.append((fwd, back, int(round(fwd * scale)), int(round(back * scale))))
+    edges = [(c.a, c.b, w[2]) for c, w in zip(topo.corridors, ways, strict=True)]
+    edges += [(c.b, c.a, w[3]) for c, w in zip(topo.corridors, ways, strict=True)]
+    pot = feasible_potentials(p0, edges, topo.start)
+    out = [
+        CrossingCost(
+            # >= 0 by construction, but for crossings into the start (on no sequence)
+            units=max(0, int(pot[c.a] - pot[c.b]) + uf),
+            units_back=max(0, int(pot[c.b] - pot[c.a]) + ub),
+            regret=fwd,
+            regret_back=back,
         )
+        for c, (fwd, back, uf, ub) in zip(topo.corridors, ways, strict=True)
+    ]
     return out, pot

@@ -252,7 +252,12 @@ class CorridorPlan(_Model):
     region_rle: list[int] = Field(description="navigation region mask, run lengths")
     corridor_cells: list[int] = Field(
         description="which corridor each cell belongs to (index into corridors, row-major, "
-        "run-length coded as [index + 1, run, ...], 0 = none); routes stay in these cells"
+        "run-length coded as [index + 1, run, ...], 0 = none)"
+    )
+    cuts: list[int] = Field(
+        description="cross-cuts, coded like corridor_cells: a band across the middle of each "
+        "corridor (index len(corridors): a corridor no sequence uses); a route of a sequence "
+        "never crosses the cut of a corridor it does not use"
     )
     route_choices: RouteChoiceInfo
     options: dict[str, Any] = Field(default_factory=dict)

@@ -17,9 +17,10 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from filterplan.corridors.assemble import assemble, trivial_plan
 from filterplan.corridors.costs import crossing_costs, crossing_regrets, junction_zones
+from filterplan.corridors.cuts import bridges, cross_cuts
 from filterplan.corridors.enumeration import paused_gc
 from filterplan.corridors.model import CorridorPlan, choose_cost_scale
-from filterplan.corridors.partition import nearest_skeleton
+from filterplan.corridors.partition import nearest_skeleton, voronoi_partition
 from filterplan.corridors.region import NavigationRegion, navigation_region
 from filterplan.corridors.significance import DEFAULT_SIGNIFICANCE, path_length, route_choices
 from filterplan.corridors.simplify import contract_short, count, merge_to_fixed_point, prune
@@ -29,7 +30,7 @@ from filterplan.corridors.skeleton import (
     medial_skeleton,
     skeleton_graph,
 )
-from filterplan.corridors.topology import corridor_topology, monotonic_tolerance
+from filterplan.corridors.topology import corridor_topology, monotonic_tolerance, numbered
 from filterplan.errors import InputError
 from filterplan.maps.grid import CostGrid
 
@@ -169,10 +170,15 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     topo = corridor_topology(sg, grid, usable, h, start, goal, tol)
     if opts.simplify:
         topo = contract_short(topo, dist)
+    topo = numbered(topo)
     portals, zones = junction_zones(topo, dist, usable, reg.total)
     near = near_job.result()
+    medians = [c.cells for c in topo.corridors]
+    part = voronoi_partition(near, medians, choices.mask, skel)
+    ends = [(c.a, c.b) for c in topo.corridors]
+    cut = cross_cuts(medians, skel, border, part, bridges(ends))
     regrets = crossing_regrets(
-        grid, usable, choices.mask, near, topo, zones, reg.from_start, h, reg.margin_s
+        grid, usable, part, cut, topo, zones, reg.from_start, h, reg.margin_s
     )
     costs, pot = crossing_costs(topo, regrets, portals, h, scale)
 
@@ -180,7 +186,7 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     counted = count(topo, costs, margin_units, int(pot[topo.start]))
     counted = merge_to_fixed_point(counted, h, grid, usable) if opts.simplify else prune(counted)
     plan, partition = assemble(
-        grid, reg, start, goal, counted, portals, skel, near, dist, choices, scale, options
+        grid, reg, start, goal, counted, portals, skel, near, dist, choices, cut, scale, options
     )
     return PlanningResult(plan=plan, region=reg, skeleton=skel, corridor_of_cell=partition)
 

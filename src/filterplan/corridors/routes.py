@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from filterplan.corridors.model import labels_decode
 from filterplan.errors import InputError, NoPathError
 
 if TYPE_CHECKING:
@@ -40,24 +41,24 @@ def _pairs(plan: CorridorPlan, sequence: Any) -> list[tuple[str, int]]:
 
 
 def tube_mask(plan: CorridorPlan, sequence: Any) -> np.ndarray:
-    """(H, W) bool: the cells of a sequence's corridors and of its end regions' zones.
+    """(H, W) bool: where the routes of a sequence may go.
+
+    The navigation region without the cross-cuts of every corridor the sequence does not use
+    (:mod:`filterplan.corridors.cuts`): its routes follow its corridors and may cut corners
+    through the ends of others at junctions, but never cross another corridor.
 
     >>> tube_mask(plan, plan.best()).sum()  # doctest: +SKIP
     50213
     """
     pairs = _pairs(plan, sequence)
-    part = plan.corridor_partition()
     index = {c.id: n for n, c in enumerate(plan.corridors)}
-    mask = np.isin(part, [index[cid] for cid, _ in pairs])
-    places = {r for cid, d in pairs for r in plan.corridor[cid].ends(d)}
-    if not pairs:
-        places = {plan.start_region}
-    zones = plan.zones
-    for r in places:
-        cells = zones[r]
-        mask[cells[:, 1], cells[:, 0]] = True
-    for c in pairs:  # a median's own cells always belong to its corridor
-        med = np.asarray(plan.corridor[c[0]].median, dtype=np.int64).reshape(-1, 2)
+    cut = labels_decode(plan.cuts, (plan.map.height, plan.map.width))
+    mine = np.zeros(len(plan.corridors) + 2, dtype=bool)
+    mine[[index[cid] for cid, _ in pairs]] = True
+    mine[-1] = True  # cut -1: no cut
+    mask = plan.region_mask() & mine[cut]
+    for cid, _ in pairs:  # a median's own cells always belong to its route's room
+        med = np.asarray(plan.corridor[cid].median, dtype=np.int64).reshape(-1, 2)
         mask[med[:, 1], med[:, 0]] = True
     return mask
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from filterplan.corridors.costs import CrossingCost
+from filterplan.corridors.costs import ZONE_MARGIN, CrossingCost
 from filterplan.corridors.enumeration import Crossing, SequenceCounts, count_sequences, min_cost_to
 from filterplan.corridors.geometry import repair_median
 from filterplan.corridors.model import BACKWARD, FORWARD
@@ -71,7 +71,7 @@ def contract_short(topo: Topology, dist: SkeletonDistance) -> Topology:
     changed: set[int] = set()
     for k in sorted(range(len(corrs)), key=lambda k: (len(corrs[k].cells), k)):
         c = corrs[k]
-        if len(c.cells) - 1 > min(radius[c.a], radius[c.b]) + 2.0:
+        if len(c.cells) - 1 > radius[c.a] + radius[c.b] + 2.0 * ZONE_MARGIN:
             continue
         ra, rb = root(c.a), root(c.b)
         if ra == rb or {ra, rb} == {root(si), root(gi)}:
@@ -103,7 +103,7 @@ def contract_short(topo: Topology, dist: SkeletonDistance) -> Topology:
     for k, c in enumerate(corrs):
         a, b = root(c.a), root(c.b)
         if k not in gone and a != b:
-            out.append(CorridorDraft(a, b, c.cells, c.median_cost, c.length))
+            out.append(CorridorDraft(a, b, c.cells, c.median_cost, c.length, c.pieces))
     return Topology(new_regions, out, si, gi)
 
 
@@ -206,7 +206,8 @@ def _joined(
             return None
     else:
         cells = np.concatenate([p1[:-1], bridge, p2[1:]])
-    return CorridorDraft(far1, far2, cells, c1.median_cost + c2.median_cost, c1.length + c2.length)
+    cost, length = c1.median_cost + c2.median_cost, c1.length + c2.length
+    return CorridorDraft(far1, far2, cells, cost, length, c1.pieces + c2.pieces)
 
 
 def _summed(w1: CrossingCost, f1: bool, w2: CrossingCost, f2: bool) -> CrossingCost:

@@ -68,6 +68,30 @@ class BorderDistance:
         ys, xs = np.nonzero(outer)
         self._tree = cKDTree(np.stack([xs - 1, ys - 1], axis=1)) if len(xs) else None
 
+    def within(self, cell: np.ndarray, radius: float) -> np.ndarray:
+        """(k, 2) cells (x, y) just outside the mask within ``radius`` of ``cell``.
+
+        >>> BorderDistance(np.ones((3, 3), bool)).within(np.array([0, 1]), 1.0).tolist()
+        [[-1, 1]]
+        """
+        if self._tree is None:
+            return np.empty((0, 2), dtype=np.int64)
+        idx = self._tree.query_ball_point(np.asarray(cell, dtype=np.float64), radius)
+        return np.asarray(self._tree.data[sorted(idx)], dtype=np.int64).reshape(-1, 2)
+
+    def nearest(self, cell: np.ndarray, k: int) -> np.ndarray:
+        """(<= k, 2) cells (x, y) just outside the mask, the nearest to ``cell`` first.
+
+        >>> BorderDistance(np.ones((3, 3), bool)).nearest(np.array([0, 1]), 1).tolist()
+        [[-1, 1]]
+        """
+        if self._tree is None:
+            return np.empty((0, 2), dtype=np.int64)
+        k = min(k, self._tree.n)
+        _, idx = self._tree.query(np.asarray(cell, dtype=np.float64), k=k)
+        idx = np.atleast_1d(idx)
+        return np.asarray(self._tree.data[idx], dtype=np.int64).reshape(-1, 2)
+
     def __call__(self, cells: np.ndarray) -> np.ndarray:
         """Distances for an (n, 2) array of cells (x, y)."""
         cells = np.asarray(cells, dtype=np.float64).reshape(-1, 2)

@@ -17,7 +17,14 @@ from filterplan.corridors.skeleton import SkeletonGraph
 from filterplan.errors import FilterplanError
 from filterplan.maps.grid import CostGrid
 
-__all__ = ["RegionDraft", "CorridorDraft", "Topology", "corridor_topology", "monotonic_tolerance"]
+__all__ = [
+    "RegionDraft",
+    "CorridorDraft",
+    "Topology",
+    "corridor_topology",
+    "monotonic_tolerance",
+    "numbered",
+]
 
 
 @dataclass(frozen=True)
@@ -38,10 +45,8 @@ class CorridorDraft:
     cells: np.ndarray
     median_cost: float
     length: float
-
-    def reversed(self) -> CorridorDraft:
-        """The same corridor drawn from b to a."""
-        return CorridorDraft(self.b, self.a, self.cells[::-1], self.median_cost, self.length)
+    #: indices of the corridors it was made of when costs were measured (merges join them)
+    pieces: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -127,3 +132,12 @@ def corridor_topology(
                 corrs.append(CorridorDraft(a, b, piece, cost, length))
             a, prev = b, k
     return Topology(regions, corrs, si, gi)
+
+
+def numbered(topo: Topology) -> Topology:
+    """The same topology, each corridor made of itself: ``pieces == (its index,)``."""
+    corrs = [
+        CorridorDraft(c.a, c.b, c.cells, c.median_cost, c.length, (k,))
+        for k, c in enumerate(topo.corridors)
+    ]
+    return Topology(topo.regions, corrs, topo.start, topo.goal)

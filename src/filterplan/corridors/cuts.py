@@ -1,0 +1,158 @@
+"""Cross-cuts: a line across the middle of each corridor, from border to border.
+
+A route that stands for a corridor sequence may use the cells of its corridors and cut corners
+through the ends of other corridors near a junction, but it never crosses another corridor.
+Every corridor has a *cross-cut*: at the middle of its median the maximal inscribed disc touches
+the two border components the corridor runs between (its skeleton is equidistant to them), and
+the cut is the 4-connected line from one touching point through the disc's centre to the other,
+so no 8-connected step slips past it. Blocking the cuts of every corridor not in a sequence
+leaves the routes of that sequence's homotopy class (the region retracts onto its corridor
+graph), however wide its junctions are. Corridors on no cycle of the corridor graph (dead
+ends, stretches every route takes) get no cut.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from filterplan.corridors.skeleton import BorderDistance
+
+__all__ = ["cross_cuts", "bridges", "line_cells"]
+
+
+def bridges(ends: list[tuple[int, int]]) -> set[int]:
+    """Indices of the corridors (given by their end regions) on no cycle of the corridor graph.
+
+    No route can go round such a corridor (a dead end, a stretch every route takes), so it
+    needs no cut: only corridors with an alternative are cut.
+
+    >>> sorted(bridges([(0, 1), (1, 2), (1, 2), (2, 3)]))
+    [0, 3]
+    """
+    import networkx as nx
+
+    g = nx.Graph()
+    mult: dict[tuple[int, int], int] = {}
+    for a, b in ends:
+        key = (min(a, b), max(a, b))
+        mult[key] = mult.get(key, 0) + 1
+        g.add_edge(*key)
+    single = {(min(a, b), max(a, b)) for a, b in nx.bridges(g)}
+    return {
+        k
+        for k, (a, b) in enumerate(ends)
+        if (key := (min(a, b), max(a, b))) in single and mult[key] == 1
+    }
+
+
+def line_cells(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """A 4-connected chain of cells (x, y) from p to q (a staircase along the segment).
+
+    >>> line_cells(np.array([0, 0]), np.array([2, 1])).tolist()
+    [[0, 0], [1, 0], [1, 1], [2, 1]]
+    """
+    p = np.asarray(p, dtype=np.int64)
+    q = np.asarray(q, dtype=np.int64)
+    d = q - p
+    n = int(abs(d[0]) + abs(d[1]))
+    if n == 0:
+        return p.reshape(1, 2)
+    out = [p.copy()]
+    cur = p.copy()
+    sx, sy = int(np.sign(d[0])), int(np.sign(d[1]))
+    for _ in range(n):
+        # step along the axis whose move keeps the cell nearest to the segment
+        cand = [cur + (sx, 0), cur + (0, sy)] if sx and sy else [cur + (sx, sy)]
+        dist = [abs(int(d[0]) * int(c[1] - p[1]) - int(d[1]) * int(c[0] - p[0])) for c in cand]
+        cur = cand[int(np.argmin(dist))]
+        out.append(cur.copy())
+    return np.asarray(out, dtype=np.int64)
+
+
+def _sides(mask: np.ndarray) -> np.ndarray:
+    """Labels of the mask's complement, padded by one cell: every component that touches the
+    map's edge (and the outside of the map) is one label, the exterior; holes keep theirs."""
+    from scipy import ndimage
+
+    lab, _ = ndimage.label(np.pad(~mask, 1, constant_values=True))
+    return lab  # the padding joins every edge-touching component into one
+
+
+def _other_side(border: BorderDistance, sides: np.ndarray, mid: np.ndarray) -> np.ndarray:
+    """The nearest border cell to ``mid``, and the nearest one on another border component."""
+    p1 = border.nearest(mid, 1)
+    if len(p1) == 0:
+        return np.empty((0, 2), dtype=np.int64)
+    side = sides[p1[0, 1] + 1, p1[0, 0] + 1]
+    k = 64
+    while True:
+        cand = border.nearest(mid, k)
+        other = sides[cand[:, 1] + 1, cand[:, 0] + 1] != side
+        if other.any():
+            return np.stack([p1[0], cand[int(np.argmax(other))]])
+        if k >= len(cand) * 2 or k > 1 << 16:
+            return p1
+        k *= 4
+
+
+def _cut_line(
+    border: BorderDistance, sides: np.ndarray, own: np.ndarray, mid: np.ndarray
+) -> np.ndarray:
+    """The chain from the nearest border cell through ``mid`` to the nearest cell of the other
+    border component (the two the corridor runs between). A corridor with one border
+    component on both sides (no hole beside it) is cut straight on, through ``mid``, until the
+    line leaves its own cells (``own``)."""
+    ends = _other_side(border, sides, mid)
+    if len(ends) == 0:
+        return mid.reshape(1, 2)
+    if len(ends) == 2:
+        return np.concatenate([line_cells(ends[0], mid), line_cells(mid, ends[1])[1:]])
+    p1 = ends[0]
+    v = (mid - p1).astype(np.float64)
+    r = max(float(np.linalg.norm(v)), 1.0)
+    far = np.rint(mid + v / r * (4.0 * r + 10.0)).astype(np.int64)
+    beyond = line_cells(mid, far)[1:]
+    hh, ww = own.shape
+    inside = (beyond[:, 0] >= 0) & (beyond[:, 1] >= 0) & (beyond[:, 0] < ww) & (beyond[:, 1] < hh)
+    inside[inside] = own[beyond[inside, 1], beyond[inside, 0]]
+    stop = len(beyond) if inside.all() else int(np.argmin(inside))
+    return np.concatenate([line_cells(p1, mid), beyond[:stop]])
+
+
+def cross_cuts(
+    medians: list[np.ndarray],
+    skel: np.ndarray,
+    border: BorderDistance,
+    part: np.ndarray,
+    skip: set[int] | None = None,
+) -> np.ndarray:
+    """(H, W) int32: index of the corridor whose cross-cut each cell is, -1 elsewhere.
+
+    ``medians``: (n, 2) cells (x, y) per corridor; ``border``: distances to the border of
+    the region the skeleton was drawn in; ``part``: the corridor each cell belongs to (-1
+    outside); corridors in ``skip`` get no cut.
+
+    A corridor between a hole (rows 1-2) and the map's lower edge:
+
+    >>> m = np.ones((9, 11), bool); m[1:3, 2:9] = False
+    >>> skel = np.zeros_like(m); skel[5, :] = True
+    >>> med = [np.array([[x, 5] for x in range(11)])]
+    >>> cut = cross_cuts(med, skel, BorderDistance(m), np.where(m, 0, -1))
+    >>> np.nonzero(cut[:, 5] == 0)[0].tolist()
+    [3, 4, 5, 6, 7, 8]
+    """
+    hh, ww = part.shape
+    sides = _sides(part >= 0)
+    cut = np.full((hh, ww), -1, dtype=np.int32)
+    for k, cells in enumerate(medians):
+        if skip and k in skip:
+            continue
+        on = cells[skel[cells[:, 1], cells[:, 0]]]
+        mid = (on if len(on) else cells)[len(on if len(on) else cells) // 2]
+        line = _cut_line(border, sides, part == k, mid)
+        ok = (line[:, 0] >= 0) & (line[:, 1] >= 0) & (line[:, 0] < ww) & (line[:, 1] < hh)
+        line = line[ok]
+        line = line[part[line[:, 1], line[:, 0]] == k]  # never across another corridor
+        free = cut[line[:, 1], line[:, 0]] < 0
+        cut[line[free, 1], line[free, 0]] = k
+    return cut
