@@ -206,7 +206,7 @@ def test_missing_key(tmp_path, key):
         ({"resolution": ".nan"}, "key 'resolution' must be a number > 0"),
         ({"origin": "[1.0, 2.0]"}, "key 'origin' must be a list [x, y, yaw]"),
         ({"origin": "[1.0, a, 0]"}, "key 'origin' must be a list of three numbers"),
-        ({"origin": "[0.0, 0.0, 0.5]"}, "key 'origin': rotated maps (yaw 0.5) are not supported"),
+        ({"origin": "[0.0, 0.0, .inf]"}, "key 'origin' must be a list of three numbers"),
         ({"negate": "2"}, "key 'negate' must be 0 or 1, got 2"),
         ({"negate": "maybe"}, "key 'negate' must be 0 or 1"),
         ({"occupied_thresh": "1.5"}, "key 'occupied_thresh' must be a number in [0, 1]"),

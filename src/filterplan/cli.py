@@ -7,6 +7,7 @@ modules (numba kernels, matplotlib, unified-planning) are imported inside the co
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -73,9 +74,12 @@ def info(
         _emit(s)
         return
     con = _console()
+    ox, oy, yaw = s["origin"]
+    geo = f", yaw {math.degrees(yaw):.4g} deg" if yaw else ""
+    geo += f", crs {s['crs']}" if s["crs"] else ""
     con.print(
         f"[bold]{s['name'] or map}[/bold]: {s['width']} x {s['height']} cells, "
-        f"{s['resolution']:g} m/cell, origin {tuple(s['origin'])}"
+        f"{s['resolution']:g} m/cell, origin ({ox:g}, {oy:g}){geo}"
     )
     con.print(f"passable {s['passable_fraction']:.1%}, unknown {s['unknown_fraction']:.1%}")
     if "cost_min" in s:

@@ -127,9 +127,7 @@ def draw_plan(ax, grid, result: Any, *, label: bool = True, highlight: list[str]
 def _world_to_cells(grid, pts: np.ndarray) -> np.ndarray:
     if pts.size == 0:
         return pts.reshape(0, 2)
-    x = (pts[:, 0] - grid.origin[0]) / grid.resolution - 0.5
-    y = grid.height - (pts[:, 1] - grid.origin[1]) / grid.resolution - 0.5
-    return np.stack([x, y], axis=1)
+    return grid.world_to_cell_coords(pts)  # honours the map's yaw
 
 
 def draw_topology(ax, plan) -> None:

@@ -225,7 +225,9 @@ def load_class_raster(
 ) -> CostGrid:
     """Load a greyscale class raster with its class table (a ClassTable or a table file).
 
-    ``resolution`` defaults to 1.0 m/cell; ``unknown_cost`` to :func:`default_unknown_cost`.
+    ``resolution`` defaults to the GeoTIFF's pixel size (its origin, yaw and CRS are kept too,
+    see :mod:`filterplan.maps.geotiff`), else 1.0 m/cell; ``unknown_cost`` defaults to
+    :func:`default_unknown_cost`.
     """
     p = Path(path)
     if isinstance(classes, ClassTable):
@@ -240,6 +242,13 @@ def load_class_raster(
     ):
         raise InputError(f"unknown_cost must be a finite number > 0, got {unknown_cost!r}")
     grey = _to_greyscale(read_image(p, max_cells=max_cells), p.name)
+    geo = None
+    if p.suffix.lower() in _TIFF_SUFFIXES:
+        from filterplan.maps.geotiff import read_georeference
+
+        geo = read_georeference(p, height=grey.shape[0])
+        if geo is not None and geo.flip_rows:
+            grey = np.ascontiguousarray(grey[::-1])
 
     values, inverse, counts = np.unique(grey, return_inverse=True, return_counts=True)
     by_grey = {c.greyscale: c for c in table.classes}
@@ -271,7 +280,12 @@ def load_class_raster(
     try:
         return CostGrid(
             cost_of[inverse],
-            resolution=1.0 if resolution is None else resolution,
+            resolution=(1.0 if geo is None else geo.resolution)
+            if resolution is None
+            else resolution,
+            origin=(0.0, 0.0) if geo is None else geo.origin,
+            yaw=0.0 if geo is None else geo.yaw,
+            crs=None if geo is None else geo.crs,
             unknown=is_unknown[inverse] if has_unknown_class else None,
             unknown_cost=prior if has_unknown_class else None,
             classes=grey,
@@ -291,6 +305,8 @@ def write_class_raster(
 ) -> tuple[Path, Path]:
     """Write the class raster (PNG, PGM or TIFF) and its table (default ``<stem>.classes.txt``).
 
+    A TIFF carries the grid's georeferencing (GeoTIFF tags) unless the grid is at the defaults.
+
     A grid without classes, or whose costs no longer match its table, gets a table derived from
     its distinct costs. Returns (raster path, table path).
     """
@@ -308,7 +324,12 @@ def write_class_raster(
     else:
         raster, table = _derive_classes(grid)
     raster = raster.astype(np.uint8 if raster.max(initial=0) <= 255 else np.uint16)
-    _write_image(p, raster)
+    extratags: list[Any] = []
+    if suffix in _TIFF_SUFFIXES:
+        from filterplan.maps.geotiff import georeference_tags
+
+        extratags = georeference_tags(grid)
+    _write_image(p, raster, extratags)
     write_class_table(table, tp)
     return p, tp
 
@@ -360,12 +381,12 @@ def _derive_classes(grid: CostGrid) -> tuple[np.ndarray, ClassTable]:
     return raster, ClassTable(classes=rows)
 
 
-def _write_image(p: Path, arr: np.ndarray) -> None:
+def _write_image(p: Path, arr: np.ndarray, extratags: list[Any] | None = None) -> None:
     try:
         if p.suffix.lower() in _TIFF_SUFFIXES:
             import tifffile
 
-            tifffile.imwrite(p, arr, photometric="minisblack")
+            tifffile.imwrite(p, arr, photometric="minisblack", extratags=extratags or ())
         else:
             from PIL import Image
 

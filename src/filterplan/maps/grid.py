@@ -6,11 +6,19 @@ maps and images; arrays are indexed ``[y, x]``.
 
 World coordinates follow the ROS map convention: ``origin`` is the world position (metres) of the
 *lower-left* corner of the map, x grows with the column and y grows *upwards* (so with decreasing
-row). A cell's world position is its centre.
+row); ``yaw`` (radians, counter-clockwise) turns the map about that corner, as the third value of
+a ROS map's ``origin`` does. A cell's world position is its centre. ``crs`` names the coordinate
+reference system of world coordinates (e.g. ``"EPSG:32632"`` from a GeoTIFF), None for a local
+frame.
+
+>>> g = CostGrid([[1.0, 1.0], [1.0, 1.0]], resolution=0.5, origin=(10.0, 20.0))
+>>> g.cell_to_world((0, 1)).tolist()
+[10.25, 20.25]
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -97,6 +105,8 @@ class CostGrid:
         "cost",
         "resolution",
         "origin",
+        "yaw",
+        "crs",
         "unknown",
         "unknown_cost",
         "cost_std",
@@ -111,6 +121,8 @@ class CostGrid:
         *,
         resolution: float = 1.0,
         origin: tuple[float, float] = (0.0, 0.0),
+        yaw: float = 0.0,
+        crs: str | None = None,
         obstacles: Any = None,
         unknown: Any = None,
         unknown_cost: float | None = None,
@@ -165,10 +177,13 @@ class CostGrid:
             cls = np.asarray(classes)
             if cls.shape != arr.shape:
                 raise InputError(f"class raster has shape {cls.shape}, the grid has {arr.shape}")
-        ox, oy = origin
         self.cost = arr
         self.resolution = res
-        self.origin = (float(ox), float(oy))
+        self.origin = _origin(origin)
+        self.yaw = _yaw(yaw)
+        if crs is not None and (not isinstance(crs, str) or not crs.strip()):
+            raise InputError(f"crs must be a non-empty string such as 'EPSG:32632', got {crs!r}")
+        self.crs = crs
         self.unknown = unk
         self.unknown_cost = None if unknown_cost is None else float(unknown_cost)
         self.cost_std = std
@@ -234,18 +249,45 @@ class CostGrid:
 
     # -- world coordinates -----------------------------------------------------------------
     def cell_to_world(self, cells: Any) -> np.ndarray:
-        """World coordinates (metres, y up) of cell centres; ``cells``: (x, y) or (n, 2)."""
+        """World coordinates (metres, y up) of cell centres; ``cells``: (x, y) or (n, 2).
+
+        Fractional cells are allowed: (x, y) is the centre of cell (x, y), (x - 0.5, y + 0.5)
+        the lower-left corner of that cell.
+        """
         c = np.asarray(cells, dtype=np.float64)
-        wx = self.origin[0] + (c[..., 0] + 0.5) * self.resolution
-        wy = self.origin[1] + (self.height - c[..., 1] - 0.5) * self.resolution
+        lx = (c[..., 0] + 0.5) * self.resolution
+        ly = (self.height - c[..., 1] - 0.5) * self.resolution
+        if self.yaw == 0.0:
+            # exact for unrotated maps (no cos/sin rounding)
+            return np.stack([self.origin[0] + lx, self.origin[1] + ly], axis=-1)
+        cy, sy = math.cos(self.yaw), math.sin(self.yaw)
+        wx = self.origin[0] + cy * lx - sy * ly
+        wy = self.origin[1] + sy * lx + cy * ly
         return np.stack([wx, wy], axis=-1)
+
+    def world_to_cell_coords(self, points: Any) -> np.ndarray:
+        """Fractional cell coordinates (x, y) of world points: cell centres are whole numbers.
+
+        The inverse of :meth:`cell_to_world` for fractional cells.
+        """
+        p = np.asarray(points, dtype=np.float64)
+        dx, dy = p[..., 0] - self.origin[0], p[..., 1] - self.origin[1]
+        if self.yaw != 0.0:
+            cy, sy = math.cos(self.yaw), math.sin(self.yaw)
+            dx, dy = cy * dx + sy * dy, -sy * dx + cy * dy
+        x = dx / self.resolution - 0.5
+        y = self.height - dy / self.resolution - 0.5
+        return np.stack([x, y], axis=-1)
 
     def world_to_cell(self, points: Any) -> np.ndarray:
         """The cell (x, y) containing each world point."""
         p = np.asarray(points, dtype=np.float64)
-        x = np.floor((p[..., 0] - self.origin[0]) / self.resolution)
-        y = self.height - 1 - np.floor((p[..., 1] - self.origin[1]) / self.resolution)
-        return np.stack([x, y], axis=-1).astype(np.int64)
+        if self.yaw == 0.0:
+            x = np.floor((p[..., 0] - self.origin[0]) / self.resolution)
+            y = self.height - 1 - np.floor((p[..., 1] - self.origin[1]) / self.resolution)
+            return np.stack([x, y], axis=-1).astype(np.int64)
+        c = self.world_to_cell_coords(p)
+        return np.floor(c + 0.5).astype(np.int64)
 
     # -- derived grids ---------------------------------------------------------------------
     def copy(self, **changes: Any) -> CostGrid:
@@ -254,6 +296,8 @@ class CostGrid:
             cost=self.cost,
             resolution=self.resolution,
             origin=self.origin,
+            yaw=self.yaw,
+            crs=self.crs,
             unknown=self.unknown,
             unknown_cost=None,
             cost_std=self.cost_std,
@@ -276,7 +320,8 @@ class CostGrid:
             "height": self.height,
             "cells": int(n),
             "resolution": self.resolution,
-            "origin": list(self.origin),
+            "origin": [*self.origin, self.yaw],
+            "crs": self.crs,
             "passable_fraction": float(self.passable.sum() / n),
             "unknown_fraction": float(self.unknown_mask.sum() / n),
         }
@@ -300,7 +345,31 @@ class CostGrid:
         return out
 
     def __repr__(self) -> str:
+        geo = f", yaw={self.yaw:g}" if self.yaw else ""
+        geo += f", crs={self.crs!r}" if self.crs else ""
         return (
-            f"CostGrid({self.width}x{self.height}, resolution={self.resolution}, "
+            f"CostGrid({self.width}x{self.height}, resolution={self.resolution}{geo}, "
             f"name={self.name!r})"
         )
+
+
+def _origin(origin: Any) -> tuple[float, float]:
+    """``origin`` as two finite floats; InputError otherwise."""
+    try:
+        ox, oy = (float(v) for v in origin)
+    except (TypeError, ValueError):
+        raise InputError(f"origin must be two numbers (x, y) in metres, got {origin!r}") from None
+    if not (math.isfinite(ox) and math.isfinite(oy)):
+        raise InputError(f"origin must be finite, got {origin!r}")
+    return ox, oy
+
+
+def _yaw(yaw: Any) -> float:
+    """``yaw`` (radians) as a finite float; InputError otherwise."""
+    try:
+        y = float(yaw)
+    except (TypeError, ValueError):
+        raise InputError(f"yaw must be a number (radians), got {yaw!r}") from None
+    if not math.isfinite(y):
+        raise InputError(f"yaw must be finite, got {yaw!r}")
+    return y

@@ -7,6 +7,8 @@ p < free_thresh free, else unknown. ``scale``: transparent pixels unknown, thres
 in between the occupancy ``rint((p - free) / (occupied - free) * 100)``. ``raw``: the pixel value
 is the occupancy, 0..100, anything above 100 unknown. Occupancy 100 is an obstacle, 0 costs
 ``free_cost`` and 1..99 cost ``free_cost + (max_cost - free_cost) * occupancy / 100``.
+``origin: [x, y, yaw]`` is the lower-left corner of the map and its rotation (radians,
+counter-clockwise), kept as the grid's ``origin`` and ``yaw``.
 """
 
 from __future__ import annotations
@@ -79,6 +81,7 @@ def load_ros_map(
             cost,
             resolution=meta["resolution"],
             origin=(meta["origin"][0], meta["origin"][1]),
+            yaw=meta["origin"][2],
             unknown=unknown,
             unknown_cost=unknown_cost,
             name=yp.stem,
@@ -162,7 +165,7 @@ def write_ros_map(grid: CostGrid, yaml_path: str | os.PathLike[str]) -> tuple[Pa
         "image": ip.name,
         "mode": "trinary",
         "resolution": float(grid.resolution),
-        "origin": [float(grid.origin[0]), float(grid.origin[1]), 0.0],
+        "origin": [float(grid.origin[0]), float(grid.origin[1]), float(grid.yaw)],
         "negate": 0,
         "occupied_thresh": _WRITE_OCCUPIED_THRESH,
         "free_thresh": _WRITE_FREE_THRESH,
@@ -210,10 +213,6 @@ def _read_yaml(yp: Path) -> dict[str, Any]:
     origin_f = [_number(v) for v in origin]
     if any(v is None for v in origin_f):
         raise bad("origin", "a list of three numbers [x, y, yaw]")
-    if origin_f[2] != 0:
-        raise InputError(
-            f"{yp.name}: key 'origin': rotated maps (yaw {origin[2]!r}) are not supported"
-        )
     negate = doc["negate"]
     if isinstance(negate, bool):
         negate = int(negate)
