@@ -188,7 +188,7 @@ def plan(
     if out is not None:
         p.save(out)
     if geojson is not None:
-        geojson.write_text(json.dumps(p.to_geojson()) + "\n")
+        geojson.write_text(json.dumps(p.to_geojson(grid)) + "\n")
     if plot is not None:
         from filterplan.plotting import plot_plan
 

@@ -176,6 +176,8 @@ class MapInfo(_Model):
     height: int
     resolution: float
     origin: Point
+    yaw: float = Field(0.0, description="radians, the map's rotation about its origin")
+    crs: str | None = Field(None, description="coordinate reference system, e.g. EPSG:32632")
 
 
 class CorridorPlan(_Model):
@@ -421,52 +423,16 @@ class CorridorPlan(_Model):
 
         Path(path).write_text(self.to_json(indent=1) + "\n")
 
-    def to_geojson(self) -> dict[str, Any]:
-        """Medians (LineString) and corridor outlines (Polygon) in world metres, plus regions."""
-        feats: list[dict[str, Any]] = []
-        for c in self.corridors:
-            props = {
-                "id": c.id,
-                "entry": c.entry,
-                "exit": c.exit,
-                "cost_s": c.cost,
-                "backward_cost_s": c.backward_cost,
-                "length_m": c.length,
-                "min_width_m": c.min_width,
-                "mean_width_m": c.mean_width,
-                "bidirectional": c.bidirectional,
-                "redundancy": c.redundancy,
-                "critical": c.critical,
-                "unknown_fraction": c.unknown_fraction,
-            }
-            feats.append(
-                {
-                    "type": "Feature",
-                    "geometry": {
-                        "type": "LineString",
-                        "coordinates": [list(p) for p in c.median_world],
-                    },
-                    "properties": {**props, "feature": "median"},
-                }
-            )
-            ring = [list(p) for p in c.left] + [list(p) for p in reversed(c.right)]
-            ring.append(ring[0])
-            feats.append(
-                {
-                    "type": "Feature",
-                    "geometry": {"type": "Polygon", "coordinates": [ring]},
-                    "properties": {**props, "feature": "corridor"},
-                }
-            )
-        for r in self.end_regions:
-            feats.append(
-                {
-                    "type": "Feature",
-                    "geometry": {"type": "Point", "coordinates": list(r.world)},
-                    "properties": {"id": r.id, "kind": r.kind, "feature": "end_region"},
-                }
-            )
-        return {"type": "FeatureCollection", "features": feats}
+    def to_geojson(self, grid: Any = None, *, frame: str = "map") -> dict[str, Any]:
+        """The plan as RFC 7946 GeoJSON: valid corridor polygons, medians and end regions.
+
+        WGS84 coordinates when the map has a CRS, else local metres with a ``frame``
+        property; ``grid`` (optional) cuts its obstacle cells out of the corridors as holes.
+        See :mod:`filterplan.corridors.geojson`.
+        """
+        from filterplan.corridors.geojson import plan_to_geojson
+
+        return plan_to_geojson(self, grid=grid, frame=frame)
 
     def summary(self) -> dict[str, Any]:
         """The short report of ``filterplan plan --json`` (without timing)."""

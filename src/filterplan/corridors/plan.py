@@ -1170,6 +1170,8 @@ def _finish(
             height=grid.height,
             resolution=grid.resolution,
             origin=grid.origin,
+            yaw=grid.yaw,
+            crs=grid.crs,
         ),
         start=start,
         goal=goal,
