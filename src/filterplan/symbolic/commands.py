@@ -114,12 +114,27 @@ def solve_input(paths: list[str], planner: str = "tamer", *, timeout: float | No
 
 def _export_cmd(
     plan: str = typer.Argument(..., help="Corridor plan JSON (filterplan plan --out)"),
-    fmt: str = typer.Option("pddl", "--format", help="pddl or hddl (hddl: hierarchical)"),
+    fmt: str = typer.Option(
+        "pddl", "--format", help="pddl, hddl (hierarchical), nav2-route or geojson (files)"
+    ),
     kind: str | None = typer.Option(None, "--kind", help="classical (default) or temporal"),
-    out: Path = typer.Option(..., "--out", help="Output directory"),
+    out: Path = typer.Option(
+        ..., "--out", help="Output directory (the file for nav2-route, geojson)"
+    ),
     robot: str = typer.Option("rover", "--robot", help="Name of the robot object"),
+    frame: str = typer.Option("map", "--frame", help="nav2-route, geojson: the map frame id"),
 ) -> None:
-    """Write the corridor plan as a PDDL (classical, temporal) or HDDL (hierarchical) problem."""
+    """Write the corridor plan as a PDDL (classical, temporal) or HDDL (hierarchical) problem,
+    or as a Nav2 Route Server graph / GeoJSON file."""
+    if fmt not in (*_FORMATS, "nav2-route", "geojson"):
+        raise InputError(f"unknown format {fmt!r}; choose from pddl, hddl, nav2-route, geojson")
+    if fmt in ("nav2-route", "geojson"):
+        from filterplan.corridors.nav2_route import export_geojson_file
+
+        if kind is not None:
+            raise InputError(f"--kind does not apply to --format {fmt}")
+        sys.stdout.write(f"wrote {export_geojson_file(plan, out, fmt, frame)}\n")
+        return
     dom, prob = export_plan(plan, out, fmt=fmt, kind=kind, robot=robot)
     sys.stdout.write(f"wrote {dom} and {prob}\n")
 
