@@ -5,10 +5,10 @@ STAMP := $(VENV)/.installed
 
 .PHONY: venv demo test lint format bench notebooks clean
 
-$(STAMP): pyproject.toml integrations/ros2/pyproject.toml
+$(STAMP): pyproject.toml integrations/ros2/pyproject.toml integrations/bt/pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[all]' -e integrations/ros2
+	$(BIN)/python -m pip install --quiet -e '.[all]' -e integrations/ros2 -e integrations/bt
 	@echo "compiling the numba kernels once (about 20 s)"
 	$(BIN)/python -c "from filterplan.corridors.plan import warm_up; warm_up()"
 	touch $(STAMP)
