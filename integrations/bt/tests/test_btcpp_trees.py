@@ -5,6 +5,7 @@ are."""
 
 from __future__ import annotations
 
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -28,8 +29,16 @@ SCENARIOS = Path(__file__).resolve().parents[3] / "domains" / "scenarios"
 CONTROLS = {"Fallback", "Sequence", "Parallel", "ForceFailure", "SubTree"}
 
 
+SHARED = SCENARIOS.parents[2] / "shared" / "data"
+
+
 @pytest.fixture(scope="module", params=["crossroads", "outdoor", "dfki"])
 def exported(request):
+    if request.param == "dfki" and not SHARED.is_dir():
+        # the DFKI scenario's map is shared data: skip without it, except under CI
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"shared data folder {SHARED} not found")
+        pytest.skip(f"shared data folder {SHARED} not found")
     sc = load_scenario(SCENARIOS / f"{request.param}.yaml")
     plan = sc.plan().plan
     return request.param, sc, plan, to_btcpp_xml(plan, scenario=sc)
