@@ -217,6 +217,8 @@ def _map_info(grid: CostGrid) -> MapInfo:
         height=grid.height,
         resolution=grid.resolution,
         origin=grid.origin,
+        yaw=grid.yaw,
+        crs=grid.crs,
     )
 
 
