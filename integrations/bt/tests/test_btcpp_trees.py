@@ -107,27 +107,40 @@ def test_tree_runs_are_the_plans_sequences_and_subtrees_are_shared(exported):
         assert plan.num_sequences > 100 and subtrees < len(prefixes) / 4
 
 
+def _corridor_at(plan, cell) -> str:
+    """Id of the corridor a cell belongs to."""
+    k = int(plan.corridor_partition()[cell[1], cell[0]])
+    assert k >= 0, cell
+    return plan.corridors[k].id
+
+
 def test_crossroads_fallback_takes_the_other_channel_when_the_north_is_blocked():
     sc = load_scenario(SCENARIOS / "crossroads.yaml")
     plan = sc.plan().plan
+    # the channels' corridors, found on the map rather than by name
+    north = _corridor_at(plan, (80, 14))
+    (south,) = {c.id for c in plan.corridors} - {north}
     blind = to_btcpp_xml(plan)  # no UAV: the rover finds the blockage itself
     clear = tick_tree(blind, sc, plan=plan, blocked={"north-channel": False})
-    assert clear.status == "SUCCESS" and clear.at_goal and clear.events("crossed") == ["c3"]
+    assert clear.status == "SUCCESS" and clear.at_goal and clear.events("crossed") == [north]
     shut = tick_tree(blind, sc, plan=plan, blocked={"north-channel": True})
     assert shut.status == "SUCCESS" and shut.at_goal
-    assert shut.events("blocked") == ["c3"] and shut.events("crossed") == ["-c1", "c2"]
+    # found blocked on the way (driven back, "-north") or at its entry: then the south channel
+    crossed = shut.events("crossed")
+    assert shut.events("blocked") == [north] and crossed[-1] == south
+    assert set(crossed[:-1]) <= {f"-{north}"}
     assert shut.time > clear.time
     # with the UAV's survey the rover hears of it on the way and turns back sooner
     with_uav = to_btcpp_xml(plan, scenario=sc)
     informed = tick_tree(with_uav, sc, plan=plan, blocked={"north-channel": True})
     assert informed.status == "SUCCESS" and informed.events("surveyed") == ["north-channel blocked"]
-    assert informed.events("turned back") == ["c3"] and informed.time < shut.time
+    assert informed.events("turned back") == [north] and informed.time < shut.time
     # the seed draws the world as the mission simulator does
     for seed in range(4):
         r = tick_tree(blind, sc, seed, plan=plan)
         draw = np.random.default_rng(seed).random() < 0.3
         assert r.blocked == {"north-channel": bool(draw)} == sample_blocked(sc, seed)
-        assert r.status == "SUCCESS" and (r.events("blocked") == ["c3"]) == draw
+        assert r.status == "SUCCESS" and (r.events("blocked") == [north]) == draw
 
 
 def test_outdoor_tree_fails_when_every_sequence_is_blocked():
@@ -140,7 +153,9 @@ def test_outdoor_tree_fails_when_every_sequence_is_blocked():
     assert r.status == "FAILURE" and not r.at_goal
     # dead ends drive back before the next option: the rover ends where it started
     assert r.place == plan.start_region and r.events("returned")
-    assert set(r.events("skipped")) <= {"c5", "c6", "c7"}
+    from filterplan.missions.scenario import uncertain_corridors
+
+    assert set(r.events("skipped")) <= set(uncertain_corridors(sc, plan)["east-patch"])
 
 
 def ladder_scenario(tmp_path: Path) -> Scenario:
@@ -196,11 +211,14 @@ def test_bad_trees_and_plans_are_refused_in_one_line(tmp_path):
     sc = load_scenario(SCENARIOS / "crossroads.yaml")
     plan = sc.plan().plan
     xml = to_btcpp_xml(plan)
+    c = plan.corridors[-1]
+    node, label = f"Cross.{c.id}.fwd", f'name="{c.id}: {c.entry} -&gt; {c.exit}"'
+    assert node in xml and label in xml
     cases = [
-        (xml.replace("Cross.c2.fwd", "Cross.c99.fwd"), "no corridor 'c99'"),
-        (xml.replace("Cross.c2.fwd", "CorridorExec"), "'CorridorExec' is not one of filterplan's"),
-        (xml.replace('<Action ID="Cross.c2.fwd" />', ""), "Cross.c2.fwd"),
-        (xml.replace('name="c2: r1 -&gt; rgoal"', 'name="c2" corridor="c2"'), "port"),
+        (xml.replace(node, "Cross.c99.fwd"), "no corridor 'c99'"),
+        (xml.replace(node, "CorridorExec"), "'CorridorExec' is not one of filterplan's"),
+        (xml.replace(f'<Action ID="{node}" />', ""), node),
+        (xml.replace(label, f'name="{c.id}" corridor="{c.id}"'), "port"),
         ("<root", "behavior tree XML"),
         ("<root BTCPP_format='3'/>", 'expected <root BTCPP_format="4">'),
     ]
