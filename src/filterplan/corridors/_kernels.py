@@ -1,8 +1,7 @@
 """Compiled kernels of the corridor planner (numba, cached on disk, GIL released).
 
 Each is called through a small Python function of the stage that needs it: the geodesic
-nearest-skeleton sweep by :mod:`filterplan.corridors.partition`, the crossing search window by
-:mod:`filterplan.corridors.costs`.
+nearest-skeleton sweep by :mod:`filterplan.corridors.partition`.
 """
 
 from __future__ import annotations
@@ -10,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["geodesic_nearest", "crossing_window"]
+__all__ = ["geodesic_nearest"]
 
 
 @njit(cache=True, nogil=True)
@@ -92,60 +91,3 @@ def geodesic_nearest(skel, mask):  # pragma: no cover - compiled
                 qy = q // pw - 1
                 near[y, x] = qy * ww + (q - (qy + 1) * pw - 1)
     return near
-
-
-@njit(cache=True, nogil=True)
-def crossing_window(cut, own, usable, cost, g, h, za, zay, zax, zb, zby, zbx):  # pragma: no cover
-    """One corridor's search window, flattened: step costs (+inf off the allowed cells), the
-    cost to goal as A* heuristic, and for each direction the seeds (cells of the start disc,
-    at their cost from the start) and the target cells (of the end disc).
-
-    Allowed: usable cells but those of other corridors' cross-cuts (``cut`` >= 0 and != own),
-    so that a path can cross only this corridor, and other corridors only near their ends."""
-    hh, ww = usable.shape
-    n = hh * ww
-    allowed = np.zeros(n, dtype=np.bool_)
-    for y in range(hh):
-        for x in range(ww):
-            c = cut[y, x]
-            allowed[y * ww + x] = usable[y, x] and (c < 0 or c == own)
-    sub_cost = np.full(n, np.inf)
-    pot = np.full(n, np.inf)
-    in_a = np.zeros(n, dtype=np.bool_)
-    in_b = np.zeros(n, dtype=np.bool_)
-    na = 0
-    nb = 0
-    for y in range(hh):
-        for x in range(ww):
-            f = y * ww + x
-            if not allowed[f]:
-                continue
-            sub_cost[f] = cost[y, x]
-            pot[f] = h[y, x]
-            ya, xa = y - zay, x - zax
-            if 0 <= ya < za.shape[0] and 0 <= xa < za.shape[1] and za[ya, xa]:
-                in_a[f] = True
-                na += 1
-            yb, xb = y - zby, x - zbx
-            if 0 <= yb < zb.shape[0] and 0 <= xb < zb.shape[1] and zb[yb, xb]:
-                in_b[f] = True
-                nb += 1
-    seeds_a = np.empty(na, dtype=np.int64)
-    init_a = np.empty(na)
-    seeds_b = np.empty(nb, dtype=np.int64)
-    init_b = np.empty(nb)
-    ka = 0
-    kb = 0
-    for f in range(n):
-        y = f // ww
-        x = f - y * ww
-        t = g[y, x] + h[y, x]
-        if in_a[f] and t < np.inf:
-            seeds_a[ka] = f
-            init_a[ka] = g[y, x]
-            ka += 1
-        if in_b[f] and t < np.inf:
-            seeds_b[kb] = f
-            init_b[kb] = g[y, x]
-            kb += 1
-    return sub_cost, pot, seeds_a[:ka], init_a[:ka], in_b, seeds_b[:kb], init_b[:kb], in_a

@@ -14,13 +14,11 @@ optimal route has regret 0 (docs/corridors.md).
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
 
-from filterplan.corridors._kernels import crossing_window
 from filterplan.corridors.geometry import junction_zone
 from filterplan.corridors.skeleton import SkeletonDistance
 from filterplan.corridors.topology import Topology
@@ -100,46 +98,97 @@ def junction_zones(
     return portals, zones
 
 
-def _window(cells: np.ndarray, boxes: list, shape: tuple[int, int]) -> tuple[slice, slice]:
-    """The bounding box (+3 cells) of a median and of the given boxes (slices or None)."""
-    ys = [int(cells[:, 1].min()), int(cells[:, 1].max()) + 1]
-    xs = [int(cells[:, 0].min()), int(cells[:, 0].max()) + 1]
-    for box in boxes:
-        if box is not None:
-            ys += [box[0].start, box[0].stop]
-            xs += [box[1].start, box[1].stop]
-    hh, ww = shape
-    return (
-        slice(max(0, min(ys) - 3), min(hh, max(ys) + 3)),
-        slice(max(0, min(xs) - 3), min(ww, max(xs) + 3)),
+def _sides(part: np.ndarray, cut: np.ndarray, k: int, cells: np.ndarray, win) -> tuple:
+    """In a window round corridor k's cut: its cells on the a side and on the b side.
+
+    The corridor's own cells without the cut fall apart into the two sides; the median, drawn
+    from a to b, says which is which. None if the median does not cross the cut.
+    """
+    from scipy import ndimage
+
+    y0, x0 = win[0].start, win[1].start
+    own = part[win] == k
+    on_cut = cut[win] == k
+    lab, _ = ndimage.label(own & ~on_cut)
+    med = cells - np.array([x0, y0])
+    inside = (
+        (med[:, 0] >= 0)
+        & (med[:, 1] >= 0)
+        & (med[:, 0] < own.shape[1])
+        & (med[:, 1] < own.shape[0])
+    )  # noqa: E501
+    hit = np.flatnonzero(inside)
+    hit = hit[on_cut[med[hit, 1], med[hit, 0]]]
+    if hit.size == 0:
+        return None
+    before = [lab[med[j, 1], med[j, 0]] for j in range(hit[0] - 1, -1, -1) if inside[j]]
+    after = [lab[med[j, 1], med[j, 0]] for j in range(hit[-1] + 1, len(med)) if inside[j]]
+    side_a = next((v for v in before if v), 0)
+    side_b = next((v for v in after if v), 0)
+    if not side_a or not side_b or side_a == side_b:
+        return None
+    return lab == side_a, lab == side_b, on_cut
+
+
+def _bridge_regrets(topo: Topology, k: int, margin_s: float) -> tuple[float, float]:
+    """A corridor on no cycle: crossed towards the goal's side at no regret, never back."""
+    import networkx as nx
+
+    c = topo.corridors[k]
+    g = nx.MultiGraph()
+    g.add_nodes_from(range(len(topo.regions)))
+    for j, d in enumerate(topo.corridors):
+        if j != k:
+            g.add_edge(d.a, d.b)
+    reach = nx.node_connected_component(g, topo.start)
+    never = margin_s + 1.0
+    if topo.goal in reach:
+        return never, never  # start and goal on one side: a dead branch
+    return (0.0, never) if c.a in reach else (never, 0.0)
+
+
+def _through(grid, usable, part, cut, k, c, g, h, box, bound) -> tuple[float, float] | None:
+    """Best cost of a path from the start that steps across corridor k's cut a -> b (and
+    b -> a), then on to the goal; +inf past ``bound``; None if the cut has no two sides.
+    ``box``: the cut's bounding box."""
+    from filterplan.navigation import _kernels, half_steps
+
+    half_orth, half_diag = half_steps(grid.resolution)
+    hh, ww = grid.shape
+    win = (
+        slice(max(0, box[0].start - 3), min(hh, box[0].stop + 3)),
+        slice(max(0, box[1].start - 3), min(ww, box[1].stop + 3)),
     )
-
-
-def _through(
-    sub: CostGrid,
-    seeds: np.ndarray,
-    init: np.ndarray,
-    cut: np.ndarray,
-    target: np.ndarray,
-    pot: np.ndarray,
-    bound: float,
-) -> float:
-    """Best cost of a path from the seeds (at their initial costs) across the corridor's cut
-    (flat cells; none for a dead end) into a target cell, plus the cost to goal there."""
-    from filterplan.navigation import cheapest_to_targets, navigation_function
-
-    w = sub.width
-    cells = np.stack([seeds % w, seeds // w], axis=1)
-    heuristic = pot.reshape(sub.shape)
-    targets = target.reshape(sub.shape)
-    if cut.size:
-        # first to every cell of the cut, then on from there: the path must cross it
-        dist = navigation_function(sub, sources=cells, initial=init, bound=bound).ravel()[cut]
-        ok = np.isfinite(dist) & np.isfinite(pot[cut])
-        if not ok.any():
-            return math.inf
-        cells, init = np.stack([cut[ok] % w, cut[ok] // w], axis=1), dist[ok]
-    return cheapest_to_targets(sub, cells, targets, heuristic, initial=init, bound=bound)
+    sides = _sides(part, cut, k, c.cells, win)
+    if sides is None:
+        return None
+    side_a, side_b, on_cut = sides
+    room = (side_a | side_b | on_cut) & usable[win]
+    sub = np.where(room, grid.cost[win], np.inf).ravel()
+    pot = np.where(room, h[win], np.inf).ravel()
+    gw = g[win].ravel()
+    w = win[1].stop - win[1].start
+    out = []
+    for src, dst in ((side_a, side_b), (side_b, side_a)):
+        seeds = np.flatnonzero((src & room).ravel() & np.isfinite(gw))
+        if not seeds.size:
+            out.append(math.inf)
+            continue
+        out.append(
+            _kernels.astar_across(
+                sub,
+                w,
+                seeds,
+                gw[seeds],
+                half_orth,
+                half_diag,
+                pot,
+                on_cut.ravel(),
+                (dst & room).ravel(),
+                bound,
+            )  # fmt: skip
+        )
+    return out[0], out[1]
 
 
 def crossing_regrets(
@@ -148,61 +197,53 @@ def crossing_regrets(
     part: np.ndarray,
     cut: np.ndarray,
     topo: Topology,
-    zones: list[Zone | None],
     g: np.ndarray,
     h: np.ndarray,
+    optimal: float,
     margin_s: float,
 ) -> list[tuple[float | None, float | None]]:
     """The regret of crossing each corridor a -> b and b -> a (None: not measurable).
 
-    The path may use any usable cell but the cross-cuts of other corridors (``cut``,
-    :mod:`filterplan.corridors.cuts`), so it crosses this corridor and no other; it starts
-    in a's zone at its cost from the start and ends on entering b's zone, then goes on at its
-    cost to goal. The search window is the corridor's cells (``part``) and its ends' zones.
-    A regret above the margin puts the crossing on no sequence; it is then only known to
-    exceed the margin and is recorded as margin + 1 s. The search is an A* (h is consistent
-    on any restriction of the grid) that never expands beyond the reference + margin.
+    Crossing corridor c from a to b has a *through cost*: the best path from the start that
+    steps across c's cross-cut from its a side to its b side, then on to the goal. The cost from
+    the start g and to the goal h are exact, so only the cells round the cut are searched (an A*
+    that must step on the cut, seeded with g on the a side, ending on the b side at h). The
+    best path through end region a is the least through cost of the corridors that meet there
+    (every path through a crosses one of them; the optimum at the start), and the regret is
+    what the crossing loses against it. A corridor without a cut (on no cycle) is crossed
+    towards the goal at no regret. A regret above the margin puts the crossing on no sequence;
+    it is then only known to exceed the margin and is recorded as margin + 1 s.
     """
-
-    corrs = topo.corridors
-    boxes = ndimage.find_objects(part + 1)
-    hh, ww = grid.shape
-    t_all = g + h
-    best_through = {
-        r: float(np.min(z.window(t_all)[z.mask], initial=np.inf))
-        for r, z in enumerate(zones)
-        if z is not None
-    }
-    too_much = margin_s + 1.0
-
-    def measure(k: int) -> tuple[float | None, float | None]:
-        c = corrs[k]
-        za, zb = zones[c.a], zones[c.b]
-        own = boxes[k] if k < len(boxes) else None
-        zbox = [z.box for z in (za, zb)]
-        win = _window(c.cells, [own, *zbox], (hh, ww))
-        y0, x0 = win[0].start, win[1].start
-        sub_cost, pot, seeds_a, init_a, into_b, seeds_b, init_b, into_a = crossing_window(
-            cut[win], k, usable[win], grid.cost[win], g[win], h[win],
-            za.mask, za.y0 - y0, za.x0 - x0, zb.mask, zb.y0 - y0, zb.x0 - x0,
-        )  # fmt: skip
-        shape = (win[0].stop - y0, win[1].stop - x0)
-        sub = CostGrid(sub_cost.reshape(shape), resolution=grid.resolution)
-        own_cut = np.flatnonzero((cut[win].ravel() == k) & np.isfinite(sub_cost))
-        out: list[float | None] = []
-        ways = ((seeds_a, init_a, into_b, c.a), (seeds_b, init_b, into_a, c.b))
-        for seeds, init, target, r in ways:
-            ref = best_through[r]
-            if not seeds.size or not math.isfinite(ref):
-                out.append(None)
-                continue
-            through = _through(sub, seeds, init, own_cut, target, pot, ref + margin_s)
-            out.append(max(0.0, through - ref) if math.isfinite(through) else too_much)
-        return out[0], out[1]
-
-    # the kernels release the GIL: two corridors at a time on two cores
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        return list(pool.map(measure, range(len(corrs))))
+    bound = optimal + margin_s
+    boxes = ndimage.find_objects(cut + 1) if cut.size else []
+    through: list[tuple[float, float] | None] = []
+    for k, c in enumerate(topo.corridors):
+        box = boxes[k] if k < len(boxes) else None
+        through.append(
+            None if box is None else _through(grid, usable, part, cut, k, c, g, h, box, bound)
+        )
+    best = dict.fromkeys(range(len(topo.regions)), math.inf)
+    best[topo.start] = optimal
+    for c, t in zip(topo.corridors, through, strict=True):
+        for v in t or ():
+            if math.isfinite(v):
+                best[c.a] = min(best[c.a], v)
+                best[c.b] = min(best[c.b], v)
+    never = margin_s + 1.0
+    out: list[tuple[float | None, float | None]] = []
+    for k, (c, t) in enumerate(zip(topo.corridors, through, strict=True)):
+        has_cut = k < len(boxes) and boxes[k] is not None
+        if t is None:
+            out.append((None, None) if has_cut else _bridge_regrets(topo, k, margin_s))
+            continue
+        pair: list[float | None] = []
+        for v, r in ((t[0], c.a), (t[1], c.b)):
+            if not math.isfinite(v):
+                pair.append(never)
+            else:
+                pair.append(max(0.0, v - best[r]) if math.isfinite(best[r]) else None)
+        out.append((pair[0], pair[1]))
+    return out
 
 
 def feasible_potentials(

@@ -16,7 +16,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from filterplan.corridors.assemble import assemble, trivial_plan
-from filterplan.corridors.costs import crossing_costs, crossing_regrets, junction_zones
+from filterplan.corridors.costs import crossing_costs, crossing_regrets
 from filterplan.corridors.cuts import bridges, cross_cuts
 from filterplan.corridors.enumeration import paused_gc
 from filterplan.corridors.model import CorridorPlan, choose_cost_scale
@@ -171,15 +171,15 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     if opts.simplify:
         topo = contract_short(topo, dist)
     topo = numbered(topo)
-    portals, zones = junction_zones(topo, dist, usable, reg.total)
     near = near_job.result()
     medians = [c.cells for c in topo.corridors]
     part = voronoi_partition(near, medians, choices.mask, skel)
     ends = [(c.a, c.b) for c in topo.corridors]
     cut = cross_cuts(medians, skel, border, part, bridges(ends))
     regrets = crossing_regrets(
-        grid, usable, part, cut, topo, zones, reg.from_start, h, reg.margin_s
+        grid, usable, part, cut, topo, reg.from_start, h, reg.optimal, reg.margin_s
     )
+    portals = np.array([r.rep for r in topo.regions], dtype=np.int64).reshape(-1, 2)
     costs, pot = crossing_costs(topo, regrets, portals, h, scale)
 
     margin_units = int(math.floor(reg.margin_s * scale + 1e-9))
@@ -208,3 +208,4 @@ def warm_up() -> None:
     cost[24:32, 35:50] = np.inf
     plan = plan_corridors(CostGrid(cost), (2, 20), (57, 20), "30%", significance=0)
     plan.route(plan.best(), CostGrid(cost))
+    assert plan.zones  # junction discs, for executors

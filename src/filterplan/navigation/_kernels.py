@@ -421,6 +421,96 @@ def astar_to_targets(
 
 
 @njit(cache=True, nogil=True)
+def astar_across(
+    cost: np.ndarray,
+    w: int,
+    sources: np.ndarray,
+    seeds: np.ndarray,
+    half_orth: float,
+    half_diag: float,
+    pot: np.ndarray,
+    is_cut: np.ndarray,
+    is_target: np.ndarray,
+    bound: float,
+) -> float:
+    """:func:`astar_to_targets` for paths that must step on a ``is_cut`` cell on the way.
+
+    The search runs on two layers, before and after the cut (a path enters the second layer
+    by stepping on a cut cell), and only second-layer targets count. With no cut cell at all,
+    every path starts on the second layer.
+    """
+    n = cost.shape[0]
+    h = n // w
+    inv_w = 1.0 / w
+    has_cut = False
+    for i in range(n):
+        if is_cut[i]:
+            has_cut = True
+            break
+    dist0 = np.full(n, np.inf)
+    dist1 = np.full(n, np.inf)
+    keys, nodes = _heap_new(sources.shape[0] + 8)
+    size = 0
+    out_v = np.empty(8, dtype=np.int64)
+    out_d = np.empty(8, dtype=np.float64)
+    for k in range(sources.shape[0]):
+        s = sources[k]
+        v = seeds[k]
+        key = v + pot[s]
+        if key > bound:
+            continue
+        if is_cut[s] or not has_cut:
+            if v < dist1[s]:
+                dist1[s] = v
+                _heap_push(keys, nodes, size, key, s + n)
+                size += 1
+        elif v < dist0[s]:
+            dist0[s] = v
+            _heap_push(keys, nodes, size, key, s)
+            size += 1
+    while size > 0:
+        key0 = keys[0]
+        if key0 > bound:
+            return np.inf
+        node = nodes[0]
+        size = _heap_pop(keys, nodes, size)
+        after = node >= n
+        u = node - n if after else node
+        d = dist1[u] if after else dist0[u]
+        if key0 != d + pot[u]:
+            continue  # stale entry
+        if after and is_target[u]:
+            return key0
+        if size + 8 > keys.shape[0]:
+            keys, nodes = _heap_grow(keys, nodes)
+        if after:
+            m = _relax_all(u, d, cost, w, h, inv_w, half_orth, half_diag, dist1, out_v, out_d)
+            for j in range(m):
+                v = out_v[j]
+                kv = out_d[j] + pot[v]
+                if kv <= bound:
+                    _heap_push(keys, nodes, size, kv, v + n)
+                    size += 1
+            continue
+        m = _relax_all(u, d, cost, w, h, inv_w, half_orth, half_diag, dist0, out_v, out_d)
+        for j in range(m):
+            v = out_v[j]
+            nd = out_d[j]
+            kv = nd + pot[v]
+            if kv > bound:
+                continue
+            if is_cut[v]:  # stepping on the cut: on to the second layer
+                if nd < dist1[v]:
+                    dist1[v] = nd
+                    _heap_push(keys, nodes, size, kv, v + n)
+                    size += 1
+            else:
+                _heap_push(keys, nodes, size, kv, v)
+                size += 1
+    return np.inf
+
+
+@njit(cache=True, nogil=True)
 def descend(
     cost: np.ndarray, nav: np.ndarray, tx: int, ty: int, half_orth: float, half_diag: float
 ) -> np.ndarray:

@@ -265,3 +265,6 @@ def warm_up() -> None:
     for queue in ("buckets", "heap"):
         navigation_function(grid, (0, 0), queue=queue)  # type: ignore[arg-type]
     shortest_path(grid, (0, 0), (2, 2))
+    target = np.zeros(grid.shape, dtype=bool)
+    target[2, 2] = True
+    cheapest_to_targets(grid, [(0, 0)], target, np.zeros(grid.shape))
