@@ -432,6 +432,20 @@ class CorridorPlan(_Model):
 
         return sequence_route(self, sequence, grid, start=start)
 
+    def update(self, blocked: Any, grid: Any) -> CorridorPlan:
+        """The plan re-costed for ``blocked`` cells (bool (H, W)), its region and bound kept.
+
+        Corridors the blockage touches are re-costed, kept while a way round remains inside
+        them, dropped when cut (:mod:`filterplan.corridors.update`); ``grid`` is the map
+        without the blockage. NoPathError if no sequence stays within the bound.
+
+        >>> plan.update(blocked, grid).num_sequences  # doctest: +SKIP
+        3
+        """
+        from filterplan.corridors.update import update_plan
+
+        return update_plan(self, blocked, grid)
+
     def k_best(self, k: int) -> list[Sequence]:
         """The k cheapest near-optimal sequences (fewer if the plan has fewer)."""
         return list(self.sequences(limit=k))

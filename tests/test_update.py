@@ -1,0 +1,83 @@
+"""CorridorPlan.update: re-costed for a blockage, against a full replan with the same bound."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from filterplan import CorridorPlan, CostGrid, plan_corridors
+from filterplan.errors import InputError, NoPathError
+from filterplan.navigation import shortest_path
+from tests.test_corridors import H, staged_map
+
+
+def _replan(
+    plan: CorridorPlan, grid: CostGrid, blocked: np.ndarray
+) -> tuple[CorridorPlan, CostGrid]:
+    """A full replan on the blocked grid restricted to the old region, with the same bound."""
+    cost = np.where(blocked | ~plan.region_mask(), np.inf, grid.cost)
+    inner = CostGrid(cost, resolution=grid.resolution)
+    opt = shortest_path(inner, plan.start, plan.goal).cost
+    return plan_corridors(inner, plan.start, plan.goal, plan.bound - opt), inner
+
+
+def _routes(plan: CorridorPlan, grid: CostGrid) -> dict[tuple, float]:
+    return {tuple(plan.route(s, grid).cells): s.cost for s in plan.sequences()}
+
+
+def _staged():
+    cost, boxes = staged_map([[1.0, 1.2], [1.0, 1.1], [1.0, 1.3]])
+    grid = CostGrid(cost)
+    plan = plan_corridors(grid, (2, H // 2), (cost.shape[1] - 3, H // 2), "40%")
+    return grid, boxes, plan
+
+
+@pytest.mark.parametrize(("wall", "tunnel"), [(0, 0), (1, 0), (1, 1), (2, 1)])
+def test_a_cut_tunnel_drops_its_corridor_and_matches_a_replan(wall, tunnel):
+    grid, boxes, plan = _staged()
+    blocked = np.zeros(grid.shape, bool)
+    x0, _, y0, y1 = boxes[wall][tunnel]
+    blocked[y0:y1, x0 + 8 : x0 + 10] = True
+    up = plan.update(blocked, grid)
+    re, inner = _replan(plan, grid, blocked)
+    assert up.num_sequences == re.num_sequences < plan.num_sequences
+    assert up.bound == plan.bound and up.region_rle == plan.region_rle
+    mine, theirs = _routes(up, inner), _routes(re, inner)
+    assert set(mine) == set(theirs)  # the same routes, cell by cell
+    for cells, cost in mine.items():
+        assert cost == pytest.approx(theirs[cells], abs=0.1)  # plan units of 0.1 s
+    for s in up.sequences():  # and no route goes through the blockage
+        assert not any(blocked[y, x] for x, y in up.route(s, inner).cells)
+
+
+def test_a_partial_blockage_keeps_the_corridor_and_raises_its_cost():
+    grid, boxes, plan = _staged()
+    blocked = np.zeros(grid.shape, bool)
+    x0, _, y0, y1 = boxes[1][0]
+    blocked[y0 + 2 : y1, x0 + 8 : x0 + 10] = True  # the tunnel narrows to two cells
+    up = plan.update(blocked, grid)
+    re, inner = _replan(plan, grid, blocked)
+    assert up.num_sequences == plan.num_sequences == re.num_sequences
+    assert up.best_cost > plan.best_cost
+    mine, theirs = _routes(up, inner), _routes(re, inner)
+    assert set(mine) == set(theirs)
+    for cells, cost in mine.items():
+        assert cost == pytest.approx(theirs[cells], abs=0.1)
+
+
+def test_update_from_a_plan_file_and_bad_inputs(tmp_path):
+    grid, boxes, plan = _staged()
+    back = CorridorPlan.from_json(plan.to_json())
+    blocked = np.zeros(grid.shape, bool)
+    x0, _, y0, y1 = boxes[0][0]
+    blocked[y0:y1, x0 + 5] = True
+    assert back.update(blocked, grid) == plan.update(blocked, grid)
+    everything = np.zeros(grid.shape, bool)
+    for b in boxes[1]:
+        everything[b[2] : b[3], b[0] + 5] = True
+    with pytest.raises(NoPathError, match="no way to the goal"):
+        plan.update(everything, grid)
+    with pytest.raises(InputError, match="boolean array"):
+        plan.update(np.zeros((3, 3), bool), grid)
+    with pytest.raises(InputError, match="CostGrid"):
+        plan.update(blocked, "grid")
