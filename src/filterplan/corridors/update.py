@@ -148,7 +148,6 @@ def _rewritten(plan, counted: Counted, kept: list[int], h, optimal) -> CorridorP
     scale = plan.cost_scale
     total = counted.counts.total
     old = plan.corridors
-    new_index = {k: n for n, k in enumerate(kept)}
 
     def hv(cell) -> float:
         v = float(h[cell[1], cell[0]])
