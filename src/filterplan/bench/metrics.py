@@ -41,6 +41,11 @@ and ``d`` the optimum,
 They are computed on exact grid edges and on a coarse graph whose nodes are square blocks of
 ``route_scale`` cells (a path's steps inside a block are charged to the edge leaving it; an
 edge used by several paths gets their mean cost).
+
+Route distinctness (:func:`route_distinctness`, the corridor benchmark's measure): two routes
+are really different when each shares under 80 % of its length with the other (cells in
+common, or within a tolerance) and the loop they form encloses an obstacle; the count is the
+largest set of pairwise really different routes.
 """
 
 from __future__ import annotations
@@ -68,6 +73,11 @@ __all__ = [
     "hausdorff",
     "jaccard",
     "inside_share",
+    "RouteDistinctness",
+    "shared_length",
+    "encloses_obstacle",
+    "largest_distinct_set",
+    "route_distinctness",
 ]
 
 
@@ -462,3 +472,173 @@ def inside_share(cells: Any, mask: np.ndarray, *, skip_near: Any = None, skip: i
     if c.size == 0:
         return 1.0
     return float(mask[c[:, 1], c[:, 0]].mean())
+
+
+# -- route distinctness ----------------------------------------------------------------------
+#: Above this many routes the exact largest-set search (exponential in the worst case) is refused.
+MAX_DISTINCT_ROUTES = 32
+
+
+class RouteDistinctness(BaseModel):
+    """How many of a list of routes are *really different* (see :func:`route_distinctness`).
+
+    ``count``: the size of the largest set of pairwise really different routes (exact);
+    ``members``: one such set (indices into the routes, the earliest routes preferred);
+    ``greedy``: the size of the set kept greedily in the routes' order; ``pairs``: every really
+    different pair (i < j); ``tolerance``: the sharing tolerance used, in cells.
+    """
+
+    model_config = ConfigDict(frozen=True)
+
+    count: int
+    members: list[int]
+    greedy: int
+    pairs: list[tuple[int, int]]
+    tolerance: float
+
+
+def _route_cells(route: Any, shape: tuple[int, int], what: str) -> np.ndarray:
+    c = np.asarray(getattr(route, "cells", route), dtype=np.int64)
+    if c.ndim != 2 or c.shape[1] != 2 or len(c) < 2:
+        raise InputError(f"{what} must be a chain of at least two (x, y) cells")
+    h, w = shape
+    if (c[:, 0] < 0).any() or (c[:, 1] < 0).any() or (c[:, 0] >= w).any() or (c[:, 1] >= h).any():
+        raise InputError(f"{what} has cells outside the {w}x{h} map")
+    if (np.abs(np.diff(c, axis=0)).max(axis=1) != 1).any():
+        raise InputError(f"{what} is not an 8-connected chain of distinct neighbouring cells")
+    return c
+
+
+def _step_lengths(c: np.ndarray) -> np.ndarray:
+    return np.where(np.abs(np.diff(c, axis=0)).sum(axis=1) == 2, math.sqrt(2.0), 1.0)
+
+
+def shared_length(a: np.ndarray, b: np.ndarray, *, tolerance: float = 0.0) -> float:
+    """Length (cells; a diagonal step is sqrt 2) of the steps of ``a`` whose two cells are cells
+    of ``b`` (``tolerance`` = 0) or lie within ``tolerance`` cells (Euclidean) of one.
+
+    >>> a = np.array([[0, 0], [1, 0], [2, 0], [3, 0]])
+    >>> shared_length(a, np.array([[1, 0], [2, 0], [3, 1]])), shared_length(a, a[:3] + [0, 1])
+    (1.0, 0.0)
+    """
+    a = np.asarray(a, dtype=np.int64).reshape(-1, 2)
+    b = np.asarray(b, dtype=np.int64).reshape(-1, 2)
+    if tolerance > 0:
+        from scipy.spatial import cKDTree
+
+        d, _ = cKDTree(b).query(a, distance_upper_bound=tolerance * (1 + 1e-9))
+        on = np.isfinite(d)
+    else:
+        w = int(max(a[:, 0].max(), b[:, 0].max())) + 1
+        on = np.isin(a[:, 1] * w + a[:, 0], b[:, 1] * w + b[:, 0])
+    return float(_step_lengths(a)[on[:-1] & on[1:]].sum())
+
+
+def encloses_obstacle(blocked: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+    """True if the closed curve made of routes ``a`` and ``b`` (same two ends) encloses a cell
+    of ``blocked``.
+
+    Inside = the cells in a bounded component of the rest of the map once the cells of both
+    routes are removed (4-connected components: an 8-connected chain of cells separates them).
+    Every cell of nonzero winding number is inside; so is the rare pocket of winding 0 that a
+    self-touching loop can close.
+
+    >>> blocked = np.zeros((5, 5), bool); blocked[2, 2] = True
+    >>> above = np.array([[0, 2], [1, 1], [2, 1], [3, 1], [4, 2]])
+    >>> below = np.array([[0, 2], [1, 3], [2, 3], [3, 3], [4, 2]])
+    >>> outside = np.zeros((5, 5), bool); outside[4, 2] = True
+    >>> encloses_obstacle(blocked, above, below), encloses_obstacle(outside, above, below)
+    (True, False)
+    """
+    both = np.concatenate([a, b])
+    x0, y0 = both.min(axis=0)
+    x1, y1 = both.max(axis=0) + 1
+    # one free ring round the box: every cell outside the loop joins that ring's component
+    curve = np.zeros((y1 - y0 + 2, x1 - x0 + 2), dtype=bool)
+    curve[both[:, 1] - y0 + 1, both[:, 0] - x0 + 1] = True
+    labels, _ = ndimage.label(~curve)
+    inside = (labels > 0) & (labels != labels[0, 0])
+    box = np.zeros_like(curve)
+    box[1:-1, 1:-1] = blocked[y0:y1, x0:x1]
+    return bool((inside & box).any())
+
+
+def largest_distinct_set(n: int, pairs: Any) -> list[int]:
+    """The largest set of indices 0..n-1 that are pairwise in ``pairs`` (a maximum clique).
+
+    Exact branch and bound; among the largest sets, the one with the earliest indices.
+
+    >>> largest_distinct_set(4, [(0, 3), (1, 2), (1, 3), (2, 3)])
+    [1, 2, 3]
+    """
+    adj = [0] * n
+    for i, j in pairs:
+        adj[i] |= 1 << j
+        adj[j] |= 1 << i
+    best: list[int] = []
+
+    def grow(chosen: list[int], cand: int) -> None:
+        nonlocal best
+        if len(chosen) + bin(cand).count("1") <= len(best):
+            return  # cannot beat the best set found (ties keep the earlier one)
+        if cand == 0:
+            best = list(chosen)
+            return
+        i = (cand & -cand).bit_length() - 1  # the earliest candidate: with it, then without it
+        grow([*chosen, i], cand & adj[i])
+        grow(chosen, cand & ~(1 << i))
+
+    grow([], (1 << n) - 1)
+    return best
+
+
+def route_distinctness(
+    grid: CostGrid, routes: list[Any], *, max_sharing: float = 0.8, tolerance: float = 0.0
+) -> RouteDistinctness:
+    """How many ``routes`` (GridPaths or cell chains, same start and goal) are really different.
+
+    Two routes are *really different* when each shares under ``max_sharing`` of its length
+    with the other (:func:`shared_length`: cells in common, or within ``tolerance`` cells) and
+    the loop the two form encloses an obstacle (:func:`encloses_obstacle`, a cell of cost
+    +inf). The count is the largest set of pairwise really different routes, found exactly
+    (:func:`largest_distinct_set`); the greedy count in the routes' order is reported too.
+
+    >>> cost = np.ones((5, 5)); cost[2, 2] = np.inf
+    >>> above = [(0, 2), (1, 1), (2, 1), (3, 1), (4, 2)]
+    >>> below = [(0, 2), (1, 3), (2, 3), (3, 3), (4, 2)]
+    >>> route_distinctness(CostGrid(cost), [above, below, above]).count
+    2
+    """
+    if not 0 < max_sharing <= 1:
+        raise InputError(f"max_sharing must be in (0, 1], got {max_sharing}")
+    if not (tolerance >= 0 and math.isfinite(tolerance)):
+        raise InputError(f"tolerance must be a number of cells >= 0, got {tolerance!r}")
+    if len(routes) > MAX_DISTINCT_ROUTES:
+        raise InputError(f"at most {MAX_DISTINCT_ROUTES} routes, got {len(routes)}")
+    cells = [_route_cells(r, grid.shape, f"route {k}") for k, r in enumerate(routes)]
+    for k, c in enumerate(cells):
+        if (c[0] != cells[0][0]).any() or (c[-1] != cells[0][-1]).any():
+            raise InputError(f"route {k} does not join the same start and goal as route 0")
+        if not np.isfinite(grid.cost[c[:, 1], c[:, 0]]).all():
+            raise InputError(f"route {k} passes through an obstacle")
+    blocked = ~np.isfinite(grid.cost)
+    length = [float(_step_lengths(c).sum()) for c in cells]
+    pairs = []
+    for i in range(len(cells)):
+        for j in range(i + 1, len(cells)):
+            a, b = cells[i], cells[j]
+            if (
+                shared_length(a, b, tolerance=tolerance) < max_sharing * length[i]
+                and shared_length(b, a, tolerance=tolerance) < max_sharing * length[j]
+                and encloses_obstacle(blocked, a, b)
+            ):
+                pairs.append((i, j))
+    kept: list[int] = []
+    linked = set(pairs)
+    for k in range(len(cells)):
+        if all((i, k) in linked for i in kept):
+            kept.append(k)
+    members = largest_distinct_set(len(cells), pairs)
+    return RouteDistinctness(
+        count=len(members), members=members, greedy=len(kept), pairs=pairs, tolerance=tolerance
+    )
