@@ -10,7 +10,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["plot_navigation", "plot_plan", "draw_map", "draw_plan", "draw_topology"]
+__all__ = [
+    "plot_navigation",
+    "plot_plan",
+    "draw_map",
+    "draw_plan",
+    "draw_topology",
+    "place_labels",
+]
 
 
 def _plt():
@@ -86,42 +93,85 @@ def plot_navigation(grid, nav: np.ndarray, path, out: Path | str) -> None:
     plt.close(fig)
 
 
-def draw_plan(ax, grid, result: Any, *, label: bool = True, highlight: list[str] | None = None):
-    """Region, corridors (median, boundaries, ids), end regions, start and goal on a map axis."""
-    plan = result.plan
+#: colours of the routes drawn on a plan figure, best first
+ROUTE_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2")
+
+
+def draw_plan(ax, grid, result: Any, *, label: bool = True, routes: int = 5) -> list[Any]:
+    """Region, corridors (their cells tinted, medians, ids) and the routes of the best sequences.
+
+    ``result`` is a PlanningResult or a CorridorPlan. Each of the ``routes`` cheapest sequences
+    is drawn as the grid path it stands for (``CorridorPlan.route``), one colour each, its cost
+    in the legend. Returns the corridor labels (matplotlib texts).
+
+    >>> draw_plan(ax, grid, plan_corridors_full(grid, s, g))  # doctest: +SKIP
+    """
+    plan = getattr(result, "plan", result)
     draw_map(ax, grid, alpha=0.7)
-    mask = plan.region_mask()
-    ov = np.zeros((*grid.shape, 4))
-    ov[mask] = (1.0, 0.85, 0.2, 0.35)
-    ax.imshow(ov, extent=_extent(grid), interpolation="nearest")
-    plt = _plt()
-    colors = plt.get_cmap("tab20")
-    hl = set(highlight or [])
-    for n, c in enumerate(plan.corridors):
-        col = colors(n % 20)
+    part = plan.corridor_partition()
+    tint = np.zeros((*grid.shape, 4))
+    colors = _plt().get_cmap("tab20")
+    for n in range(len(plan.corridors)):
+        tint[part == n] = (*colors(n % 20)[:3], 0.28)
+    tint[~plan.region_mask()] = 0.0
+    ax.imshow(tint, extent=_extent(grid), interpolation="nearest")
+    for c in plan.corridors:
         med = np.asarray(c.median, dtype=float)
-        left = _world_to_cells(grid, np.asarray(c.left))
-        right = _world_to_cells(grid, np.asarray(c.right))
-        lw = 3.0 if c.id in hl else 1.6
-        ax.plot(med[:, 0], med[:, 1], color="red" if c.id in hl else "white", lw=lw)
-        ax.plot(left[:, 0], left[:, 1], color=col, lw=0.8)
-        ax.plot(right[:, 0], right[:, 1], color=col, lw=0.8)
-        if label:
-            mid = med[len(med) // 2]
-            tag = c.id + ("*" if c.bidirectional else "")
-            ax.annotate(
-                tag,
-                mid,
-                fontsize=7,
-                color="k",
-                ha="center",
-                va="center",
-                bbox=dict(boxstyle="round,pad=0.15", fc=col, ec="none", alpha=0.85),
-            )
-    for r in plan.end_regions:
-        ax.plot(*r.cell, "s", color="k", ms=3)
+        ax.plot(med[:, 0], med[:, 1], color="white", lw=0.9, alpha=0.9)
+    for k, seq in enumerate(plan.sequences(limit=routes)):
+        cells = np.asarray(plan.route(seq, grid).cells, dtype=float)
+        ax.plot(
+            cells[:, 0], cells[:, 1], color=ROUTE_COLOURS[k % len(ROUTE_COLOURS)],
+            lw=2.6 if k == 0 else 1.8, alpha=0.95, label=f"{k + 1}: {seq.cost:.1f} s",
+        )  # fmt: skip
     ax.plot(*plan.start, "o", color="lime", ms=9, mec="k", label="start")
     ax.plot(*plan.goal, "*", color="gold", ms=15, mec="k", label="goal")
+    texts = []
+    if label:
+        items = []
+        for n, c in enumerate(plan.corridors):
+            mid = np.asarray(c.median[len(c.median) // 2], dtype=float)
+            tag = c.id + ("*" if c.bidirectional else "")
+            items.append((mid, tag, colors(n % 20)))
+        texts = place_labels(ax, items, fontsize=7)
+    return texts
+
+
+_LEADER = {"arrowstyle": "-", "lw": 0.5, "color": "0.3"}
+
+
+def place_labels(ax, items, *, fontsize: float = 7) -> list[Any]:
+    """Write labels at anchors (data coordinates), each moved to the nearest spot where its box
+    overlaps no label placed before it (a leader line joins a moved label to its anchor).
+
+    ``items``: (anchor (x, y), text, face colour). Returns the matplotlib texts.
+
+    >>> place_labels(ax, [((10, 10), "c1", "w"), ((10, 10), "c2", "w")])  # doctest: +SKIP
+    """
+    fig = ax.figure
+    renderer = fig.canvas.get_renderer()
+    boxes: list[Any] = []
+    texts = []
+    rings = [(0, 0)] + [
+        (r * np.cos(a), r * np.sin(a))
+        for r in range(10, 400, 10)
+        for a in np.linspace(0, 2 * np.pi, 12, endpoint=False)  # noqa: E501
+    ]
+    for anchor, text, face in items:
+        for dx, dy in rings:
+            t = ax.annotate(
+                text, xy=anchor, xytext=(dx, dy), textcoords="offset points", fontsize=fontsize,
+                ha="center", va="center", zorder=5,
+                bbox=dict(boxstyle="round,pad=0.15", fc=face, ec="none", alpha=0.9),
+                arrowprops=None if (dx, dy) == (0, 0) else _LEADER,
+            )  # fmt: skip
+            box = t.get_window_extent(renderer).expanded(1.05, 1.1)
+            if not any(box.overlaps(b) for b in boxes):
+                boxes.append(box)
+                texts.append(t)
+                break
+            t.remove()
+    return texts
 
 
 def _world_to_cells(grid, pts: np.ndarray) -> np.ndarray:
@@ -130,73 +180,66 @@ def _world_to_cells(grid, pts: np.ndarray) -> np.ndarray:
     return grid.world_to_cell_coords(pts)  # honours the map's yaw
 
 
-def draw_topology(ax, plan) -> None:
-    """The topological plan as a graph: corridor ends, intra (solid) and inter (dashed) edges."""
-    import networkx as nx
+def draw_topology(ax, plan) -> list[Any]:
+    """The topological plan: end regions (nodes at their place on the map) joined by corridor
+    crossings (arrows in every direction a sequence uses, bidirectional ones both ways), each
+    labelled with its corridor id and crossing cost; labels never overlap. Returns the labels.
 
-    g = plan.graph
-    pos = {}
-    for n, data in g.nodes(data=True):
-        if n == "start":
-            pos[n] = plan.start
-        elif n == "goal":
-            pos[n] = plan.goal
-        else:
-            c = plan.corridor[data["corridor"]]
-            med = np.asarray(c.median, dtype=float)
-            k = max(
-                0,
-                min(len(med) - 1, len(med) // 5 if data["end"] == "entry" else -len(med) // 5 - 1),
-            )
-            pos[n] = tuple(med[k])
-    pos = {k: (float(v[0]), -float(v[1])) for k, v in pos.items()}
-    intra = [(u, v) for u, v, d in g.edges(data=True) if d["kind"] == "intra"]
-    inter = [(u, v) for u, v, d in g.edges(data=True) if d["kind"] == "inter"]
-    nx.draw_networkx_nodes(g, pos, ax=ax, node_size=18, node_color="tab:blue")
-    nx.draw_networkx_nodes(
-        g, pos, nodelist=["start", "goal"], ax=ax, node_size=60, node_color=["lime", "gold"]
-    )
-    nx.draw_networkx_edges(
-        g,
-        pos,
-        edgelist=intra,
-        ax=ax,
-        width=1.6,
-        edge_color="tab:red",
-        arrowsize=8,
-        connectionstyle="arc3,rad=0.08",
-    )
-    nx.draw_networkx_edges(
-        g, pos, edgelist=inter, ax=ax, width=0.8, edge_color="0.4", style="dashed", arrowsize=6
-    )
-    for u, v, d in g.edges(data=True):
-        if d["kind"] == "intra":
-            (x0, y0), (x1, y1) = pos[u], pos[v]
-            ax.text((x0 + x1) / 2, (y0 + y1) / 2, d["corridor"], fontsize=6, ha="center")
+    >>> draw_topology(ax, plan)  # doctest: +SKIP
+    """
+    regions = {r.id: (float(r.cell[0]), -float(r.cell[1])) for r in plan.end_regions}
+    for c in plan.corridors:
+        a, b = regions[c.entry], regions[c.exit]
+        for d in c.directions:
+            src, dst = (a, b) if d == 1 else (b, a)
+            ax.annotate(
+                "", xy=dst, xytext=src, zorder=2,
+                arrowprops=dict(arrowstyle="-|>", color="tab:red", lw=1.3, shrinkA=6, shrinkB=6,
+                                connectionstyle="arc3,rad=0.12"),
+            )  # fmt: skip
+    xs = [p[0] for p in regions.values()]
+    ys = [p[1] for p in regions.values()]
+    ax.scatter(xs, ys, s=40, color="tab:blue", zorder=3)
+    for rid, colour in ((plan.start_region, "lime"), (plan.goal_region, "gold")):
+        ax.scatter(*regions[rid], s=120, color=colour, edgecolor="k", zorder=4)
+    pad = 0.05 * max(np.ptp(xs) if xs else 1.0, np.ptp(ys) if ys else 1.0, 1.0)
+    ax.set_xlim(min(xs) - pad, max(xs) + pad)
+    ax.set_ylim(min(ys) - pad, max(ys) + pad)
+    ax.set_aspect("equal")
+    items = [(regions[r.id], r.id, "#dde6f5") for r in plan.end_regions]
+    for c in plan.corridors:
+        a, b = np.asarray(regions[c.entry]), np.asarray(regions[c.exit])
+        cost = c.cost if 1 in c.directions else c.backward_cost
+        items.append(((a + b) / 2, f"{c.id} {cost:.0f}s", "#fbe3d6"))
+    labels = place_labels(ax, items, fontsize=6.5)
     ax.set_title(
-        f"Topological plan: {plan.num_sequences} sequences (red: crossings, dashed: connections)"
+        f"Topological plan: {plan.num_sequences} sequences over {len(plan.corridors)} corridors"
     )
     ax.set_axis_off()
+    return labels
 
 
-def plot_plan(grid, result: Any, out: Path | str) -> None:
-    """Map with the corridor plan and, beside it, the topological plan; to a PNG."""
+def plot_plan(grid, result: Any, out: Path | str, *, routes: int = 5) -> None:
+    """Map with the corridor plan and the routes of its best sequences, and beside it the
+    topological plan; to a PNG (``result``: a PlanningResult or a CorridorPlan).
+
+    >>> plot_plan(grid, result, "plan.png")  # doctest: +SKIP
+    """
     plt = _plt()
-    plan = result.plan
+    plan = getattr(result, "plan", result)
     aspect = grid.height / max(grid.width, 1)
-    wide = aspect < 0.8
-    if wide:
-        fig, (a1, a2) = plt.subplots(2, 1, figsize=(12, 2 * 12 * aspect + 1.5))
+    if aspect < 0.8:
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(12, 2 * 12 * aspect + 2.5))
     else:
         fig, (a1, a2) = plt.subplots(1, 2, figsize=(16, 8 * aspect + 1))
-    best = plan.best()
-    draw_plan(a1, grid, result, highlight=best.corridors if best else None)
+    draw_plan(a1, grid, plan, routes=routes)
     a1.set_title(
         f"{grid.name or 'map'}: margin {plan.margin}, optimum {plan.optimal_cost:.1f} s, "
-        f"{len(plan.corridors)} corridors, best in red (* = bidirectional)"
+        f"{len(plan.corridors)} corridors, routes of the best {min(routes, plan.num_sequences)} "
+        "sequences (* = bidirectional)"
     )
     a1.legend(loc="lower right", fontsize=8)
-    draw_topology(a2, plan)
     fig.tight_layout()
+    draw_topology(a2, plan)  # after the layout: labels are placed in final display coordinates
     fig.savefig(out, dpi=110)
     plt.close(fig)
