@@ -18,7 +18,8 @@ import pytest
 from filterplan import CorridorPlan, CostGrid, plan_corridors
 from filterplan.errors import InputError, NoPathError
 from filterplan.symbolic.engines import PLANNERS, PlannerError, read_problem, solve, top_k
-from filterplan.symbolic.problems import to_problem, write_pddl
+from filterplan.symbolic.pddl import write_pddl
+from filterplan.symbolic.problems import to_problem
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 

@@ -211,13 +211,14 @@ def _register_stages() -> None:
         "filterplan.manager.commands",
         "filterplan.bench.commands",
     ):
+        # A broken or missing command module is an installation error: say so loudly rather
+        # than drop its commands (a missing command once hid a broken `solve SCENARIO`).
         try:
             mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
-            continue
-        mod.register(app)
+            register = mod.register
+        except (ImportError, AttributeError) as exc:
+            raise RuntimeError(f"filterplan cannot load its commands from {module}: {exc}") from exc
+        register(app)
 
 
 _register_stages()

@@ -13,7 +13,9 @@ from filterplan._lazy import lazy_exports
 _EXPORTS = {
     "ExportedProblem": "filterplan.symbolic.problems",
     "to_problem": "filterplan.symbolic.problems",
-    "write_pddl": "filterplan.symbolic.problems",
+    "write_pddl": "filterplan.symbolic.pddl",
+    "pddl_texts": "filterplan.symbolic.pddl",
+    "PROFILES": "filterplan.symbolic.profiles",
     "export_demo": "filterplan.symbolic.problems",
     "PLANNERS": "filterplan.symbolic.engines",
     "SolveResult": "filterplan.symbolic.engines",

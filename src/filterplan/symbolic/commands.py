@@ -6,8 +6,6 @@ Exit codes: 0 solved, 1 no plan (unsolvable), 2 bad input, 3 the planner gave up
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -19,7 +17,7 @@ from filterplan.errors import InputError
 
 __all__ = ["export_plan", "load_problem", "solve_input", "register"]
 
-_FORMATS = ("pddl", "hddl")
+_FORMATS = ("pddl", "hddl", "anml")
 
 
 def export_plan(
@@ -29,10 +27,11 @@ def export_plan(
     fmt: str = "pddl",
     kind: str | None = None,
     robot: str = "rover",
-) -> tuple[Path, Path]:
-    """Read a plan JSON and write its PDDL (classical/temporal) or HDDL (hierarchical) files."""
+    profile: str = "ipc",
+) -> list[Path]:
+    """Read a plan JSON and write it as PDDL (classical/temporal), HDDL or ANML; the files."""
     from filterplan.corridors.model import CorridorPlan
-    from filterplan.symbolic.problems import to_problem, write_pddl
+    from filterplan.symbolic.problems import to_problem
 
     if fmt not in _FORMATS:
         raise InputError(f"unknown format {fmt!r}; choose from {', '.join(_FORMATS)}")
@@ -40,42 +39,53 @@ def export_plan(
         if kind not in (None, "hierarchical"):
             raise InputError(f"format hddl writes hierarchical problems, not {kind!r}")
         kind = "hierarchical"
-    elif kind is None:
-        kind = "classical"
     elif kind == "hierarchical":
         raise InputError("hierarchical problems are written as HDDL: use --format hddl")
     plan = CorridorPlan.load(plan_path)
-    return write_pddl(to_problem(plan, kind, robot=robot), out)
+    exported = to_problem(plan, kind, robot=robot, profile=profile)
+    if fmt == "anml":
+        from filterplan.symbolic.anml import write_anml
+
+        return [write_anml(exported, out)]
+    from filterplan.symbolic.pddl import write_pddl
+
+    return list(write_pddl(exported, out))
 
 
-def load_problem(paths: list[str]) -> tuple[Any, dict[str, str]]:
+def load_problem(paths: list[str], kind: str | None = None) -> tuple[Any, dict[str, str]]:
     """The problem named by the CLI arguments and a PDDL name -> corridor id map.
 
-    A directory with domain+problem files, a domain file and a problem file, a plan JSON
-    (exported as classical on the fly) or a scenario YAML (when filterplan.missions exists).
+    A directory with domain+problem files, a domain and a problem file, a plan JSON (exported
+    as ``kind``, default classical) or a scenario YAML (``kind`` "mission", the default: the
+    rover's crossings and the UAVs' surveys of filterplan.missions.survey; or one of the
+    corridor plan's kinds for the rover alone).
     """
     from filterplan.symbolic.engines import read_problem
 
     if not paths or len(paths) > 2:
         raise InputError("give a problem directory, a domain and a problem file, or a plan.json")
     first = Path(paths[0])
+    suffix = first.suffix.lower()
+    if kind is not None and (len(paths) == 2 or suffix not in (".json", ".yaml", ".yml")):
+        raise InputError("--kind applies to a plan .json or a scenario .yaml only")
     if len(paths) == 2:
         return read_problem(first, paths[1]), {}
-    suffix = first.suffix.lower()
     if suffix == ".json":
         from filterplan.corridors.model import CorridorPlan
         from filterplan.symbolic.problems import to_problem
 
-        return to_problem(CorridorPlan.load(first), "classical"), {}
+        if kind == "mission":
+            raise InputError("--kind mission needs a scenario .yaml, not a plan .json")
+        return to_problem(CorridorPlan.load(first), kind or "classical"), {}
     if suffix in (".yaml", ".yml"):
-        return _scenario(first), {}
-    if first.is_dir():
-        return read_problem(first), _names(first)
+        return _scenario(first, kind or "mission")
+    if first.is_dir() or suffix == ".anml":
+        return read_problem(first), _names(first) if first.is_dir() else {}
     if not first.exists():
         raise InputError(f"cannot read {first}: no such file or directory")
     raise InputError(
-        f"{first}: expected a problem directory, a domain and a problem file, a plan .json or "
-        "a scenario .yaml"
+        f"{first}: expected a problem directory, a domain and a problem file, an .anml file, "
+        "a plan .json or a scenario .yaml"
     )
 
 
@@ -90,22 +100,34 @@ def _names(directory: Path) -> dict[str, str]:
         raise InputError(f"cannot read {f}: {exc}") from None
 
 
-def _scenario(path: Path) -> Any:
-    # Scenarios belong to filterplan.missions: its load_problem(path) gives the problem.
-    if importlib.util.find_spec("filterplan.missions") is None:
-        raise InputError(f"{path}: scenario files need filterplan.missions, not available yet")
-    missions = importlib.import_module("filterplan.missions")
-    loader = getattr(missions, "load_problem", None)
-    if loader is None:
-        raise InputError(f"{path}: filterplan.missions has no load_problem(path) to read scenarios")
-    return loader(path)
+def _scenario(path: Path, kind: str) -> tuple[Any, dict[str, str]]:
+    """A scenario's task problem: its mission (crossings and surveys) or its rover's plan."""
+    from filterplan.missions.scenario import load_scenario
+    from filterplan.symbolic.problems import KINDS, to_problem
+
+    if kind != "mission" and kind not in KINDS:
+        raise InputError(f"unknown kind {kind!r}; choose from mission, {', '.join(KINDS)}")
+    scenario = load_scenario(path)
+    result = scenario.plan()
+    if kind != "mission":
+        return to_problem(result.plan, kind), {}
+    from filterplan.missions.survey import build_survey_problem
+
+    survey = build_survey_problem(scenario, result)
+    return survey.problem, dict(survey.names)
 
 
-def solve_input(paths: list[str], planner: str = "tamer", *, timeout: float | None = None):
+def solve_input(
+    paths: list[str],
+    planner: str = "tamer",
+    *,
+    timeout: float | None = None,
+    kind: str | None = None,
+):
     """Load the problem named by ``paths`` and solve it; returns the SolveResult."""
     from filterplan.symbolic.engines import solve
 
-    problem, names = load_problem(paths)
+    problem, names = load_problem(paths, kind)
     res = solve(problem, planner, timeout=timeout)
     if names and res.corridors:
         res = res.model_copy(update={"corridors": [names.get(c, c) for c in res.corridors]})
@@ -114,14 +136,19 @@ def solve_input(paths: list[str], planner: str = "tamer", *, timeout: float | No
 
 def _export_cmd(
     plan: str = typer.Argument(..., help="Corridor plan JSON (filterplan plan --out)"),
-    fmt: str = typer.Option("pddl", "--format", help="pddl or hddl (hddl: hierarchical)"),
-    kind: str | None = typer.Option(None, "--kind", help="classical (default) or temporal"),
+    fmt: str = typer.Option("pddl", "--format", help="pddl, hddl (hierarchical) or anml"),
+    kind: str | None = typer.Option(
+        None, "--kind", help="classical (default for ipc) or temporal (plansys2, rosplan)"
+    ),
+    profile: str = typer.Option(
+        "ipc", "--profile", help="ipc (default), plansys2 or rosplan: names and constructs"
+    ),
     out: Path = typer.Option(..., "--out", help="Output directory"),
     robot: str = typer.Option("rover", "--robot", help="Name of the robot object"),
 ) -> None:
-    """Write the corridor plan as a PDDL (classical, temporal) or HDDL (hierarchical) problem."""
-    dom, prob = export_plan(plan, out, fmt=fmt, kind=kind, robot=robot)
-    sys.stdout.write(f"wrote {dom} and {prob}\n")
+    """Write the corridor plan as a planning problem: PDDL, HDDL or ANML."""
+    files = export_plan(plan, out, fmt=fmt, kind=kind, robot=robot, profile=profile)
+    sys.stdout.write(f"wrote {' and '.join(str(f) for f in files)}\n")
 
 
 def _solve_cmd(
@@ -134,10 +161,23 @@ def _solve_cmd(
         help="tamer, fast-downward-opt, fast-downward, symk, symk-opt, aries, enhsp, pyperplan",
     ),
     timeout: float | None = typer.Option(None, "--timeout", help="Seconds"),
+    kind: str | None = typer.Option(
+        None,
+        "--kind",
+        help="Plan .json: classical (default), temporal, hierarchical; scenario .yaml: "
+        "mission (default: crossings and UAV surveys) or one of those for the rover alone",
+    ),
+    plan_out: Path | None = typer.Option(
+        None, "--plan-out", help="Write the plan here in the IPC format VAL reads"
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout"),
 ) -> None:
     """Solve a problem with a real planner: engine, status, plan, cost and time."""
-    res = solve_input(problem, planner, timeout=timeout)
+    res = solve_input(problem, planner, timeout=timeout, kind=kind)
+    if plan_out is not None and res.solved:
+        from filterplan.symbolic.val import write_plan
+
+        write_plan(res, plan_out)
     if as_json:
         sys.stdout.write(json.dumps(res.model_dump(mode="json"), allow_nan=False) + "\n")
     else:

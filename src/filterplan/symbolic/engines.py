@@ -20,6 +20,7 @@ from typing import Any
 from pydantic import BaseModel, Field
 
 from filterplan.errors import FilterplanError, InputError, NoPathError
+from filterplan.symbolic.pddl import used_fluents
 from filterplan.symbolic.problems import ExportedProblem
 
 __all__ = [
@@ -32,6 +33,7 @@ __all__ = [
     "top_k",
     "read_problem",
     "format_action",
+    "validate_htn",
 ]
 
 #: our planner name -> (unified-planning engine name, module that provides it)
@@ -192,7 +194,7 @@ def _corridors(plan: Any, lines: list[str], exported: ExportedProblem | None) ->
             if (
                 p.is_object_exp()
                 and p.object().type.is_user_type()
-                and (p.object().type.name == "corridor")
+                and p.object().type.name.lower() == "corridor"
             ):
                 out.append(p.object().name)
                 break
@@ -200,30 +202,6 @@ def _corridors(plan: Any, lines: list[str], exported: ExportedProblem | None) ->
 
 
 # -- adapting a problem to an engine ---------------------------------------------------------
-def _used_fluents(problem: Any) -> set[Any]:
-    env = problem.environment
-    fx = env.free_vars_extractor
-    exprs: list[Any] = list(problem.goals)
-    for a in problem.actions:
-        if hasattr(a, "preconditions"):
-            exprs += a.preconditions
-        if hasattr(a, "conditions"):
-            for cs in a.conditions.values():
-                exprs += cs
-        if hasattr(a, "duration"):
-            exprs += [a.duration.lower, a.duration.upper]
-        effs = a.effects
-        if isinstance(effs, dict):  # durative: timing -> effects
-            effs = [e for es in effs.values() for e in es]
-        for e in effs:
-            exprs += [e.fluent, e.value, e.condition]
-    used = set()
-    for x in exprs:
-        for fe in fx.get(x):
-            used.add(fe.fluent())
-    return used
-
-
 def _rebuildable(problem: Any) -> bool:
     from unified_planning.model import Problem
 
@@ -232,12 +210,15 @@ def _rebuildable(problem: Any) -> bool:
     )
 
 
-def _rebuild(q: Any, drop: set[Any], retype: dict[Any, Any]) -> Any:
-    """A copy of plain Problem ``q`` without fluents ``drop``, fluents ``retype`` replaced."""
+def _rebuild(q: Any, drop: set[Any], retype: dict[Any, Any], defaults=None) -> Any:
+    """A copy of plain Problem ``q`` without fluents ``drop``, fluents ``retype`` replaced.
+
+    ``defaults`` (fluent -> value) adds default values to fluents that had none.
+    """
     from unified_planning.model import Problem
 
     new = Problem(q.name, q.environment)
-    defaults = q.fluents_defaults
+    defaults = {**(defaults or {}), **q.fluents_defaults}
     for f in q.fluents:
         if f in drop:
             continue
@@ -270,7 +251,7 @@ def _without_metrics(problem: Any) -> Any:
     q.clear_quality_metrics()
     if not _rebuildable(q):
         return q
-    used = _used_fluents(q)
+    used = used_fluents(q)
     drop = {f for f in q.fluents if not f.type.is_bool_type() and f not in used}
     return _rebuild(q, drop, {}) if drop else q
 
@@ -290,7 +271,7 @@ def _integer_costs(problem: Any) -> Any | None:
     if len(metrics) != 1 or not isinstance(metrics[0], MinimizeActionCosts):
         return None
     m = metrics[0]
-    used = _used_fluents(problem)
+    used = used_fluents(problem)
     fluents = set()
     for c in list(m.costs.values()) + [m.default]:
         if c is None or c.is_constant():
@@ -337,9 +318,73 @@ def _static_costs(problem: Any) -> bool:
     return False
 
 
+def _undefined_filled(problem: Any) -> Any | None:
+    """Static numeric fluents with undefined values given a default of 0 (None: not sound).
+
+    PDDL files define a cost or a duration function only where an action may use it (IPC
+    style); unified-planning's engines and validators want every grounding defined. The default
+    never changes the answer silently: a plan that reads an undefined value is reported invalid
+    (:func:`_reads_undefined`).
+    """
+    if not _rebuildable(problem):
+        return None
+    written = set()
+    for a in problem.actions:
+        effs = a.effects
+        if isinstance(effs, dict):
+            effs = [e for es in effs.values() for e in es]
+        written |= {e.fluent.fluent() for e in effs}
+    missing = {
+        f
+        for f in problem.fluents
+        if not f.type.is_bool_type() and f not in problem.fluents_defaults
+    }
+    if not missing or missing & written:
+        return None
+    out = _rebuild(problem, set(), {}, {f: 0 for f in missing})
+    for m in problem.quality_metrics:
+        out.add_quality_metric(m)
+    return out
+
+
+def _reads_undefined(problem: Any, plan: Any) -> str | None:
+    """The first undefined numeric value an action of ``plan`` reads in ``problem``, if any."""
+    from unified_planning.model.metrics import MinimizeActionCosts
+
+    if "UNDEFINED_INITIAL_NUMERIC" not in problem.kind.features:
+        return None
+    env = problem.environment
+    fx, sub = env.free_vars_extractor, env.substituter
+    costs = {}
+    for m in problem.quality_metrics:
+        if isinstance(m, MinimizeActionCosts):
+            costs = m.costs
+    defined = problem.explicit_initial_values
+    defaults = problem.fluents_defaults
+    for ai in _plan_instances(plan):
+        a = ai.action
+        exprs = [costs.get(a)] if costs.get(a) is not None else []
+        if hasattr(a, "duration"):
+            exprs += [a.duration.lower, a.duration.upper]
+        exprs += list(getattr(a, "preconditions", []))
+        for cs in getattr(a, "conditions", {}).values():
+            exprs += cs
+        binding = dict(zip(a.parameters, ai.actual_parameters, strict=True))
+        binding = {env.expression_manager.ParameterExp(p): v for p, v in binding.items()}
+        for x in exprs:
+            for fe in fx.get(sub.substitute(x, binding)):
+                f = fe.fluent()
+                if not f.type.is_bool_type() and fe not in defined and f not in defaults:
+                    return f"{format_action(ai)} reads the undefined value {fe}"
+    return None
+
+
 def _adapt(problem: Any, planner: str, engine_cls: Any) -> tuple[Any, Any, list[str]]:
     """(problem the engine can take, map-back function or None, notes)."""
     notes: list[str] = []
+    undefined = "UNDEFINED_INITIAL_NUMERIC"
+    if undefined in problem.kind.features and undefined not in engine_cls.supported_kind().features:
+        problem = _undefined_filled(problem) or problem
     if "REAL_NUMBERS_IN_ACTIONS_COST" in problem.kind.features:
         problem = _integer_costs(problem) or problem
     # aries claims static-fluent action costs but rejects them ("kind(cost) == Constant").
@@ -382,29 +427,64 @@ def _adapt(problem: Any, planner: str, engine_cls: Any) -> tuple[Any, Any, list[
 
 # -- validation ------------------------------------------------------------------------------
 def _evaluate(problem: Any, plan: Any, exported: ExportedProblem | None, corridors) -> tuple:
-    """(valid, cost) by unified-planning's validators; corridor costs for HTN plans."""
+    """(valid, cost) by unified-planning's validators (aries-val for HTN plans).
+
+    An HTN plan's cost is the sum of its corridors' plan units (HDDL has no metric here).
+    """
     from unified_planning.model.htn import HierarchicalProblem
-    from unified_planning.plans import SequentialPlan, TimeTriggeredPlan
-    from unified_planning.shortcuts import PlanValidator
+    from unified_planning.plans import HierarchicalPlan, SequentialPlan, TimeTriggeredPlan
 
     if isinstance(problem, HierarchicalProblem):
-        # no HTN validator in unified-planning: the cost is the corridors' (plan units)
         units = exported.plan_units(_plan_lines(plan)) if exported is not None else None
-        return None, (None if units is None else float(units))
+        valid = validate_htn(problem, plan) if isinstance(plan, HierarchicalPlan) else None
+        return valid, (None if units is None else float(units))
+    if isinstance(plan, HierarchicalPlan):
+        plan = plan.action_plan
     if not isinstance(plan, SequentialPlan | TimeTriggeredPlan):
         return None, None
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            with PlanValidator(problem_kind=problem.kind, plan_kind=plan.kind) as v:
-                vr = v.validate(problem, plan)
-    except Exception:  # no validator for this kind: report the plan unchecked
+    reason = _reads_undefined(problem, plan)
+    checked = (
+        _undefined_filled(problem) if "UNDEFINED_INITIAL_NUMERIC" in problem.kind.features else None
+    )
+    vr = _validate_up(checked or problem, plan)
+    if vr is None:  # no validator for this kind: report the plan unchecked
         return None, None
-    valid = vr.status.name == "VALID"
+    valid = vr.status.name == "VALID" and reason is None
     cost = None
     if vr.metric_evaluations:
         cost = float(Fraction(str(next(iter(vr.metric_evaluations.values())))))
     return valid, cost
+
+
+def _validate_up(problem: Any, plan: Any, name: str | None = None) -> Any:
+    from unified_planning.shortcuts import PlanValidator
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            if name is None:
+                v = PlanValidator(problem_kind=problem.kind, plan_kind=plan.kind)
+            else:
+                v = PlanValidator(name=name)
+            with v:
+                return v.validate(problem, plan)
+    except Exception:  # UP raises several kinds when no validator fits
+        return None
+
+
+def validate_htn(problem: Any, plan: Any) -> bool | None:
+    """aries-val's verdict on a hierarchical plan (its decomposition included).
+
+    True or False; None only when aries-val is not installed (InputError would be too strict
+    for a check that runs after a successful solve).
+    """
+    if importlib.util.find_spec("up_aries") is None:
+        return None
+    _env()
+    vr = _validate_up(problem, plan, "aries-val")
+    if vr is None:
+        raise PlannerError("aries-val could not check the hierarchical plan")
+    return vr.status.name == "VALID"
 
 
 # -- solving ---------------------------------------------------------------------------------
@@ -456,7 +536,10 @@ def _solve_here(up_problem, adapted, map_back, notes, exported, planner, timeout
         plan = plan.replace_action_instances(map_back)
     lines = _plan_lines(plan)
     corridors = _corridors(plan, lines, exported)
-    valid, cost = _evaluate(up_problem, _flat(plan), exported, corridors)
+    valid, cost = _evaluate(up_problem, plan, exported, corridors)
+    if valid is False:
+        why = _reads_undefined(up_problem, _flat(plan))
+        notes.append(f"the plan is not valid{': ' + why if why else ''}")
     metric = _metric_name(up_problem)
     if metric is None and cost is not None:
         metric = "action_costs"
@@ -599,18 +682,28 @@ def top_k(
 
 # -- reading ---------------------------------------------------------------------------------
 def read_problem(path: str | Path, problem_file: str | Path | None = None) -> Any:
-    """Read PDDL/HDDL: a directory with domain+problem (.pddl or .hddl), or two files."""
+    """Read PDDL/HDDL/ANML: a directory (domain+problem .pddl or .hddl, or problem.anml),
+    a domain and a problem file, or one .anml file."""
     from unified_planning.io import PDDLReader
 
     p = Path(path)
+    if problem_file is None and p.suffix.lower() == ".anml":
+        from filterplan.symbolic.anml import read_anml
+
+        return read_anml(p)
     if problem_file is None:
         if not p.is_dir():
             raise InputError(f"{p} is not a directory with domain and problem files")
         pairs = [(p / f"domain.{e}", p / f"problem.{e}") for e in ("pddl", "hddl")]
         found = [(d, q) for d, q in pairs if d.is_file() and q.is_file()]
+        if not found and (p / "problem.anml").is_file():
+            from filterplan.symbolic.anml import read_anml
+
+            return read_anml(p / "problem.anml")
         if not found:
             raise InputError(
-                f"{p} holds neither domain.pddl+problem.pddl nor domain.hddl+problem.hddl"
+                f"{p} holds neither domain.pddl+problem.pddl, domain.hddl+problem.hddl "
+                "nor problem.anml"
             )
         dom, prob = found[0]
     else:

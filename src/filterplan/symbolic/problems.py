@@ -16,8 +16,6 @@ from typing import Any, Literal
 
 import unified_planning.model.htn as htn
 from pydantic import BaseModel, ConfigDict, Field
-from unified_planning.exceptions import UPException
-from unified_planning.io import PDDLWriter
 from unified_planning.model import (
     DurativeAction,
     EndTiming,
@@ -32,13 +30,13 @@ from unified_planning.shortcuts import And, BoolType, Equals, IntType, Not, Real
 
 from filterplan.corridors.model import CorridorPlan
 from filterplan.errors import InputError
+from filterplan.symbolic.profiles import Profile, profile_for, resolve_kind
 
 __all__ = [
     "KINDS",
     "NAME_PATTERN",
     "ExportedProblem",
     "to_problem",
-    "write_pddl",
     "export_demo",
     "pddl_names",
 ]
@@ -56,8 +54,13 @@ _RESERVED = frozenset(
         "robot",
         "corridor",
         "place",
+        "waypoint",
         "object",
         "at",
+        "robot_at",
+        "not_visited",
+        "goto_waypoint",
+        "corridors",
         "enter_from",
         "leave_to",
         "visited",
@@ -115,11 +118,6 @@ _METHOD_PREFIX = re.compile(r"^m_(done|step|seq_)")
 _TIME_RESOLUTION = 1000
 
 
-def _cross_params(robot_t: Any, corr_t: Any, place_t: Any) -> dict[str, Any]:
-    # "from" is a Python keyword but a fine PDDL variable: ?r ?c ?from ?to, as documented
-    return {"r": robot_t, "c": corr_t, "from": place_t, "to": place_t}
-
-
 class ExportedProblem(BaseModel):
     """A unified-planning problem built from a corridor plan, with its name maps."""
 
@@ -127,6 +125,7 @@ class ExportedProblem(BaseModel):
 
     problem: Any = Field(description="unified_planning Problem or HierarchicalProblem")
     kind: Kind
+    profile: str = Field("ipc", description="export profile: ipc, plansys2 or rosplan")
     robot: str
     start: str = Field(description="PDDL name of the start place")
     goal: str = Field(description="PDDL name of the goal place")
@@ -146,16 +145,32 @@ class ExportedProblem(BaseModel):
     sequence_bound_units: int = Field(
         description="plans costing more than this (in cost_scale units) are not plan sequences"
     )
+    action: str = Field("cross", description="name of the crossing action")
+    corridor_arg: int = Field(1, description="position of the corridor among its arguments")
+    from_arg: int = Field(2, description="position of the place crossed from")
+    partial_fluents: tuple[str, ...] = Field(
+        (), description="numeric fluents defined only where a crossing uses them"
+    )
+
+    def _crossing(self, text: str) -> tuple[str, str] | None:
+        """(PDDL corridor, PDDL place crossed from) of a crossing action's text, else None."""
+        args = _action_args(text)
+        if not args or args[0] != self.action:
+            return None
+        i, j = 1 + self.corridor_arg, 1 + self.from_arg
+        if len(args) <= max(i, j) or args[i] not in self.corridor_of:
+            return None
+        return args[i], args[j]
 
     def plan_units(self, plan_actions: list[str]) -> int | None:
         """Cost in plan units of plan actions that are all crossings (None otherwise)."""
         total = 0
         for a in plan_actions:
-            args = _action_args(a)
-            if len(args) < 4 or args[2] not in self.corridor_of or args[3] not in self.place_of:
+            x = self._crossing(a)
+            if x is None or x[1] not in self.place_of:
                 return None
-            by_place = self.cost_units.get(self.corridor_of[args[2]], {})
-            place = self.place_of[args[3]]
+            by_place = self.cost_units.get(self.corridor_of[x[0]], {})
+            place = self.place_of[x[1]]
             if place not in by_place:
                 return None
             total += by_place[place]
@@ -165,10 +180,9 @@ class ExportedProblem(BaseModel):
         """Corridor ids of plan actions written ``(cross rover c12 r3 r4)`` or ``cross(...)``."""
         out = []
         for a in plan_actions:
-            args = _action_args(a)
-            # (cross ?r ?c ?from ?to): the corridor is the second argument
-            if len(args) >= 3 and args[2] in self.corridor_of:
-                out.append(self.corridor_of[args[2]])
+            x = self._crossing(a)
+            if x is not None:
+                out.append(self.corridor_of[x[0]])
         return out
 
 
@@ -236,23 +250,9 @@ def _units(plan: CorridorPlan, cost_scale: float | None) -> tuple[float, dict[st
     return scale, out
 
 
-def to_problem(
-    plan: CorridorPlan,
-    kind: str = "classical",
-    *,
-    robot: str = "rover",
-    cost_scale: float | None = None,
-    methods: str = "auto",
-    max_sequence_methods: int = 20,
-    durations: str = "seconds",
-) -> ExportedProblem:
-    """The corridor plan as a unified-planning problem of ``kind`` (see docs/symbolic.md).
-
-    ``methods`` (hierarchical): "sequences", "recursive" or "auto" (sequences when the plan has
-    at most ``max_sequence_methods``); ``durations`` (temporal): "seconds" (real) or "units".
-    """
-    if kind not in KINDS:
-        raise InputError(f"unknown problem kind {kind!r}; choose from {', '.join(KINDS)}")
+def _check_options(kind, profile, methods, durations, robot, plan) -> tuple[Profile, str]:
+    prof = profile_for(profile)
+    kind = resolve_kind(prof, kind)
     if methods not in ("auto", "sequences", "recursive"):
         raise InputError(f"methods must be auto, sequences or recursive, got {methods!r}")
     if durations not in ("seconds", "units"):
@@ -264,105 +264,183 @@ def to_problem(
         )
     if not isinstance(plan, CorridorPlan):
         raise InputError(f"expected a CorridorPlan, got {type(plan).__name__}")
+    return prof, kind
+
+
+class _Encoding:
+    """Types, fluents and objects of one export, shared by the actions and methods built on it."""
+
+    def __init__(self, plan: CorridorPlan, prof: Profile, kind: str, robot: str) -> None:
+        self.plan, self.prof, self.kind = plan, prof, kind
+        self.robot_t = UserType("robot")
+        self.corr_t = UserType("corridor")
+        self.place_t = UserType(prof.place_type)
+        p = self.place_t
+        self.at = Fluent(prof.at_name(kind), BoolType(), r=self.robot_t, p=p)
+        # Two binary static fluents instead of a ternary link(?c, ?from, ?to): unified-planning's
+        # writer and kind checker enumerate every grounding (corridors x places^2 = 68k on the
+        # demo, 4 s per write). Both hold for the ends a crossing can start / end at; as a robot
+        # stands on a visited place, "not visited(?to)" excludes ?to = ?from, so the crossings
+        # allowed are exactly plan.crossings.
+        self.enter_from = Fluent("enter_from", BoolType(), c=self.corr_t, p=p)
+        self.leave_to = Fluent("leave_to", BoolType(), c=self.corr_t, p=p)
+        self.visited = Fluent("visited", BoolType(), p=p)
+        cname = pddl_names([c.id for c in plan.corridors], "corridor", "c")
+        pname = pddl_names([r.id for r in plan.end_regions], "place", "p")
+        clash = (
+            (set(cname.values()) & set(pname.values()))
+            | ({robot} & set(cname.values()))
+            | ({robot} & set(pname.values()))
+        )
+        if clash:
+            raise InputError(f"PDDL name {sorted(clash)[0]!r} is used by two different objects")
+        self.cname, self.pname = cname, pname
+        self.rover = Object(robot, self.robot_t)
+        self.places = {r.id: Object(pname[r.id], p) for r in plan.end_regions}
+        self.corrs = {c.id: Object(cname[c.id], self.corr_t) for c in plan.corridors}
+
+    def params(self) -> dict[str, Any]:
+        # "from" is a Python keyword but a fine PDDL variable: ?r ?c ?from ?to, as documented
+        types = {"robot": self.robot_t, "corridor": self.corr_t}
+        return {name: types.get(role, self.place_t) for role, name in self.prof.params}
+
+    def roles(self, action: Any) -> tuple[Any, Any, Any, Any]:
+        """(robot, corridor, from, to) parameters of ``action``, whatever their order."""
+        by_role = dict(zip([r for r, _ in self.prof.params], action.parameters, strict=True))
+        return by_role["robot"], by_role["corridor"], by_role["from"], by_role["to"]
+
+    def link(self, c: Any, f: Any, t: Any) -> Any:
+        return And(self.enter_from(c, f), self.leave_to(c, t))
+
+    def fill(self, problem: Any) -> None:
+        """Fluents, objects, the corridor facts, the initial place and the goal."""
+        for f in (self.at, self.enter_from, self.leave_to, self.visited):
+            problem.add_fluent(f, default_initial_value=False)
+        problem.add_object(self.rover)
+        problem.add_objects(self.places.values())
+        problem.add_objects(self.corrs.values())
+        for x in self.plan.crossings:
+            problem.set_initial_value(
+                self.enter_from(self.corrs[x.corridor], self.places[x.src]), True
+            )
+            problem.set_initial_value(
+                self.leave_to(self.corrs[x.corridor], self.places[x.dst]), True
+            )
+        start = self.places[self.plan.start_region]
+        problem.set_initial_value(self.at(self.rover, start), True)
+        problem.set_initial_value(self.visited(start), True)
+        problem.add_goal(self.at(self.rover, self.places[self.plan.goal_region]))
+
+
+def _temporal_action(enc: _Encoding, problem: Any, units, durations: str) -> Any:
+    plan = enc.plan
+    idle = Fluent("idle", BoolType(), r=enc.robot_t)
+    problem.add_fluent(idle, default_initial_value=False)
+    problem.set_initial_value(idle(enc.rover), True)
+    time_t = RealType() if durations == "seconds" else IntType()
+    # crossing times depend on the direction: keyed by the region crossed from
+    ctime = Fluent("crossing_time", time_t, c=enc.corr_t, f=enc.place_t)
+    problem.add_fluent(ctime, default_initial_value=0)
+    for x in plan.crossings:
+        secs = plan.corridor[x.corridor].cost_of(x.direction)
+        # a crossing takes some time: PDDL 2.1 planners may reject zero-length actions,
+        # and a plan's cost can put 0 on a step between overlapping junction discs
+        d = (
+            Fraction(max(1, round(secs * _TIME_RESOLUTION)), _TIME_RESOLUTION)
+            if durations == "seconds"
+            else max(1, units[x.corridor][x.src])
+        )
+        problem.set_initial_value(ctime(enc.corrs[x.corridor], enc.places[x.src]), d)
+    act = DurativeAction(enc.prof.action, **enc.params())
+    r, c, f, t = enc.roles(act)
+    act.set_fixed_duration(ctime(c, f))
+    at, visited = enc.at, enc.visited
+    for cond in (at(r, f), enc.enter_from(c, f), enc.leave_to(c, t), Not(visited(t)), idle(r)):
+        act.add_condition(StartTiming(), cond)
+    # idle makes crossings sequential: one robot is in one corridor at a time.
+    act.add_effect(StartTiming(), idle(r), False)
+    act.add_effect(EndTiming(), at(r, t), True)
+    act.add_effect(EndTiming(), at(r, f), False)
+    act.add_effect(EndTiming(), visited(t), True)
+    act.add_effect(EndTiming(), idle(r), True)
+    problem.add_action(act)
+    problem.add_quality_metric(MinimizeMakespan())
+    return act
+
+
+def _instantaneous_action(enc: _Encoding, problem: Any, units, costs: bool) -> Any:
+    act = InstantaneousAction(enc.prof.action, **enc.params())
+    r, c, f, t = enc.roles(act)
+    act.add_precondition(enc.at(r, f))
+    act.add_precondition(enc.enter_from(c, f))
+    act.add_precondition(enc.leave_to(c, t))
+    act.add_precondition(Not(enc.visited(t)))
+    act.add_effect(enc.at(r, t), True)
+    act.add_effect(enc.at(r, f), False)
+    act.add_effect(enc.visited(t), True)
+    problem.add_action(act)
+    if costs:
+        # One lifted action with a static cost fluent, as IPC's optimal track writes costs:
+        # (increase (total-cost) (crossing_cost ?c ?from)), direction-dependent costs.
+        ccost = Fluent("crossing_cost", IntType(), c=enc.corr_t, f=enc.place_t)
+        problem.add_fluent(ccost, default_initial_value=0)
+        for cid, by_place in units.items():
+            for src, u in by_place.items():
+                problem.set_initial_value(ccost(enc.corrs[cid], enc.places[src]), u)
+        problem.add_quality_metric(MinimizeActionCosts({act: ccost(c, f)}))
+    return act
+
+
+def _positive_only(problem: Any) -> Any:
+    """The problem with negative conditions compiled away by unified-planning's compiler."""
+    from unified_planning.engines import CompilationKind
+    from unified_planning.shortcuts import Compiler
+
+    ck = CompilationKind.NEGATIVE_CONDITIONS_REMOVING
+    with Compiler(problem_kind=problem.kind, compilation_kind=ck) as comp:
+        res = comp.compile(problem, ck)
+    out = res.problem
+    out.name = problem.name  # the compiler prefixes its own name
+    return out
+
+
+def to_problem(
+    plan: CorridorPlan,
+    kind: str | None = None,
+    *,
+    profile: str = "ipc",
+    robot: str = "rover",
+    cost_scale: float | None = None,
+    methods: str = "auto",
+    max_sequence_methods: int = 20,
+    durations: str = "seconds",
+) -> ExportedProblem:
+    """The corridor plan as a unified-planning problem of ``kind`` (see docs/symbolic.md).
+
+    ``kind``: classical, temporal or hierarchical (default: the profile's, classical for
+    ``ipc``); ``profile``: ipc, plansys2 or rosplan (:mod:`filterplan.symbolic.profiles`).
+    ``methods`` (hierarchical): "sequences", "recursive" or "auto" (sequences when the plan has
+    at most ``max_sequence_methods``); ``durations`` (temporal): "seconds" (real) or "units".
+
+    >>> ex = to_problem(plan)                                # doctest: +SKIP
+    >>> ex.problem.action("cross")                           # doctest: +SKIP
+    """
+    prof, kind = _check_options(kind, profile, methods, durations, robot, plan)
     # model_copy(update=...) keeps the cached views (crossings, corridor): drop them.
     plan = type(plan).model_construct(**dict(plan))
     _check_plan(plan)
     scale, units = _units(plan, cost_scale)
-    cname = pddl_names([c.id for c in plan.corridors], "corridor", "c")
-    pname = pddl_names([r.id for r in plan.end_regions], "place", "p")
-    clash = (
-        (set(cname.values()) & set(pname.values()))
-        | ({robot} & set(cname.values()))
-        | ({robot} & set(pname.values()))
-    )
-    if clash:
-        raise InputError(f"PDDL name {sorted(clash)[0]!r} is used by two different objects")
-
-    robot_t, corr_t, place_t = UserType("robot"), UserType("corridor"), UserType("place")
-    at = Fluent("at", BoolType(), r=robot_t, p=place_t)
-    # Two binary static fluents instead of a ternary link(?c, ?from, ?to): unified-planning's
-    # writer and kind checker enumerate every grounding (corridors x places^2 = 68k on the demo,
-    # 4 s per write). Both hold for the ends a crossing can start / end at; as a robot stands
-    # on a visited place, "not visited(?to)" excludes ?to = ?from, so the crossings allowed are
-    # exactly plan.crossings.
-    enter_from = Fluent("enter_from", BoolType(), c=corr_t, p=place_t)
-    leave_to = Fluent("leave_to", BoolType(), c=corr_t, p=place_t)
-
-    def link(c: Any, f: Any, t: Any) -> Any:
-        return And(enter_from(c, f), leave_to(c, t))
-
-    visited = Fluent("visited", BoolType(), p=place_t)
-
+    enc = _Encoding(plan, prof, kind, robot)
     hierarchical = kind == "hierarchical"
     problem = htn.HierarchicalProblem("corridors") if hierarchical else Problem("corridors")
-    for f in (at, enter_from, leave_to, visited):
-        problem.add_fluent(f, default_initial_value=False)
-    rover = Object(robot, robot_t)
-    problem.add_object(rover)
-    places = {r.id: Object(pname[r.id], place_t) for r in plan.end_regions}
-    corrs = {c.id: Object(cname[c.id], corr_t) for c in plan.corridors}
-    problem.add_objects(places.values())
-    problem.add_objects(corrs.values())
-    for x in plan.crossings:
-        problem.set_initial_value(enter_from(corrs[x.corridor], places[x.src]), True)
-        problem.set_initial_value(leave_to(corrs[x.corridor], places[x.dst]), True)
-    start, goal = places[plan.start_region], places[plan.goal_region]
-    problem.set_initial_value(at(rover, start), True)
-    problem.set_initial_value(visited(start), True)
-    problem.add_goal(at(rover, goal))
-
+    enc.fill(problem)
     if kind == "temporal":
-        idle = Fluent("idle", BoolType(), r=robot_t)
-        problem.add_fluent(idle, default_initial_value=False)
-        problem.set_initial_value(idle(rover), True)
-        time_t = RealType() if durations == "seconds" else IntType()
-        # crossing times depend on the direction: keyed by the region crossed from
-        ctime = Fluent("crossing_time", time_t, c=corr_t, f=place_t)
-        problem.add_fluent(ctime, default_initial_value=0)
-        for x in plan.crossings:
-            secs = plan.corridor[x.corridor].cost_of(x.direction)
-            # a crossing takes some time: PDDL 2.1 planners may reject zero-length actions,
-            # and a plan's cost can put 0 on a step between overlapping junction discs
-            d = (
-                Fraction(max(1, round(secs * _TIME_RESOLUTION)), _TIME_RESOLUTION)
-                if durations == "seconds"
-                else max(1, units[x.corridor][x.src])
-            )
-            problem.set_initial_value(ctime(corrs[x.corridor], places[x.src]), d)
-        act = DurativeAction("cross", **_cross_params(robot_t, corr_t, place_t))
-        r, c, f, t = act.parameters
-        act.set_fixed_duration(ctime(c, f))
-        for cond in (at(r, f), enter_from(c, f), leave_to(c, t), Not(visited(t)), idle(r)):
-            act.add_condition(StartTiming(), cond)
-        # idle makes crossings sequential: one robot is in one corridor at a time.
-        act.add_effect(StartTiming(), idle(r), False)
-        act.add_effect(EndTiming(), at(r, t), True)
-        act.add_effect(EndTiming(), at(r, f), False)
-        act.add_effect(EndTiming(), visited(t), True)
-        act.add_effect(EndTiming(), idle(r), True)
-        problem.add_action(act)
-        problem.add_quality_metric(MinimizeMakespan())
+        act = _temporal_action(enc, problem, units, durations)
+        partial: tuple[str, ...] = ("crossing_time",)
     else:
-        act = InstantaneousAction("cross", **_cross_params(robot_t, corr_t, place_t))
-        r, c, f, t = act.parameters
-        act.add_precondition(at(r, f))
-        act.add_precondition(enter_from(c, f))
-        act.add_precondition(leave_to(c, t))
-        act.add_precondition(Not(visited(t)))
-        act.add_effect(at(r, t), True)
-        act.add_effect(at(r, f), False)
-        act.add_effect(visited(t), True)
-        problem.add_action(act)
-        if not hierarchical:
-            # One lifted action with a static cost fluent: Fast Downward, SymK and ENHSP take
-            # (increase (total-cost) (crossing_cost ?c)) directly (docs/symbolic.md).
-            # (increase (total-cost) (crossing_cost ?c ?from)): costs depend on the direction.
-            ccost = Fluent("crossing_cost", IntType(), c=corr_t, f=place_t)
-            problem.add_fluent(ccost, default_initial_value=0)
-            for cid, by_place in units.items():
-                for src, u in by_place.items():
-                    problem.set_initial_value(ccost(corrs[cid], places[src]), u)
-            problem.add_quality_metric(MinimizeActionCosts({act: ccost(c, f)}))
+        # no metric in HDDL: Aries cannot take the static-fluent costs
+        act = _instantaneous_action(enc, problem, units, costs=not hierarchical)
+        partial = () if hierarchical else ("crossing_cost",)
 
     used_methods = None
     if hierarchical:
@@ -372,32 +450,29 @@ def to_problem(
         if methods == "auto":
             few = plan.num_sequences <= max_sequence_methods
             used_methods = "sequences" if few else "recursive"
-        _add_methods(
-            problem,
-            plan,
-            used_methods,
-            act,
-            (at, link, visited),
-            places,
-            corrs,
-            rover,
-            (robot_t, corr_t, place_t),
-        )
+        _add_methods(problem, enc, used_methods, act)
+    if prof.positive_only:
+        problem = _positive_only(problem)
 
     return ExportedProblem(
         problem=problem,
         kind=kind,  # type: ignore[arg-type]
+        profile=prof.name,
         robot=robot,
-        start=pname[plan.start_region],
-        goal=pname[plan.goal_region],
+        start=enc.pname[plan.start_region],
+        goal=enc.pname[plan.goal_region],
         cost_scale=scale,
-        corridor_of={v: k for k, v in cname.items()},
-        place_of={v: k for k, v in pname.items()},
-        renamed={k: v for k, v in {**cname, **pname}.items() if k != v},
+        corridor_of={v: k for k, v in enc.cname.items()},
+        place_of={v: k for k, v in enc.pname.items()},
+        renamed={k: v for k, v in {**enc.cname, **enc.pname}.items() if k != v},
         cost_units=units,
         methods=used_methods,  # type: ignore[arg-type]
         num_sequences=plan.num_sequences,
         sequence_bound_units=_bound_units(plan, scale),
+        action=prof.action,
+        corridor_arg=prof.param_index("corridor"),
+        from_arg=prof.param_index("from"),
+        partial_fluents=partial,
     )
 
 
@@ -411,10 +486,10 @@ def _bound_units(plan: CorridorPlan, scale: float) -> int:
 _MAX_EXPLICIT_SEQUENCES = 5000
 
 
-def _add_methods(problem, plan, methods, act, fluents, places, corrs, rover, types) -> None:
-    at, link, visited = fluents
-    robot_t, corr_t, place_t = types
-    reach = htn.Task("reach", r=robot_t, p=place_t)
+def _add_methods(problem: Any, enc: _Encoding, methods: str, act: Any) -> None:
+    at, visited, plan = enc.at, enc.visited, enc.plan
+    places, corrs = enc.places, enc.corrs
+    reach = htn.Task("reach", r=enc.robot_t, p=enc.place_t)
     problem.add_task(reach)
     start, goal = places[plan.start_region], places[plan.goal_region]
     if methods == "sequences":
@@ -424,7 +499,7 @@ def _add_methods(problem, plan, methods, act, fluents, places, corrs, rover, typ
                 f"(at most {_MAX_EXPLICIT_SEQUENCES}): use methods='recursive'"
             )
         for k, seq in enumerate(plan.sequences()):
-            m = htn.Method(f"m_seq_{k}", r=robot_t, p=place_t)
+            m = htn.Method(f"m_seq_{k}", r=enc.robot_t, p=enc.place_t)
             m.set_task(reach, m.r, m.p)
             m.add_precondition(at(m.r, start))
             m.add_precondition(Equals(m.p, goal))
@@ -436,82 +511,24 @@ def _add_methods(problem, plan, methods, act, fluents, places, corrs, rover, typ
                 m.set_ordered(*subs)
             problem.add_method(m)
     else:
-        done = htn.Method("m_done", r=robot_t, p=place_t)
+        done = htn.Method("m_done", r=enc.robot_t, p=enc.place_t)
         done.set_task(reach, done.r, done.p)
         done.add_precondition(at(done.r, done.p))
         problem.add_method(done)
         # One lifted step over the corridor facts rather than one method per crossing: Aries solves
         # the lifted form about 17x faster (47-sequence staged map: 3.1 s against 54 s).
-        m = htn.Method("m_step", **_cross_params(robot_t, corr_t, place_t), p=place_t)
+        m = htn.Method("m_step", **enc.params(), p=enc.place_t)
         frm = m.parameter("from")
         m.set_task(reach, m.r, m.p)
         m.add_precondition(Not(at(m.r, m.p)))
         m.add_precondition(at(m.r, frm))
-        m.add_precondition(link(m.c, frm, m.to))
+        m.add_precondition(enc.link(m.c, frm, m.to))
         m.add_precondition(Not(visited(m.to)))
         s1 = m.add_subtask(act, m.r, m.c, frm, m.to)
         s2 = m.add_subtask(reach, m.r, m.p)
         m.set_ordered(s1, s2)
         problem.add_method(m)
-    problem.task_network.add_subtask(reach, rover, goal)
-
-
-def write_pddl(exported: ExportedProblem | Any, out_dir: str | Path) -> tuple[Path, Path]:
-    """Write domain + problem (``.pddl``, or ``.hddl`` for hierarchical) into ``out_dir``.
-
-    Also writes ``names.json`` (PDDL name -> id) when some id had to be renamed.
-    """
-    problem = exported.problem if isinstance(exported, ExportedProblem) else exported
-    out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot create output directory {out}: {exc.strerror or exc}") from None
-    ext = "hddl" if isinstance(problem, htn.HierarchicalProblem) else "pddl"
-    dom, prob = out / f"domain.{ext}", out / f"problem.{ext}"
-    try:
-        writer = PDDLWriter(problem)
-        dom_text, prob_text = writer.get_domain(), writer.get_problem()
-    except UPException as exc:
-        raise InputError(f"cannot write the problem as PDDL: {exc}") from None
-    try:
-        dom.write_text(_stable(dom_text))
-        prob.write_text(_stable(prob_text))
-        names = out / "names.json"
-        if isinstance(exported, ExportedProblem) and exported.renamed:
-            import json
-
-            data = {"corridors": exported.corridor_of, "places": exported.place_of}
-            names.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-        elif names.exists():
-            names.unlink()
-    except OSError as exc:
-        raise InputError(f"cannot write into {out}: {exc.strerror or exc}") from None
-    return dom, prob
-
-
-def _stable(text: str) -> str:
-    """Sort the names of every ``:constants``/``:objects`` line: the writer's order is a set's."""
-    lines = text.splitlines()
-    out, inside = [], False
-    for line in lines:
-        s = line.strip()
-        if s.startswith("(:constants") or s.startswith("(:objects"):
-            inside = True
-            out.append(line)
-            continue
-        if inside and s == ")":
-            inside = False
-        if inside and " - " in s:
-            names, typ = s.rsplit(" - ", 1)
-            indent = line[: len(line) - len(line.lstrip())]
-            line = f"{indent}{' '.join(sorted(names.split(), key=_natural))} - {typ}"
-        out.append(line)
-    return "\n".join(out) + "\n"
-
-
-def _natural(name: str) -> tuple:
-    return tuple(int(p) if p.isdigit() else p for p in re.split(r"(\d+)", name))
+    problem.task_network.add_subtask(reach, enc.rover, goal)
 
 
 def export_demo(
@@ -530,6 +547,8 @@ def export_demo(
     out.mkdir(parents=True, exist_ok=True)
     if save_plan:
         plan.save(out / "plan.json")
+    from filterplan.symbolic.pddl import write_pddl
+
     files = {k: [str(p) for p in write_pddl(to_problem(plan, k), out / k)] for k in KINDS}
     best = plan.best()
     summary = {
