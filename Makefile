@@ -5,10 +5,11 @@ STAMP := $(VENV)/.installed
 
 .PHONY: venv demo test lint format bench notebooks clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml integrations/up/pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[all]'
+	$(BIN)/python -m pip install --quiet -e integrations/up
 	@echo "compiling the numba kernels once (about 20 s)"
 	$(BIN)/python -c "from filterplan.corridors.plan import warm_up; warm_up()"
 	touch $(STAMP)
