@@ -192,7 +192,81 @@ def _solve_cmd(
     res.check()
 
 
+def _compare_cmd(
+    problems: list[str] = typer.Argument(
+        ..., help="Problem directories (domain+problem files, problem.anml, or a benchmark set)"
+    ),
+    planners: str = typer.Option(
+        "tamer,fast-downward,symk,aries,enhsp,pyperplan",
+        "--planners",
+        help="Comma-separated planners",
+    ),
+    timeout: float = typer.Option(60.0, "--timeout", help="Seconds per planner and problem"),
+    out: Path | None = typer.Option(
+        None, "--out", help="Write compare.json, compare.csv and compare.png here"
+    ),
+    as_json: bool = typer.Option(False, "--json", help="Print the rows as one JSON list"),
+) -> None:
+    """Run planners on problems, each in its own process with a hard timeout: a table."""
+    from filterplan.symbolic.compare import compare, write_rows
+
+    names = [p.strip() for p in planners.split(",") if p.strip()]
+    progress = None
+    if not as_json and sys.stderr.isatty():
+
+        def progress(row: Any) -> None:
+            sys.stderr.write(f"{row.planner} on {row.problem}: {row.status}\n")
+
+    rows = compare(problems, names, timeout=timeout, progress=progress)
+    if out is not None:
+        write_rows(rows, out)
+    if as_json:
+        sys.stdout.write(json.dumps([r.model_dump(mode="json") for r in rows]) + "\n")
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table("planner", "problem", "status", "time_s", "cost", "length", "valid", "VAL")
+
+    def cell(x: Any) -> str:
+        if x is None:
+            return "-"
+        return f"{x:.6g}" if isinstance(x, float) else str(x)
+
+    for r in rows:
+        table.add_row(
+            r.planner,
+            r.problem,
+            r.status,
+            cell(r.time_s),
+            cell(r.cost),
+            cell(r.length),
+            cell(r.valid),
+            cell(r.val),
+        )
+    Console(highlight=False, width=120).print(table)
+
+
+def _generate_cmd(
+    sets: list[str] = typer.Argument(None, help="margin, size, robots, surveys (default: all)"),
+    out: Path = typer.Option(Path("domains/generated"), "--out", help="Output directory"),
+    problems: int = typer.Option(5, "--problems", help="Problems per set (at most the set's)"),
+    as_json: bool = typer.Option(False, "--json", help="Print the sets' indexes as JSON"),
+) -> None:
+    """Write IPC-style benchmark sets (a domain, growing problems, a README) from maps."""
+    from filterplan.symbolic.benchmarks import generate
+
+    indexes = generate(sets or None, out, problems=problems)
+    if as_json:
+        sys.stdout.write(json.dumps(indexes) + "\n")
+        return
+    for ix in indexes:
+        sys.stdout.write(f"{out / ix['set']}: {len(ix['problems'])} problems ({ix['metric']})\n")
+
+
 def register(app: typer.Typer) -> None:
-    """Add the ``export`` and ``solve`` commands to the main typer app."""
+    """Add the ``export``, ``solve``, ``compare`` and ``generate`` commands to the typer app."""
     app.command("export")(_export_cmd)
     app.command("solve")(_solve_cmd)
+    app.command("compare")(_compare_cmd)
+    app.command("generate")(_generate_cmd)

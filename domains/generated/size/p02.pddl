@@ -1,0 +1,33 @@
+(define (problem corridors-problem)
+ (:domain corridors-domain)
+ (:objects
+   rover - robot
+   r1 r2 rgoal rstart - place
+   c1 c2 c3 c4 c5 - corridor
+ )
+ (:init
+              (enter_from c1 rstart)
+              (leave_to c1 r1)
+              (enter_from c2 r1)
+              (leave_to c2 r2)
+              (enter_from c3 r1)
+              (leave_to c3 r2)
+              (enter_from c4 r1)
+              (leave_to c4 rgoal)
+              (enter_from c5 r2)
+              (leave_to c5 rgoal)
+              (at rover rstart)
+              (visited rstart)
+              (= (crossing_cost c1 rstart) 1902)
+              (= (crossing_cost c2 r1) 8555)
+              (= (crossing_cost c3 r1) 9474)
+              (= (crossing_cost c4 r1) 18061)
+              (= (crossing_cost c5 r2) 8897)
+              (= (total-cost) 0)
+ )
+ (:goal (and 
+           (at rover rgoal)
+        )
+ )
+ (:metric minimize (total-cost))
+)

@@ -1,0 +1,55 @@
+(define (domain survey_outdoor_west_of_building-domain)
+ (:requirements :strips :typing :negative-preconditions :disjunctive-preconditions :equality :numeric-fluents :durative-actions)
+ (:types rover place corridor site uav)
+ (:constants
+   base_uav s_patch_c2 - site
+ )
+ (:predicates 
+             (at_ ?r - rover ?p - place)
+             (visited ?p - place)
+             (enters_from ?c - corridor ?p - place)
+             (leaves_to ?c - corridor ?p - place)
+             (window_open)
+             (needs ?c - corridor ?s - site)
+             (known_free ?s - site)
+             (uav_at ?u - uav ?s - site)
+             (is_region ?s - site)
+ )
+ (:functions 
+             (cross_time ?c - corridor ?p - place)
+             (survey_duration ?u - uav ?f - site ?t - site)
+ )
+ (:durative-action cross
+  :parameters ( ?r - rover ?c - corridor ?from - place ?to - place)
+  :duration (= ?duration (cross_time ?c ?from))
+  :condition (and 
+                 (at start (at_ ?r ?from))
+                 (at start (enters_from ?c ?from))
+                 (at start (leaves_to ?c ?to))
+                 (at start (not (= ?from ?to)))
+                 (at start (not (visited ?to)))
+                 (at start (and (or (not (needs ?c s_patch_c2)) (known_free s_patch_c2)) (or (not (needs ?c base_uav)) (known_free base_uav))))
+                 (at end (window_open))
+             )
+  :effect (and
+              (at start (not (at_ ?r ?from)))
+              (at end (at_ ?r ?to))
+              (at end (visited ?to))
+          )
+ )
+ (:durative-action survey
+  :parameters ( ?uav - uav ?from_0 - site ?region - site)
+  :duration (= ?duration (survey_duration ?uav ?from_0 ?region))
+  :condition (and 
+                 (at start (uav_at ?uav ?from_0))
+                 (at start (is_region ?region))
+                 (at start (not (known_free ?region)))
+                 (at end (window_open))
+             )
+  :effect (and
+              (at start (not (uav_at ?uav ?from_0)))
+              (at end (uav_at ?uav ?region))
+              (at end (known_free ?region))
+          )
+ )
+)

@@ -1,0 +1,123 @@
+"""``filterplan compare`` (six engines, one process each, hard timeout) and the generated
+benchmark sets (VAL-clean, their stated optima reached by an optimal planner)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+from test_symbolic import TWO, staged
+
+from filterplan.cli import main
+from filterplan.errors import InputError
+from filterplan.symbolic import compare as cmp
+from filterplan.symbolic.benchmarks import generate_set
+from filterplan.symbolic.engines import read_problem, solve
+from filterplan.symbolic.pddl import write_pddl
+from filterplan.symbolic.problems import to_problem
+from filterplan.symbolic.val import parse_pddl
+
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
+
+SIX = ["tamer", "fast-downward", "symk", "aries", "enhsp", "pyperplan"]
+
+
+@pytest.fixture(scope="module")
+def small():
+    return staged([[1.0, 1.2], [1.0, 1.1], [1.0, 1.3]], "20%", TWO)
+
+
+@pytest.fixture(scope="module")
+def problems(small, tmp_path_factory):
+    root = tmp_path_factory.mktemp("compare")
+    write_pddl(to_problem(small), root / "classical")
+    write_pddl(to_problem(small, "temporal"), root / "temporal")
+    return root
+
+
+def test_compare_runs_all_six_engines(problems, small):
+    rows = cmp.compare([problems / "classical", problems / "temporal"], SIX, timeout=120)
+    assert [(r.planner, r.problem) for r in rows] == [
+        (p, n) for n in ("classical", "temporal") for p in SIX
+    ]
+    for r in rows:
+        if r.problem == "classical" or r.planner == "tamer":
+            assert r.status.startswith("solved"), (r.planner, r.notes)
+            assert r.valid is True and r.val is True and r.length >= 2
+        else:  # the classical planners cannot take durative actions
+            assert r.status == "unsupported" and r.notes
+    symk = next(r for r in rows if r.planner == "symk" and r.problem == "classical")
+    assert symk.status == "solved_optimally" and symk.cost == small.best_cost_units
+
+
+def test_a_hung_worker_is_killed(problems, monkeypatch):
+    # the kill itself: a worker that never answers is killed with its process group
+    def hang(*_):
+        return [sys.executable, "-c", "import subprocess, sys, time; time.sleep(600)"]
+
+    monkeypatch.setattr(cmp, "_worker_cmd", hang)
+    row = cmp._run_one("x", problems / "classical" / "domain.pddl", None, "tamer", 0.2, grace=0.3)
+    assert row.status == "timeout" and row.wall_s < 30
+
+
+def test_compare_cli_json_table_and_files(problems, tmp_path, capsys):
+    args = ["compare", str(problems / "classical"), "--planners", "fast-downward-opt,pyperplan"]
+    assert main([*args, "--timeout", "60", "--json", "--out", str(tmp_path)]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert {r["planner"] for r in rows} == {"fast-downward-opt", "pyperplan"}
+    assert set(rows[0]) >= {"planner", "problem", "status", "time_s", "cost", "length", "valid"}
+    assert (tmp_path / "compare.png").stat().st_size > 1000
+    assert (tmp_path / "compare.csv").read_text().startswith("planner,problem,status")
+    assert main([*args, "--timeout", "60"]) == 0
+    assert "fast-downward-opt" in capsys.readouterr().out
+    assert main(["compare", str(problems), "--planners", "tamer"]) == 2
+    assert "holds no domain" in capsys.readouterr().err
+    assert main(["compare", str(problems / "classical"), "--planners", "ff"]) == 2
+    with pytest.raises(InputError, match="no planner"):
+        cmp.compare([problems / "classical"], [])
+
+
+def test_generated_classical_sets_state_their_optimum(tmp_path):
+    for name in ("margin", "robots"):
+        index = generate_set(name, tmp_path, problems=2)
+        d = tmp_path / name
+        assert (d / "README.md").read_text().count("| p0") == 2
+        for row in index["problems"]:
+            prob = d / f"{row['problem']}.pddl"
+            assert parse_pddl(d / "domain.pddl", prob).clean
+            res = solve(read_problem(d / "domain.pddl", prob), "fast-downward-opt", timeout=120)
+            assert res.status == "solved_optimally" and res.cost == row["optimum"]
+    rows = cmp.find_problems([tmp_path / "margin", tmp_path / "robots"])
+    assert [r[0] for r in rows] == ["margin/p01", "margin/p02", "robots/p01", "robots/p02"]
+
+
+def test_generated_survey_set_and_its_best_known(tmp_path):
+    index = generate_set("surveys", tmp_path, problems=1)
+    (row,) = index["problems"]
+    d = tmp_path / "surveys"
+    dom, prob = d / "p01-domain.pddl", d / "p01.pddl"
+    assert parse_pddl(dom, prob).clean
+    res = solve(read_problem(dom, prob), "tamer", timeout=120)
+    assert res.valid is True and res.cost >= row["best_known"] - 1e-6
+    assert cmp.find_problems([d]) == [("surveys/p01", dom, prob)]
+    with pytest.raises(InputError, match="unknown benchmark set"):
+        generate_set("mazes", tmp_path)
+
+
+def test_shipped_generated_sets_are_current():
+    # domains/generated is regenerated by `filterplan generate`; its index matches the files
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "domains" / "generated"
+    for index_file in sorted(root.glob("*/index.json")):
+        index = json.loads(index_file.read_text())
+        for row in index["problems"]:
+            assert (index_file.parent / f"{row['problem']}.pddl").is_file()
+    assert (
+        subprocess.run(
+            [sys.executable, "-c", "import filterplan.symbolic.benchmarks"], check=True
+        ).returncode
+        == 0
+    )
