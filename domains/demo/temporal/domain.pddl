@@ -1,8 +1,8 @@
 (define (domain corridors-domain)
- (:requirements :strips :typing :negative-preconditions :durative-actions)
+ (:requirements :strips :typing :negative-preconditions :numeric-fluents :durative-actions)
  (:types robot place corridor)
  (:predicates 
-             (at_ ?r - robot ?p - place)
+             (robot_at ?r - robot ?p - place)
              (enter_from ?c - corridor ?p - place)
              (leave_to ?c - corridor ?p - place)
              (visited ?p - place)
@@ -15,7 +15,7 @@
   :parameters ( ?r - robot ?c - corridor ?from - place ?to - place)
   :duration (= ?duration (crossing_time ?c ?from))
   :condition (and 
-                 (at start (at_ ?r ?from))
+                 (at start (robot_at ?r ?from))
                  (at start (enter_from ?c ?from))
                  (at start (leave_to ?c ?to))
                  (at start (not (visited ?to)))
@@ -23,8 +23,8 @@
              )
   :effect (and
               (at start (not (idle ?r)))
-              (at end (at_ ?r ?to))
-              (at end (not (at_ ?r ?from)))
+              (at end (robot_at ?r ?to))
+              (at end (not (robot_at ?r ?from)))
               (at end (visited ?to))
               (at end (idle ?r))
           )

@@ -549,7 +549,12 @@ def export_demo(
         plan.save(out / "plan.json")
     from filterplan.symbolic.pddl import write_pddl
 
+    from filterplan.symbolic.anml import write_anml
+
     files = {k: [str(p) for p in write_pddl(to_problem(plan, k), out / k)] for k in KINDS}
+    for prof in ("plansys2", "rosplan"):
+        files[prof] = [str(p) for p in write_pddl(to_problem(plan, profile=prof), out / prof)]
+    files["anml"] = [str(write_anml(to_problem(plan), out / "anml"))]
     best = plan.best()
     summary = {
         "plan": plan,
@@ -578,8 +583,14 @@ outdoor map (`domains/outdoor`, default start and goal, margin {margin}). Do not
   `cross(?r ?c ?from ?to)`; costs `crossing_cost(?c ?from)` in plan units (they depend on
   the direction), {s["cost_scale"]:g} units per second.
 - `temporal/`: PDDL 2.1, durative `cross` lasting `crossing_time(?c ?from)`, the crossing's
-  cost in seconds (the writer renames the predicate `at` to `at_`, a PDDL 2.1 keyword).
+  cost in seconds; the robot's place is `robot_at` (`at` is also PDDL 2.1's `(at start ...)`).
 - `hierarchical/`: HDDL, task `reach(?r ?p)`, {methods}.
+- `plansys2/`, `rosplan/`: the temporal problem for PlanSys2 and ROSPlan (profiles
+  `plansys2`, `rosplan`: durative actions only, negative conditions compiled away,
+  ROSPlan's `goto_waypoint ?v ?from ?to` with the corridor as fourth parameter).
+- `anml/`: the classical problem in ANML, costs kept as a `total_cost` accumulator.
+
+Every PDDL file passes VAL's Parser with no error and no warning (tests/test_symbolic_profiles.py).
 
 The plan has {s["corridors"]} corridors, {s["end_regions"]} end regions and \
 {s["num_sequences"]} near-optimal sequences; the best costs {s["best_cost_units"]} units and \
@@ -595,6 +606,9 @@ if __name__ == "__main__":  # pragma: no cover
     import json
     import sys
 
-    info = export_demo(*sys.argv[1:2])
+    # this module runs as __main__: use the importable one, whose classes the writers know
+    from filterplan.symbolic.problems import export_demo as _export
+
+    info = _export(*sys.argv[1:2])
     info.pop("plan")
     print(json.dumps(info, indent=1))
