@@ -547,9 +547,8 @@ def export_demo(
     out.mkdir(parents=True, exist_ok=True)
     if save_plan:
         plan.save(out / "plan.json")
-    from filterplan.symbolic.pddl import write_pddl
-
     from filterplan.symbolic.anml import write_anml
+    from filterplan.symbolic.pddl import write_pddl
 
     files = {k: [str(p) for p in write_pddl(to_problem(plan, k), out / k)] for k in KINDS}
     for prof in ("plansys2", "rosplan"):
