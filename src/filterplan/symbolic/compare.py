@@ -211,14 +211,13 @@ def write_rows(rows: list[CompareRow], out_dir: str | Path) -> dict[str, Path]:
 
 def plot_rows(rows: list[CompareRow], path: str | Path) -> Path:
     """Planner time per problem (log scale); unsolved runs marked at their wall time."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # a Figure without pyplot: no backend switch in the caller's process (a notebook's plots)
+    from matplotlib.figure import Figure
 
     planners = list(dict.fromkeys(r.planner for r in rows))
     problems = list(dict.fromkeys(r.problem for r in rows))
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(problems) + 3), 4.2))
+    fig = Figure(figsize=(max(6.0, 0.9 * len(problems) + 3), 4.2))
+    ax = fig.subplots()
     width = 0.8 / max(1, len(planners))
     for i, pl in enumerate(planners):
         xs, ys, bad_x, bad_y = [], [], [], []
@@ -242,7 +241,6 @@ def plot_rows(rows: list[CompareRow], path: str | Path) -> Path:
     fig.tight_layout()
     p = Path(path)
     fig.savefig(p, dpi=110)
-    plt.close(fig)
     return p
 
 
