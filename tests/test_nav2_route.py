@@ -131,7 +131,7 @@ def test_cli_export_nav2_route_and_geojson(plan, tmp_path, capsys):
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
-        (["--format", "nav2"], "unknown format 'nav2'; choose from pddl, hddl, nav2-route"),
+        (["--format", "nav2"], "unknown format 'nav2'; choose from pddl, hddl, anml, nav2-route"),
         (["--format", "nav2-route", "--kind", "temporal"], "--kind does not apply"),
         (["--format", "nav2-route", "--out", "."], "is a directory"),
         (["--format", "nav2-route", "--out", "missing/g.geojson"], "does not exist"),
