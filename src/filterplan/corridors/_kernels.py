@@ -1,7 +1,8 @@
 """Compiled kernels of the corridor planner (numba, cached on disk, GIL released).
 
 Each is called through a small Python function of the stage that needs it: the geodesic
-nearest-skeleton sweep by :mod:`filterplan.corridors.partition`.
+nearest-skeleton sweep by :mod:`filterplan.corridors.partition`, the cuts an optimal path
+crosses by :mod:`filterplan.corridors.costs`.
 """
 
 from __future__ import annotations
@@ -9,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["geodesic_nearest"]
+__all__ = ["geodesic_nearest", "path_bits"]
 
 
 @njit(cache=True, nogil=True)
@@ -91,3 +92,45 @@ def geodesic_nearest(skel, mask):  # pragma: no cover - compiled
                 qy = q // pw - 1
                 near[y, x] = qy * ww + (q - (qy + 1) * pw - 1)
     return near
+
+
+@njit(cache=True, nogil=True)
+def path_bits(cost, dist, order, mark, w, half_orth, half_diag):  # pragma: no cover - compiled
+    """For every cell, the OR of ``mark`` over the cells of its optimal path to the source.
+
+    ``dist`` is a navigation function (flat), ``order`` its finite cells by increasing value,
+    ``mark`` one int64 bit set per cell (0 for none). Each cell takes its parent's bits (the
+    neighbour its optimal value comes from) and adds its own.
+    """
+    n = cost.shape[0]
+    h = n // w
+    bits = np.zeros(n, dtype=np.int64)
+    for i in range(order.shape[0]):
+        u = order[i]
+        y = u // w
+        x = u - y * w
+        du = dist[u]
+        best = np.inf
+        parent = -1
+        for dy in (-1, 0, 1):
+            yy = y + dy
+            if yy < 0 or yy >= h:
+                continue
+            for dx in (-1, 0, 1):
+                xx = x + dx
+                if (dx == 0 and dy == 0) or xx < 0 or xx >= w:
+                    continue
+                v = yy * w + xx
+                if not dist[v] < du:
+                    continue
+                if dx != 0 and dy != 0:
+                    if not (cost[y * w + xx] < np.inf and cost[yy * w + x] < np.inf):
+                        continue
+                    step = (cost[u] + cost[v]) * half_diag
+                else:
+                    step = (cost[u] + cost[v]) * half_orth
+                if dist[v] + step < best:
+                    best = dist[v] + step
+                    parent = v
+        bits[u] = mark[u] | (bits[parent] if parent >= 0 else 0)
+    return bits

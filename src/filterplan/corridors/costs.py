@@ -147,10 +147,12 @@ def _bridge_regrets(topo: Topology, k: int, margin_s: float) -> tuple[float, flo
     return (0.0, never) if c.a in reach else (never, 0.0)
 
 
-def _through(grid, usable, part, cut, k, c, g, h, box, bound) -> tuple[float, float] | None:
+def _through(grid, usable, part, cut, k, c, g, h, box, bound, clear) -> tuple[float, float] | None:
     """Best cost of a path from the start that steps across corridor k's cut a -> b (and
     b -> a), then on to the goal; +inf past ``bound``; None if the cut has no two sides.
-    ``box``: the cut's bounding box."""
+    ``box``: the cut's bounding box; ``clear``: (H, W) bool pair, where the optimal path from
+    the start (to the goal) does not cross this cut itself — a path that crossed the cut to
+    get there and crosses back is a U-turn, not a crossing."""
     from filterplan.navigation import _kernels, half_steps
 
     half_orth, half_diag = half_steps(grid.resolution)
@@ -169,8 +171,9 @@ def _through(grid, usable, part, cut, k, c, g, h, box, bound) -> tuple[float, fl
     gw = g[win].ravel()
     w = win[1].stop - win[1].start
     out = []
+    from_start, to_goal = clear[0][win], clear[1][win]
     for src, dst in ((side_a, side_b), (side_b, side_a)):
-        seeds = np.flatnonzero((src & room).ravel() & np.isfinite(gw))
+        seeds = np.flatnonzero((src & room & from_start).ravel() & np.isfinite(gw))
         if not seeds.size:
             out.append(math.inf)
             continue
@@ -184,11 +187,40 @@ def _through(grid, usable, part, cut, k, c, g, h, box, bound) -> tuple[float, fl
                 half_diag,
                 pot,
                 on_cut.ravel(),
-                (dst & room).ravel(),
+                (dst & room & to_goal).ravel(),
                 bound,
             )  # fmt: skip
         )
     return out[0], out[1]
+
+
+def _clear_of_own_cut(grid, cut, g, h, cut_ids) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Per corridor with a cut: where the optimal path from the start, and the one to the
+    goal, do not cross that cut (bit sets along the two shortest-path trees, 62 cuts a pass)."""
+    from filterplan.corridors._kernels import path_bits
+    from filterplan.navigation import half_steps
+
+    half_orth, half_diag = half_steps(grid.resolution)
+    cost = np.ascontiguousarray(grid.cost, dtype=np.float64).ravel()
+    flat = cut.ravel()
+    trees = []
+    for dist in (g, h):
+        d = np.ascontiguousarray(dist, dtype=np.float64).ravel()
+        fin = np.flatnonzero(np.isfinite(d))
+        trees.append((d, fin[np.argsort(d[fin], kind="stable")]))
+    out: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    for at in range(0, len(cut_ids), 62):
+        chunk = cut_ids[at : at + 62]
+        lut = np.zeros(int(flat.max()) + 2 if flat.size else 1, dtype=np.int64)
+        for bit, k in enumerate(chunk):
+            lut[k] = 1 << bit
+        mark = np.where(flat >= 0, lut[np.maximum(flat, 0)], 0).astype(np.int64)
+        bits = [
+            path_bits(cost, d, order, mark, grid.width, half_orth, half_diag) for d, order in trees
+        ]
+        for bit, k in enumerate(chunk):
+            out[k] = tuple(((b >> bit) & 1 == 0).reshape(grid.shape) for b in bits)  # type: ignore[assignment]
+    return out
 
 
 def crossing_regrets(
@@ -216,12 +248,12 @@ def crossing_regrets(
     """
     bound = optimal + margin_s
     boxes = ndimage.find_objects(cut + 1) if cut.size else []
-    through: list[tuple[float, float] | None] = []
-    for k, c in enumerate(topo.corridors):
-        box = boxes[k] if k < len(boxes) else None
-        through.append(
-            None if box is None else _through(grid, usable, part, cut, k, c, g, h, box, bound)
-        )
+    cut_ids = [k for k in range(len(topo.corridors)) if k < len(boxes) and boxes[k] is not None]
+    clear = _clear_of_own_cut(grid, cut, g, h, cut_ids)
+    through: list[tuple[float, float] | None] = [None] * len(topo.corridors)
+    for k in cut_ids:
+        c = topo.corridors[k]
+        through[k] = _through(grid, usable, part, cut, k, c, g, h, boxes[k], bound, clear[k])
     best = dict.fromkeys(range(len(topo.regions)), math.inf)
     best[topo.start] = optimal
     for c, t in zip(topo.corridors, through, strict=True):
@@ -247,13 +279,14 @@ def crossing_regrets(
 
 
 def feasible_potentials(
-    p0: np.ndarray, edges: list[tuple[int, int, int]], start: int
+    p0: np.ndarray, edges: list[tuple[int, int, int]], start: int, goal: int = -1
 ) -> np.ndarray:
     """The largest potentials P <= p0 with P(b) <= P(a) + w for every edge (a, b, w >= 0).
 
     A crossing then costs P(a) - P(b) + w >= 0 and the costs still telescope; regions whose
     reference cost to goal would make an uphill crossing negative are lowered just enough
-    (a multi-source Dijkstra seeded with p0). The start keeps p0: it is never re-entered.
+    (a multi-source Dijkstra seeded with p0). The start keeps p0 (it is never re-entered) and
+    crossings out of the goal bind nothing (no sequence goes on from there).
 
     >>> feasible_potentials(np.array([10, 8, 9]), [(0, 1, 0), (1, 2, 0)], 0).tolist()
     [10, 8, 8]
@@ -263,7 +296,8 @@ def feasible_potentials(
     pot = np.asarray(p0, dtype=np.int64).copy()
     out: dict[int, list[tuple[int, int]]] = {}
     for a, b, w in edges:
-        out.setdefault(a, []).append((b, w))
+        if a != goal:
+            out.setdefault(a, []).append((b, w))
     heap = [(int(v), r) for r, v in enumerate(pot)]
     heapq.heapify(heap)
     done = np.zeros(len(pot), dtype=bool)
@@ -285,6 +319,7 @@ def crossing_costs(
     portals: np.ndarray,
     h: np.ndarray,
     scale: float,
+    margin_units: int | None = None,
 ) -> tuple[list[CrossingCost], np.ndarray]:
     """Integer costs of every crossing and the regions' potentials (plan units).
 
@@ -303,12 +338,17 @@ def crossing_costs(
         fwd = max(0.0, c.median_cost - drop) if fwd is None else fwd
         back = max(0.0, c.median_cost + drop) if back is None else back
         ways.append((fwd, back, int(round(fwd * scale)), int(round(back * scale))))
-    edges = [(c.a, c.b, w[2]) for c, w in zip(topo.corridors, ways, strict=True)]
-    edges += [(c.b, c.a, w[3]) for c, w in zip(topo.corridors, ways, strict=True)]
-    pot = feasible_potentials(p0, edges, topo.start)
+    # a crossing whose regret exceeds the margin is on no sequence: it binds nothing
+    edges = [
+        (a, b, w)
+        for c, (_, _, uf, ub) in zip(topo.corridors, ways, strict=True)
+        for a, b, w in ((c.a, c.b, uf), (c.b, c.a, ub))
+        if margin_units is None or w <= margin_units
+    ]
+    pot = feasible_potentials(p0, edges, topo.start, topo.goal)
     out = [
         CrossingCost(
-            # >= 0 by construction, but for crossings into the start (on no sequence)
+            # >= 0 by construction, but for crossings into the start or out of the goal
             units=max(0, int(pot[c.a] - pot[c.b]) + uf),
             units_back=max(0, int(pot[c.b] - pot[c.a]) + ub),
             regret=fwd,

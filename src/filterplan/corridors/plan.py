@@ -180,9 +180,9 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
         grid, usable, part, cut, topo, reg.from_start, h, reg.optimal, reg.margin_s
     )
     portals = np.array([r.rep for r in topo.regions], dtype=np.int64).reshape(-1, 2)
-    costs, pot = crossing_costs(topo, regrets, portals, h, scale)
-
     margin_units = int(math.floor(reg.margin_s * scale + 1e-9))
+    costs, pot = crossing_costs(topo, regrets, portals, h, scale, margin_units)
+
     counted = count(topo, costs, margin_units, int(pot[topo.start]))
     counted = merge_to_fixed_point(counted, h, grid, usable) if opts.simplify else prune(counted)
     plan, partition = assemble(

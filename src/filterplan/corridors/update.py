@@ -100,7 +100,8 @@ def update_plan(plan: CorridorPlan, blocked: np.ndarray, grid: CostGrid) -> Corr
     for k in _cut_by(blocked, part, usable, topo):
         regrets[k] = (never, never)
     portals = np.array([r.rep for r in topo.regions], dtype=np.int64).reshape(-1, 2)
-    costs, pot = crossing_costs(topo, regrets, portals, h, plan.cost_scale)
+    margin_units = int((plan.bound - optimal) * plan.cost_scale)
+    costs, pot = crossing_costs(topo, regrets, portals, h, plan.cost_scale, margin_units)
     return _recounted(plan, topo, costs, int(pot[topo.start]), h, optimal)
 
 
