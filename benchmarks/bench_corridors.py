@@ -331,6 +331,9 @@ def print_tables(maps: list[dict], rss: list[dict], count: dict | None) -> None:
             print(f"| {r['label']} | {r['plan_s']:.2f} | {r['peak_rss_mb']:.0f} |")
     print()
     _print_routes(maps)
+    print()
+    for line in targets(maps, rss):
+        print(line)
     if count:
         print()
         print("| stages | sequences counted | median time (s) |")
@@ -361,6 +364,37 @@ def _print_routes(maps: list[dict]) -> None:
                 f"{p['route_s']:.3f} | {len(p['route_errors'])} | "
                 f"{pen['paths']}, {pen['s']:.1f} |"
             )
+
+
+def targets(maps: list[dict], rss: list[dict]) -> list[str]:
+    """Issue 10's speed targets, each said to be met or not, with the numbers."""
+
+    def verdict(ok: bool) -> str:
+        return "met" if ok else "**NOT met**"
+
+    out = []
+    for x in maps:
+        p = x.get("plans", {}).get("10%", {})
+        if x.get("spec", {}).get("n") != 1024 or "ratio_path" not in p:
+            continue
+        out.append(
+            f"- {x['label']}, 10 %: plan <= 1.5x one path {verdict(p['ratio_path'] <= 1.5)} "
+            f"({p['ratio_path']:.2f}x); <= 3x two sweeps {verdict(p['ratio_sweeps'] <= 3)} "
+            f"({p['ratio_sweeps']:.2f}x)"
+        )
+    for r in rss:
+        if "failed" in r:
+            out.append(f"- {r['label']}: **failed** ({r['failed']})")
+            continue
+        x = next((m for m in maps if m["label"] == r["label"]), {})
+        timed = x.get("plans", {}).get("10%", {}).get("plan_s", math.nan)
+        ok = r["plan_s"] <= 15 and timed <= 15
+        out.append(
+            f"- {r['label']}: plan <= 15 s {verdict(ok)} ({r['plan_s']:.1f} s in a fresh "
+            f"process, median {timed:.1f} s in the paired runs); <= 4 GB "
+            f"{verdict(r['peak_rss_mb'] <= 4096)} ({r['peak_rss_mb']:.0f} MB peak RSS)"
+        )
+    return out
 
 
 def main() -> None:

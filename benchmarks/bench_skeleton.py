@@ -3,9 +3,10 @@
     .venv/bin/python benchmarks/bench_skeleton.py            # 1024² and 4096² region masks
     .venv/bin/python benchmarks/bench_skeleton.py --quick    # 1024² only, fewer repeats
 
-The masks are the near-optimal regions (10 % margin, holes under ``MIN_HOLE`` cells filled) of
-the corridor benchmark's maps (``bench_corridors.random_terrain``, start and goal in opposite
-corners), i.e. what ``medial_skeleton`` thins inside ``plan_corridors``. Both methods get the
+The masks are what ``medial_skeleton`` thins inside ``plan_corridors`` at default options:
+the near-optimal region (10 % margin) with the holes that are not route choices filled
+(``significance.route_choices``), on blob terrain with 12 % obstacles
+(``maps.synthetic.blob_terrain``, start and goal by ``corner_cells``). Both methods get the
 same mask and must return the same skeleton; times are medians of the repeats, warm (one
 untimed call of each first, which also loads the numba kernel from its cache).
 """
@@ -16,22 +17,24 @@ import argparse
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from bench_corridors import MIN_HOLE, corners, random_terrain  # noqa: E402
-
 
 def region_mask(n: int) -> np.ndarray:
+    """The route-choice mask ``plan_corridors`` thins on an n x n blob map (10 % margin)."""
     from filterplan import CostGrid
     from filterplan.corridors.region import navigation_region
+    from filterplan.corridors.significance import path_length, route_choices
+    from filterplan.maps.synthetic import blob_terrain, corner_cells
+    from filterplan.navigation import extract_path
 
-    cost = random_terrain(n)
-    start, goal = corners(cost)
-    return navigation_region(CostGrid(cost), start, goal, "10%", min_hole_area=MIN_HOLE).mask
+    cost = blob_terrain(n, seed=0, coverage=0.12)
+    start, goal = corner_cells(cost)
+    grid = CostGrid(cost)
+    reg = navigation_region(grid, start, goal, "10%", min_hole_area=0)
+    path = np.asarray(extract_path(grid, reg.to_goal, start).cells)
+    return route_choices(reg.mask, path_length(path)).mask
 
 
 def timed(fn, mask: np.ndarray, repeats: int) -> tuple[list[float], np.ndarray]:
