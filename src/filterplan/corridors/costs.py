@@ -147,50 +147,54 @@ def _bridge_regrets(topo: Topology, k: int, margin_s: float) -> tuple[float, flo
     return (0.0, never) if c.a in reach else (never, 0.0)
 
 
-def _through(grid, usable, part, cut, k, c, g, h, box, bound, clear) -> tuple[float, float] | None:
-    """Best cost of a path from the start that steps across corridor k's cut a -> b (and
-    b -> a), then on to the goal; +inf past ``bound``; None if the cut has no two sides.
-    ``box``: the cut's bounding box; ``clear``: (H, W) bool pair, where the optimal path from
-    the start (to the goal) does not cross this cut itself — a path that crossed the cut to
-    get there and crosses back is a U-turn, not a crossing."""
-    from filterplan.navigation import _kernels, half_steps
+def _through(grid, usable, part, cut, k, c, g, h, bound, clear) -> tuple[float, float] | None:
+    """Best cost of a path from the start that crosses corridor k's cut a -> b (and b -> a),
+    then goes on to the goal; +inf past ``bound``; None if the cut has no two sides.
 
-    half_orth, half_diag = half_steps(grid.resolution)
+    ``clear``: (H, W) bool pair, where the optimal path from the start (to the goal) does not
+    cross this cut: there g (h) is also the best cost of a path that keeps to that side. In a
+    window round the corridor, the best cost to every cut cell from one side is a Dijkstra
+    seeded with g at those cells, kept off the other side; the best cost on from the cut to the
+    goal likewise with h on the other side; the crossing is the least sum over the cut's cells.
+    A path that crossed the cut to get somewhere and crosses back is a U-turn, not a crossing.
+    """
+    from filterplan.navigation import navigation_function
+
     hh, ww = grid.shape
+    box = ndimage.find_objects((part == k).astype(np.int8))[0]
+    py = 10 + (box[0].stop - box[0].start) // 20
+    px = 10 + (box[1].stop - box[1].start) // 20
     win = (
-        slice(max(0, box[0].start - 3), min(hh, box[0].stop + 3)),
-        slice(max(0, box[1].start - 3), min(ww, box[1].stop + 3)),
+        slice(max(0, box[0].start - py), min(hh, box[0].stop + py)),
+        slice(max(0, box[1].start - px), min(ww, box[1].stop + px)),
     )
     sides = _sides(part, cut, k, c.cells, win)
     if sides is None:
         return None
     side_a, side_b, on_cut = sides
-    room = (side_a | side_b | on_cut) & usable[win]
-    sub = np.where(room, grid.cost[win], np.inf).ravel()
-    pot = np.where(room, h[win], np.inf).ravel()
-    gw = g[win].ravel()
-    w = win[1].stop - win[1].start
-    out = []
+    ok = usable[win]
     from_start, to_goal = clear[0][win], clear[1][win]
+    gw, hw = g[win], h[win]
+    q = np.flatnonzero(on_cut.ravel() & ok.ravel())
+    if q.size == 0:
+        return None
+
+    def sweep(keep_off: np.ndarray, seeds_ok: np.ndarray, value: np.ndarray) -> np.ndarray:
+        room = ok & ~keep_off
+        seeds = np.argwhere(room & seeds_ok & ~on_cut & np.isfinite(value))
+        if len(seeds) == 0:
+            return np.full(q.size, np.inf)
+        sub = CostGrid(np.where(room, grid.cost[win], np.inf), resolution=grid.resolution)
+        init = value[seeds[:, 0], seeds[:, 1]]
+        d = navigation_function(sub, sources=seeds[:, ::-1], initial=init, bound=bound)
+        return d.ravel()[q]
+
+    out = []
     for src, dst in ((side_a, side_b), (side_b, side_a)):
-        seeds = np.flatnonzero((src & room & from_start).ravel() & np.isfinite(gw))
-        if not seeds.size:
-            out.append(math.inf)
-            continue
-        out.append(
-            _kernels.astar_across(
-                sub,
-                w,
-                seeds,
-                gw[seeds],
-                half_orth,
-                half_diag,
-                pot,
-                on_cut.ravel(),
-                (dst & room & to_goal).ravel(),
-                bound,
-            )  # fmt: skip
-        )
+        to_cut = sweep(dst, from_start, gw)  # from the start, on src's side, to each cut cell
+        on = sweep(src, to_goal, hw)  # from each cut cell, on dst's side, to the goal
+        best = float(np.min(to_cut + on)) if q.size else math.inf
+        out.append(best if best <= bound else math.inf)
     return out[0], out[1]
 
 
@@ -253,7 +257,7 @@ def crossing_regrets(
     through: list[tuple[float, float] | None] = [None] * len(topo.corridors)
     for k in cut_ids:
         c = topo.corridors[k]
-        through[k] = _through(grid, usable, part, cut, k, c, g, h, boxes[k], bound, clear[k])
+        through[k] = _through(grid, usable, part, cut, k, c, g, h, bound, clear[k])
     best = dict.fromkeys(range(len(topo.regions)), math.inf)
     best[topo.start] = optimal
     for c, t in zip(topo.corridors, through, strict=True):
