@@ -179,20 +179,28 @@ def _through(grid, usable, part, cut, k, c, g, h, bound, clear) -> tuple[float, 
     if q.size == 0:
         return None
 
-    def sweep(keep_off: np.ndarray, seeds_ok: np.ndarray, value: np.ndarray) -> np.ndarray:
+    # what a sweep may reach: a path on across the cut costs at least the least cost to goal
+    # (from the start) found on the cut, so nothing dearer than bound minus that matters
+    h_cut = float(np.min(hw.ravel()[q]))
+    g_cut = float(np.min(gw.ravel()[q]))
+
+    def sweep(keep_off: np.ndarray, seeds_ok: np.ndarray, value: np.ndarray, limit) -> np.ndarray:
         room = ok & ~keep_off
         seeds = np.argwhere(room & seeds_ok & ~on_cut & np.isfinite(value))
         if len(seeds) == 0:
             return np.full(q.size, np.inf)
         sub = CostGrid(np.where(room, grid.cost[win], np.inf), resolution=grid.resolution)
         init = value[seeds[:, 0], seeds[:, 1]]
-        d = navigation_function(sub, sources=seeds[:, ::-1], initial=init, bound=bound)
+        keep = init <= limit
+        if not keep.any():
+            return np.full(q.size, np.inf)
+        d = navigation_function(sub, sources=seeds[keep, ::-1], initial=init[keep], bound=limit)
         return d.ravel()[q]
 
     out = []
     for src, dst in ((side_a, side_b), (side_b, side_a)):
-        to_cut = sweep(dst, from_start, gw)  # from the start, on src's side, to each cut cell
-        on = sweep(src, to_goal, hw)  # from each cut cell, on dst's side, to the goal
+        to_cut = sweep(dst, from_start, gw, bound - h_cut)  # from the start, src's side, to the cut
+        on = sweep(src, to_goal, hw, bound - g_cut)  # from each cut cell, dst's side, to the goal
         best = float(np.min(to_cut + on)) if q.size else math.inf
         out.append(best if best <= bound else math.inf)
     return out[0], out[1]
