@@ -92,7 +92,7 @@ def test_max_cells_checked_before_loading(tmp_path):
 
 
 def test_bad_resolution(tmp_path):
-    with pytest.raises(InputError, match="c.npy: resolution must be > 0"):
+    with pytest.raises(InputError, match="c.npy: resolution must be >= 1e-06 m/cell"):
         load_npy(_save(tmp_path, np.ones((2, 2))), resolution=-1)
 
 

@@ -125,7 +125,7 @@ def test_bad_map_bytes_and_paths(tmp_path):
     p.write_bytes(b"type octile\nheight 1\nwidth 2\nmap\n.\xff\n")
     with pytest.raises(InputError, match=r"bin\.map:5: unknown map symbol '\xff' at column 2"):
         read_movingai_map(p)
-    with pytest.raises(InputError, match=r"nothere\.map: map file not found"):
+    with pytest.raises(InputError, match=r"map file not found: .*nothere\.map"):
         read_movingai_map(tmp_path / "nothere.map")
     with pytest.raises(InputError, match="is a directory"):
         read_movingai_map(tmp_path)
@@ -226,7 +226,7 @@ def test_bad_scenario_files(tmp_path, text, message):
 
 
 def test_missing_scenario_file(tmp_path):
-    with pytest.raises(InputError, match=r"none\.scen: scenario file not found"):
+    with pytest.raises(InputError, match=r"scenario file not found: .*none\.scen"):
         read_scenarios(tmp_path / "none.scen")
 
 

@@ -13,6 +13,10 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from filterplan._lazy import lazy_exports
+from filterplan._numba_cache import configure as _configure_numba_cache
+
+# before any kernel module imports numba: a read-only installed copy must still compile
+_configure_numba_cache()
 
 __version__ = "0.1.0"
 

@@ -15,7 +15,10 @@ from typing import Any
 
 import numpy as np
 
+from filterplan import files
 from filterplan.errors import InputError
+from filterplan.files import shown
+from filterplan.limits import MAX_COST, MIN_COST, check_cells, check_stage_memory
 from filterplan.maps.grid import DEFAULT_MAX_CELLS, ClassTable, CostGrid, TerrainClass
 
 __all__ = [
@@ -49,7 +52,9 @@ def read_class_table(path: str | os.PathLike[str]) -> ClassTable:
         parts = line.split(None, 3)
         where = f"{p.name} line {lineno}"
         if len(parts) < 4:
-            raise InputError(f"{where}: expected 'greyscale class max_speed name', got {line!r}")
+            raise InputError(
+                f"{where}: expected 'greyscale class max_speed name', got {shown(line)}"
+            )
         grey_s, id_s, speed_s, name = parts
         grey = _parse_int(grey_s, where, "greyscale value")
         if grey > _MAX_GREY:
@@ -58,9 +63,15 @@ def read_class_table(path: str | os.PathLike[str]) -> ClassTable:
         try:
             speed = float(speed_s)
         except ValueError:
-            raise InputError(f"{where}: max_speed must be a number, got {speed_s!r}") from None
+            raise InputError(f"{where}: max_speed must be a number, got {shown(speed_s)}") from None
         if not np.isfinite(speed) or speed < 0:
-            raise InputError(f"{where}: max_speed must be finite and >= 0, got {speed_s!r}")
+            raise InputError(f"{where}: max_speed must be finite and >= 0, got {shown(speed_s)}")
+        if speed and not 1 / MAX_COST <= speed <= 1 / MIN_COST:
+            # the cell cost is 1 / max_speed s/m, which must be within [MIN_COST, MAX_COST]
+            raise InputError(
+                f"{where}: max_speed must be 0 (obstacle) or within "
+                f"[{1 / MAX_COST:g}, {1 / MIN_COST:g}] m/s, got {shown(speed_s)}"
+            )
         if grey in line_of:
             raise InputError(
                 f"{where}: greyscale value {grey} is already defined on line {line_of[grey]}"
@@ -77,11 +88,15 @@ def read_class_table(path: str | os.PathLike[str]) -> ClassTable:
 def write_class_table(table: ClassTable, path: str | os.PathLike[str]) -> Path:
     """Write ``table`` in the format :func:`read_class_table` reads; returns the path."""
     p = Path(path)
+    files.atomic_write(p, _table_text(table))
+    return p
+
+
+def _table_text(table: ClassTable) -> str:
     lines = ["# greyscale class max_speed name"]
     # repr() keeps every float exactly, so a table survives a write/read round trip.
     lines += [f"{c.greyscale} {c.id} {c.max_speed!r} {c.name}" for c in table.classes]
-    _write(p, ("\n".join(lines) + "\n").encode())
-    return p
+    return "\n".join(lines) + "\n"
 
 
 def default_unknown_cost(table: ClassTable) -> float | None:
@@ -106,7 +121,7 @@ def read_image(
     Palette images give their indices, or their colours when ``palette_colours`` is set.
     """
     p = Path(path)
-    _check_file(p, "image")
+    files.check_input_file(p, "image")
     if p.suffix.lower() in _TIFF_SUFFIXES:
         return _read_tiff(p, max_cells, palette_colours)
     return _read_pillow(p, max_cells, palette_colours)
@@ -117,11 +132,14 @@ def _read_tiff(p: Path, max_cells: int, palette_colours: bool) -> np.ndarray:
 
     try:
         with tifffile.TiffFile(p) as tif:
-            if not tif.pages:
-                raise InputError(f"{p.name}: TIFF file has no image")
-            # Later pages of a GeoTIFF are overviews or masks; the first page is the map.
-            page = tif.pages[0]
-            _check_size(p, page.shape[:2] if page.shape else (0, 0), max_cells)
+            # Later pages of a GeoTIFF are overviews or masks; the first page is the map (and
+            # len(tif.pages) would walk every page of the file).
+            try:
+                page = tif.pages.first
+            except (IndexError, AttributeError):
+                raise InputError(f"{p.name}: TIFF file has no image") from None
+            shape = tuple(page.shape) if page.shape else (0, 0)
+            _check_size(p, shape[:2], max_cells, int(np.prod(shape)) * page.dtype.itemsize)
             arr = page.asarray()
             if palette_colours and page.colormap is not None and arr.ndim == 2:
                 cmap = np.asarray(page.colormap)
@@ -144,7 +162,8 @@ def _read_pillow(p: Path, max_cells: int, palette_colours: bool) -> np.ndarray:
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
             img = Image.open(p)
         with img:
-            _check_size(p, (img.size[1], img.size[0]), max_cells)
+            bands = len(img.getbands())
+            _check_size(p, (img.size[1], img.size[0]), max_cells, img.size[0] * img.size[1] * bands)
             mode = img.mode
             if mode == "1":
                 img = img.convert("L")
@@ -308,8 +327,10 @@ def write_class_raster(
     else:
         raster, table = _derive_classes(grid)
     raster = raster.astype(np.uint8 if raster.max(initial=0) <= 255 else np.uint16)
-    _write_image(p, raster)
-    write_class_table(table, tp)
+    # both files or neither: a raster beside a table that does not match it reads wrongly
+    with files.Outputs() as outs:
+        _write_image(outs.temp(p), raster, p)
+        outs.write(tp, _table_text(table))
     return p, tp
 
 
@@ -360,7 +381,9 @@ def _derive_classes(grid: CostGrid) -> tuple[np.ndarray, ClassTable]:
     return raster, ClassTable(classes=rows)
 
 
-def _write_image(p: Path, arr: np.ndarray) -> None:
+def _write_image(p: Path, arr: np.ndarray, target: Path | None = None) -> None:
+    """Write ``arr`` to ``p`` (a temporary file of ``target``, whose name errors use)."""
+    target = p if target is None else target
     try:
         if p.suffix.lower() in _TIFF_SUFFIXES:
             import tifffile
@@ -372,7 +395,7 @@ def _write_image(p: Path, arr: np.ndarray) -> None:
             # uint8 arrays become mode "L", uint16 ones "I;16" (16-bit PNG / PGM).
             Image.fromarray(np.ascontiguousarray(arr)).save(p)
     except OSError as e:
-        raise InputError(f"cannot write {p}: {_short(e)}") from None
+        raise InputError(f"cannot write {target}: {_short(e)}") from None
 
 
 # -- small helpers -----------------------------------------------------------------------------
@@ -387,40 +410,21 @@ def _parse_int(text: str, where: str, what: str) -> int:
 
 
 def _check_file(p: Path, what: str) -> None:
-    if not p.exists():
-        raise InputError(f"{what} file not found: {p}")
-    if p.is_dir():
-        raise InputError(f"{what} path is a directory, not a file: {p}")
-    if not os.access(p, os.R_OK):
-        raise InputError(f"{what} file is not readable: {p}")
+    files.check_input_file(p, what)
 
 
 def _read_text(p: Path, what: str) -> str:
-    _check_file(p, what)
-    try:
-        return p.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise InputError(f"{p.name}: {what} is not a UTF-8 text file") from None
-    except OSError as e:
-        raise InputError(f"cannot read {what} {p}: {_short(e)}") from None
+    return files.read_text(p, what)
 
 
-def _check_size(p: Path, shape: tuple[int, ...], max_cells: int) -> None:
+def _check_size(p: Path, shape: tuple[int, ...], max_cells: int, pixel_bytes: int = 0) -> None:
+    """Refuse an image by its header: empty, over max_cells, or too big to decode now."""
     n = int(np.prod(shape)) if len(shape) else 0
     if n == 0:
         raise InputError(f"{p.name}: image is empty")
-    if n > max_cells:
-        raise InputError(
-            f"{p.name}: map has {n} cells, over the limit of {max_cells} "
-            "(raise max_cells / --max-cells to allow it)"
-        )
-
-
-def _write(p: Path, data: bytes) -> None:
-    try:
-        p.write_bytes(data)
-    except OSError as e:
-        raise InputError(f"cannot write {p}: {_short(e)}") from None
+    check_cells(n, max_cells, p.name)
+    # the decoded pixels, whatever their type, on top of the class lookup and cost layers
+    check_stage_memory(n, "read", p.name, extra_bytes=pixel_bytes)
 
 
 def _short(e: BaseException) -> str:

@@ -18,11 +18,19 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from filterplan.errors import InputError
+from filterplan.limits import (
+    DEFAULT_MAX_CELLS,
+    MAX_COORDINATE,
+    MAX_COST,
+    MAX_RESOLUTION,
+    MIN_COST,
+    MIN_RESOLUTION,
+    check_cells,
+    integer,
+    number,
+)
 
 __all__ = ["CostGrid", "TerrainClass", "ClassTable", "DEFAULT_MAX_CELLS", "parse_cell"]
-
-#: Maps larger than this many cells are refused unless a caller raises the limit.
-DEFAULT_MAX_CELLS = 10**8
 
 
 class TerrainClass(BaseModel):
@@ -73,15 +81,57 @@ def parse_cell(value: Any, name: str = "cell") -> tuple[int, int]:
             return int(parts[0]), int(parts[1])
         except ValueError:
             raise InputError(f"{name} must be X,Y (two integers), got {value!r}") from None
+    if isinstance(value, np.ndarray) and value.shape == (2,):
+        value = value.tolist()
     if isinstance(value, Sequence) and len(value) == 2:
         try:
-            x, y = value
-            if float(x) != int(x) or float(y) != int(y):
-                raise ValueError
-            return int(x), int(y)
-        except (TypeError, ValueError):
+            # bools are not coordinates: (True, 50) is a mistake, not (1, 50)
+            x, y = (integer(v, name) for v in value)
+            return x, y
+        except InputError:
             pass
-    raise InputError(f"{name} must be a pair of integers (x, y), got {value!r}")
+    raise InputError(f"{name} must be a pair of integers (x, y), got {_short(value)}")
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:57]}..."
+
+
+def _numeric(value: Any, what: str) -> np.ndarray:
+    """A float64 copy of a real-valued array; InputError for strings, objects, complex."""
+    if isinstance(value, str | bytes) or value is None:
+        raise InputError(f"{what} must be a 2-D array of numbers, got {type(value).__name__}")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nested lists
+        raise InputError(f"{what} must be a 2-D array of numbers (rows of one length)") from None
+    if arr.dtype.kind not in "uif":
+        raise InputError(f"{what} must hold real numbers, got dtype {arr.dtype}")
+    return np.array(arr, dtype=np.float64, copy=True)
+
+
+def _cost_array(cost: Any, max_cells: int) -> np.ndarray:
+    if isinstance(cost, np.ndarray) and cost.ndim == 2:
+        check_cells(cost.size, max_cells, "cost grid")  # before the float64 copy is made
+    arr = _numeric(cost, "cost grid")
+    if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:
+        raise InputError(f"cost grid must be a non-empty 2-D array, got shape {arr.shape}")
+    check_cells(arr.size, max_cells, "cost grid")
+    return arr
+
+
+def _check_cost_range(arr: np.ndarray, what: str) -> None:
+    """Finite costs within [MIN_COST, MAX_COST] s/m (path sums stay far inside floats)."""
+    finite = np.isfinite(arr)
+    low, high = finite & (arr < MIN_COST), finite & (arr > MAX_COST)
+    for bad, limit in ((low, f">= {MIN_COST:g}"), (high, f"<= {MAX_COST:g}")):
+        if bad.any():
+            y, x = np.argwhere(bad)[0]
+            raise InputError(
+                f"{what} has cost {float(arr[y, x])!r} s/m at cell ({x}, {y}); passable costs "
+                f"must be {limit} s/m (use +inf for an obstacle)"
+            )
 
 
 class CostGrid:
@@ -120,14 +170,8 @@ class CostGrid:
         name: str = "",
         max_cells: int = DEFAULT_MAX_CELLS,
     ) -> None:
-        arr = np.array(cost, dtype=np.float64, copy=True)
-        if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:
-            raise InputError(f"cost grid must be a non-empty 2-D array, got shape {arr.shape}")
-        if arr.size > max_cells:
-            raise InputError(
-                f"map has {arr.size} cells, over the limit of {max_cells} "
-                "(raise max_cells / --max-cells to allow it)"
-            )
+        max_cells = integer(max_cells, "max_cells", lo=1)
+        arr = _cost_array(cost, max_cells)
         if np.isnan(arr).any():
             n = int(np.isnan(arr).sum())
             raise InputError(f"cost grid has {n} NaN cost(s); use +inf for obstacles")
@@ -137,35 +181,44 @@ class CostGrid:
                 f"cost grid has non-positive cost {float(arr[bad[0], bad[1]])!r} at cell "
                 f"({bad[1]}, {bad[0]}); costs are seconds per metre and must be > 0"
             )
-        try:
-            res = float(resolution)
-        except (TypeError, ValueError):
-            raise InputError(f"resolution must be a number, got {resolution!r}") from None
-        if not np.isfinite(res) or res <= 0:
-            raise InputError(f"resolution must be > 0 metres per cell, got {resolution!r}")
+        _check_cost_range(arr, "cost grid")
+        res = number(resolution, "resolution", lo=MIN_RESOLUTION, hi=MAX_RESOLUTION, unit="m/cell")
         if obstacles is not None:
             obs = self._mask(obstacles, arr.shape, "obstacle mask")
             arr[obs] = np.inf
         unk = None
         if unknown is not None:
             unk = self._mask(unknown, arr.shape, "unknown mask")
-            if unknown_cost is not None:
-                if not np.isfinite(unknown_cost) or unknown_cost <= 0:
-                    raise InputError(f"unknown_cost must be > 0 and finite, got {unknown_cost!r}")
-                arr[unk & np.isfinite(arr)] = float(unknown_cost)
+        if unknown_cost is not None:
+            unknown_cost = number(
+                unknown_cost, "unknown_cost", lo=MIN_COST, hi=MAX_COST, unit="s/m"
+            )
+            if unk is not None:
+                arr[unk & np.isfinite(arr)] = unknown_cost
         std = None
         if cost_std is not None:
-            std = np.array(cost_std, dtype=np.float64, copy=True)
+            std = _numeric(cost_std, "cost_std")
             if std.shape != arr.shape:
                 raise InputError(f"cost_std has shape {std.shape}, the grid has {arr.shape}")
-            if np.isnan(std).any() or (std < 0).any():
+            if not np.isfinite(std).all() or (std < 0).any():
                 raise InputError("cost_std must be finite and >= 0 everywhere")
         cls = None
         if classes is not None:
             cls = np.asarray(classes)
             if cls.shape != arr.shape:
                 raise InputError(f"class raster has shape {cls.shape}, the grid has {arr.shape}")
-        ox, oy = origin
+            if cls.dtype.kind not in "ui":
+                raise InputError(f"class raster must hold integers, got {cls.dtype}")
+        if class_table is not None and not isinstance(class_table, ClassTable):
+            raise InputError(f"class_table must be a ClassTable, got {type(class_table).__name__}")
+        if not isinstance(name, str):
+            raise InputError(f"name must be a string, got {type(name).__name__}")
+        if not isinstance(origin, Sequence) or isinstance(origin, str) or len(origin) != 2:
+            raise InputError(f"origin must be a pair of numbers (x, y) in metres, got {origin!r}")
+        ox, oy = (
+            number(v, f"origin {k}", lo=-MAX_COORDINATE, hi=MAX_COORDINATE, unit="m")
+            for k, v in zip("xy", origin, strict=True)
+        )
         self.cost = arr
         self.resolution = res
         self.origin = (float(ox), float(oy))
@@ -178,7 +231,11 @@ class CostGrid:
 
     @staticmethod
     def _mask(mask: Any, shape: tuple[int, int], what: str) -> np.ndarray:
-        m = np.asarray(mask, dtype=bool)
+        m = np.asarray(mask)
+        if m.dtype != np.bool_:
+            if m.dtype.kind not in "ui" or ((m != 0) & (m != 1)).any():
+                raise InputError(f"{what} must be a boolean array, got {m.dtype}")
+            m = m.astype(bool)
         if m.shape != shape:
             raise InputError(f"{what} has shape {m.shape}, the grid has {shape}")
         return m.copy()

@@ -6,12 +6,12 @@ map_server, ``.npy`` NumPy cost array.
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 from typing import Any
 
 from filterplan.errors import InputError
+from filterplan.limits import MAX_RESOLUTION, MIN_RESOLUTION, integer, number
 from filterplan.maps.classes import RASTER_SUFFIXES, _check_file
 from filterplan.maps.grid import DEFAULT_MAX_CELLS, ClassTable, CostGrid
 
@@ -69,16 +69,15 @@ def load_map(
     ``resolution`` (m/cell) overrides the file's; options set to None are ignored, others must
     apply to the format (``water_passable``; ``unknown_cost``; ``free_cost``, ``max_cost``).
     """
-    p = Path(path)
+    p = _path(path, "map path")
     kind = _kind(p)
     _check_file(p, "map")
+    max_cells = integer(max_cells, "max_cells", lo=1)
     if resolution is not None:
-        try:
-            res = float(resolution)
-        except (TypeError, ValueError):
-            raise InputError(f"resolution must be a number, got {resolution!r}") from None
-        if not math.isfinite(res) or res <= 0:
-            raise InputError(f"resolution must be > 0 metres per cell, got {resolution!r}")
+        res = number(resolution, "resolution", lo=MIN_RESOLUTION, hi=MAX_RESOLUTION, unit="m/cell")
+        resolution = res
+    if classes is not None and not isinstance(classes, ClassTable):
+        classes = _path(classes, "classes (a class table file or ClassTable)")
     opts = {k: v for k, v in options.items() if v is not None}
     unknown = sorted(set(opts) - set(_OPTIONS[kind]))
     if unknown:
@@ -120,12 +119,27 @@ def load_map(
     return grid
 
 
+def _path(value: Any, what: str) -> Path:
+    """A path argument as a Path; InputError for None, numbers and other non-paths."""
+    if isinstance(value, bytes):
+        value = os.fsdecode(value)
+    if not isinstance(value, str | os.PathLike):
+        raise InputError(f"{what} must be a file path, got {type(value).__name__}")
+    p = Path(value)
+    if not str(p) or str(p) == ".":
+        raise InputError(f"{what} must be a file path, got an empty one")
+    return p
+
+
 def save_map(grid: CostGrid, path: str | os.PathLike[str]) -> list[Path]:
     """Write ``grid`` in the format its suffix names; returns the files written.
 
     Class rasters also write their table as ``<stem>.classes.txt``; ROS maps a ``.pgm`` image.
+    Each file is written atomically (a temporary file renamed into place).
     """
-    p = Path(path)
+    if not isinstance(grid, CostGrid):
+        raise InputError(f"grid must be a CostGrid, got {type(grid).__name__}")
+    p = _path(path, "map path")
     kind = _kind(p)
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():

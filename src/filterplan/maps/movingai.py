@@ -14,7 +14,10 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
+from filterplan import files
 from filterplan.errors import InputError
+from filterplan.files import shown
+from filterplan.limits import check_cells, check_stage_memory, integer
 from filterplan.maps.grid import DEFAULT_MAX_CELLS, CostGrid
 
 __all__ = [
@@ -34,15 +37,9 @@ PASSABLE_SYMBOLS = ".GS"
 BLOCKED_SYMBOLS = "@OT"
 
 
-def _read_text(path: Path, what: str) -> str:
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError(f"{path}: {what} file not found") from None
-    except IsADirectoryError:
-        raise InputError(f"{path}: is a directory, not a {what} file") from None
-    except OSError as e:
-        raise InputError(f"{path}: cannot read {what} file ({e.strerror or e})") from None
+def _read_text(path: Path, what: str, max_bytes: int = files.MAX_TEXT_BYTES) -> str:
+    # a FIFO, a device or a directory is refused before it is opened; size capped
+    data = files.read_bytes(path, f"{what}", max_bytes)
     # latin-1 maps every byte to one character, so a stray byte becomes an "unknown symbol"
     # with its line and column instead of a decoding error.
     return data.decode("latin-1")
@@ -52,7 +49,9 @@ def _header_int(fname: str, lineno: int, key: str, value: str) -> int:
     try:
         n = int(value)
     except ValueError:
-        raise InputError(f"{fname}:{lineno}: {key} must be an integer, got {value!r}") from None
+        raise InputError(
+            f"{fname}:{lineno}: {key} must be an integer, got {shown(value)}"
+        ) from None
     if n <= 0:
         raise InputError(f"{fname}:{lineno}: {key} must be > 0, got {n}")
     return n
@@ -64,7 +63,9 @@ def read_movingai_map(
     """Read an octile ``.map`` file into a CostGrid (free cells cost 1, resolution 1)."""
     path = Path(path)
     fname = str(path)
-    lines = _read_text(path, "map").splitlines()
+    max_cells = integer(max_cells, "max_cells", lo=1)
+    # a row is at most its symbols and "\r\n": a bigger file cannot be a map within max_cells
+    lines = _read_text(path, "map", 2 * max_cells + 3 * 65536).splitlines()
     header: dict[str, tuple[int, str]] = {}
     i = 0
     while True:
@@ -79,7 +80,7 @@ def read_movingai_map(
         parts = line.split()
         if len(parts) != 2 or parts[0] not in ("type", "height", "width"):
             raise InputError(
-                f"{fname}:{i}: malformed header line {line!r} "
+                f"{fname}:{i}: malformed header line {shown(line)} "
                 "(expected 'type octile', 'height H', 'width W' then 'map')"
             )
         if parts[0] in header:
@@ -90,14 +91,13 @@ def read_movingai_map(
             raise InputError(f"{fname}: header has no '{key}' line before 'map'")
     tline, tvalue = header["type"]
     if tvalue != "octile":
-        raise InputError(f"{fname}:{tline}: map type {tvalue!r} is not supported (only octile)")
+        raise InputError(
+            f"{fname}:{tline}: map type {shown(tvalue)} is not supported (only octile)"
+        )
     height = _header_int(fname, header["height"][0], "height", header["height"][1])
     width = _header_int(fname, header["width"][0], "width", header["width"][1])
-    if height * width > max_cells:
-        raise InputError(
-            f"{fname}: map has {height * width} cells, over the limit of {max_cells} "
-            "(raise max_cells / --max-cells to allow it)"
-        )
+    check_cells(height * width, max_cells, fname)
+    check_stage_memory(height * width, "read", fname)
     rows = lines[i : i + height]
     first = i + 1  # line number of the first map row
     if len(rows) < height:
@@ -128,7 +128,7 @@ def read_movingai_map(
         if (codes < 0).any():
             col = int(np.argmax(codes < 0))
             raise InputError(
-                f"{fname}:{first + r}: unknown map symbol {row[col]!r} at column {col + 1} "
+                f"{fname}:{first + r}: unknown map symbol {shown(row[col])} at column {col + 1} "
                 f"(cell ({col}, {r}))"
             )
         cells[r] = codes
@@ -141,10 +141,7 @@ def write_movingai_map(grid: CostGrid, path: str | Path) -> None:
     symbols = np.where(grid.passable, ord("."), ord("@")).astype(np.uint8)
     body = "\n".join(row.tobytes().decode("ascii") for row in symbols)
     text = f"type octile\nheight {grid.height}\nwidth {grid.width}\nmap\n{body}\n"
-    try:
-        Path(path).write_text(text, encoding="ascii")
-    except OSError as e:
-        raise InputError(f"{path}: cannot write map file ({e.strerror or e})") from None
+    files.atomic_write(path, text.encode("ascii"))
 
 
 class Scenario(BaseModel):
@@ -183,7 +180,7 @@ def read_scenarios(path: str | Path) -> list[Scenario]:
         raise InputError(f"{fname}: empty scenario file (expected 'version 1')")
     head = lines[k].split()
     if len(head) != 2 or head[0] != "version" or head[1] not in ("1", "1.0"):
-        raise InputError(f"{fname}:{k + 1}: expected 'version 1', got {lines[k].strip()!r}")
+        raise InputError(f"{fname}:{k + 1}: expected 'version 1', got {shown(lines[k].strip())}")
     folder = path.resolve().parent
     out: list[Scenario] = []
     for lineno, line in enumerate(lines[k + 1 :], start=k + 2):
@@ -201,17 +198,19 @@ def read_scenarios(path: str | Path) -> list[Scenario]:
                 ints.append(int(fields[col]))
             except ValueError:
                 raise InputError(
-                    f"{fname}:{lineno}: {name} must be an integer, got {fields[col]!r}"
+                    f"{fname}:{lineno}: {name} must be an integer, got {shown(fields[col])}"
                 ) from None
         bucket, width, height, sx, sy, gx, gy = ints
         try:
             length = float(fields[8])
         except ValueError:
             raise InputError(
-                f"{fname}:{lineno}: optimal length must be a number, got {fields[8]!r}"
+                f"{fname}:{lineno}: optimal length must be a number, got {shown(fields[8])}"
             ) from None
         if not np.isfinite(length) or length < 0:
-            raise InputError(f"{fname}:{lineno}: optimal length must be >= 0, got {fields[8]!r}")
+            raise InputError(
+                f"{fname}:{lineno}: optimal length must be >= 0, got {shown(fields[8])}"
+            )
         if width <= 0 or height <= 0:
             raise InputError(f"{fname}:{lineno}: map size {width}x{height} must be positive")
         for what, (x, y) in (("start", (sx, sy)), ("goal", (gx, gy))):
@@ -221,6 +220,11 @@ def read_scenarios(path: str | Path) -> list[Scenario]:
                 )
         if not fields[1]:
             raise InputError(f"{fname}:{lineno}: empty map name")
+        if not fields[1].lower().endswith(".map") or "\x00" in fields[1]:
+            # the column names the map to read: only a .map file, never any file at all
+            raise InputError(
+                f"{fname}:{lineno}: map column must name a .map file, got {fields[1]!r}"
+            )
         out.append(
             Scenario(
                 bucket=bucket,
@@ -260,7 +264,4 @@ def write_scenarios(scenarios: Any, path: str | Path) -> None:
                 ]
             )
         )
-    try:
-        Path(path).write_text("\n".join(rows) + "\n", encoding="utf-8")
-    except OSError as e:
-        raise InputError(f"{path}: cannot write scenario file ({e.strerror or e})") from None
+    files.atomic_write(path, "\n".join(rows) + "\n")

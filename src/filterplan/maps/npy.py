@@ -7,8 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
+from filterplan import files
 from filterplan.errors import InputError
-from filterplan.maps.classes import _check_file, _short
+from filterplan.limits import check_cells, check_stage_memory
+from filterplan.maps.classes import _short
 from filterplan.maps.grid import DEFAULT_MAX_CELLS, CostGrid
 
 __all__ = ["load_npy", "save_npy"]
@@ -22,7 +24,7 @@ def load_npy(
 ) -> CostGrid:
     """Load a 2-D float/int ``.npy`` array of costs (s/m, +inf = obstacle) as a CostGrid."""
     p = Path(path)
-    _check_file(p, "map")
+    files.check_input_file(p, "map")
     try:
         with p.open("rb") as f:
             # Read the header first so shape, dtype and size are refused before any data loads.
@@ -45,11 +47,8 @@ def load_npy(
     if len(shape) != 2:
         raise InputError(f"{p.name}: expected a 2-D array, got shape {tuple(shape)}")
     n = int(np.prod(shape))
-    if n > max_cells:
-        raise InputError(
-            f"{p.name}: map has {n} cells, over the limit of {max_cells} "
-            "(raise max_cells / --max-cells to allow it)"
-        )
+    check_cells(n, max_cells, p.name)
+    check_stage_memory(n, "read", p.name, extra_bytes=n * dtype.itemsize)
     try:
         arr = np.load(p, allow_pickle=False)
     except Exception as e:
@@ -65,9 +64,11 @@ def save_npy(grid: CostGrid, path: str | os.PathLike[str]) -> Path:
     p = Path(path)
     if p.suffix.lower() != ".npy":
         raise InputError(f"{p.name}: a NumPy map is written as .npy")
-    try:
-        with p.open("wb") as f:
-            np.save(f, np.asarray(grid.cost, dtype=np.float64), allow_pickle=False)
-    except OSError as e:
-        raise InputError(f"cannot write {p}: {_short(e)}") from None
+    with files.Outputs() as outs:
+        tmp = outs.temp(p)
+        try:
+            with tmp.open("wb") as f:
+                np.save(f, np.asarray(grid.cost, dtype=np.float64), allow_pickle=False)
+        except OSError as e:
+            raise InputError(f"cannot write {p}: {_short(e)}") from None
     return p

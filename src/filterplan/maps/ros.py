@@ -18,8 +18,11 @@ from typing import Any
 
 import numpy as np
 
+from filterplan import files
 from filterplan.errors import InputError
-from filterplan.maps.classes import _check_file, _read_text, _short, read_image
+from filterplan.files import shown
+from filterplan.limits import MAX_COORDINATE, MAX_COST, MAX_RESOLUTION, MIN_COST, MIN_RESOLUTION
+from filterplan.maps.classes import RASTER_SUFFIXES, _short, read_image
 from filterplan.maps.grid import DEFAULT_MAX_CELLS, CostGrid
 
 __all__ = ["load_ros_map", "write_ros_map", "occupancy_from_image", "MODES"]
@@ -56,12 +59,12 @@ def load_ros_map(
     if max_cost < free_cost:
         raise InputError(f"max_cost ({max_cost}) must be >= free_cost ({free_cost})")
     meta = _read_yaml(yp)
-    image_path = yp.parent / meta["image"]
-    try:
-        _check_file(image_path, "image")
-    except InputError as e:
-        raise InputError(f"{yp.name}: key 'image': {e}") from None
-    pixels = read_image(image_path, max_cells=max_cells, palette_colours=True)
+    # relative to the YAML, an image suffix, a regular file: checked before anything is read
+    image_path = files.resolve_data_path(
+        meta["image"], yp, "key 'image'", RASTER_SUFFIXES, "map image"
+    )
+    with files.referenced(f"{yp.name}: image"):
+        pixels = read_image(image_path, max_cells=max_cells, palette_colours=True)
     occ = occupancy_from_image(
         pixels,
         mode=meta["mode"],
@@ -169,26 +172,21 @@ def write_ros_map(grid: CostGrid, yaml_path: str | os.PathLike[str]) -> tuple[Pa
     }
     from PIL import Image
 
-    try:
-        Image.fromarray(img).save(ip)
-        yp.write_text(yaml.safe_dump(meta, sort_keys=False, default_flow_style=None))
-    except OSError as e:
-        raise InputError(f"cannot write ROS map {yp}: {_short(e)}") from None
+    text = yaml.safe_dump(meta, sort_keys=False, default_flow_style=None)
+    # the YAML and its image together or neither
+    with files.Outputs() as outs:
+        try:
+            Image.fromarray(img).save(outs.temp(ip), format="PPM")
+        except OSError as e:
+            raise InputError(f"cannot write ROS map image {ip}: {_short(e)}") from None
+        outs.write(yp, text)
     return yp, ip
 
 
 # -- YAML metadata -----------------------------------------------------------------------------
 def _read_yaml(yp: Path) -> dict[str, Any]:
-    import yaml
-
-    text = _read_text(yp, "ROS map YAML")
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(e, "problem", None) or _short(e)
-        raise InputError(f"{yp.name}{where}: not valid YAML ({problem})") from None
+    # size, nesting and aliases bounded: a 479-byte file once expanded to gigabytes
+    doc = files.load_yaml(yp, "ROS map YAML")
     if not isinstance(doc, dict):
         raise InputError(f"{yp.name}: expected a YAML mapping with keys {', '.join(_REQUIRED)}")
     missing = [k for k in _REQUIRED if k not in doc]
@@ -196,23 +194,24 @@ def _read_yaml(yp: Path) -> dict[str, Any]:
         raise InputError(f"{yp.name}: missing key(s) {', '.join(repr(k) for k in missing)}")
 
     def bad(key: str, what: str) -> InputError:
-        return InputError(f"{yp.name}: key {key!r} must be {what}, got {doc[key]!r}")
+        return InputError(f"{yp.name}: key {key!r} must be {what}, got {shown(doc[key])}")
 
     image = doc["image"]
     if not isinstance(image, str) or not image.strip():
         raise bad("image", "an image file name")
     resolution = _number(doc["resolution"])
-    if resolution is None or resolution <= 0:
-        raise bad("resolution", "a number > 0 (metres per cell)")
+    if resolution is None or not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
+        limits = f"metres per cell, {MIN_RESOLUTION:g} to {MAX_RESOLUTION:g}"
+        raise bad("resolution", f"a number > 0 ({limits})")
     origin = doc["origin"]
     if not isinstance(origin, list) or len(origin) != 3:
         raise bad("origin", "a list [x, y, yaw]")
     origin_f = [_number(v) for v in origin]
-    if any(v is None for v in origin_f):
-        raise bad("origin", "a list of three numbers [x, y, yaw]")
+    if any(v is None or abs(v) > MAX_COORDINATE for v in origin_f):
+        raise bad("origin", f"a list of three numbers [x, y, yaw] within +-{MAX_COORDINATE:g}")
     if origin_f[2] != 0:
         raise InputError(
-            f"{yp.name}: key 'origin': rotated maps (yaw {origin[2]!r}) are not supported"
+            f"{yp.name}: key 'origin': rotated maps (yaw {shown(origin[2])}) are not supported"
         )
     negate = doc["negate"]
     if isinstance(negate, bool):
@@ -232,7 +231,9 @@ def _read_yaml(yp: Path) -> dict[str, Any]:
         )
     mode = doc.get("mode", "trinary")
     if mode not in MODES:
-        raise InputError(f"{yp.name}: key 'mode' must be one of {', '.join(MODES)}, got {mode!r}")
+        raise InputError(
+            f"{yp.name}: key 'mode' must be one of {', '.join(MODES)}, got {shown(mode)}"
+        )
     return {
         "image": image,
         "resolution": resolution,
@@ -253,6 +254,8 @@ def _number(v: Any) -> float | None:
 
 def _positive(v: Any, name: str) -> float:
     f = _number(v)
-    if f is None or f <= 0:
-        raise InputError(f"{name} must be a finite number > 0, got {v!r}")
+    if f is None or not MIN_COST <= f <= MAX_COST:
+        raise InputError(
+            f"{name} must be a finite number > 0 (s/m, {MIN_COST:g} to {MAX_COST:g}), got {v!r}"
+        )
     return f
