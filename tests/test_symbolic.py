@@ -317,8 +317,16 @@ def test_cli_export_and_solve(small, tmp_path, capsys):
     assert main(["solve", str(tmp_path / "h"), "--planner", "pyperplan"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 2 and "use --format hddl" in err and "hierarchical" in err
+    # a consistent plan (plan files are checked on load) whose goal no corridor reaches
     cut = [c for c in small.corridors if small.goal_region not in (c.entry, c.exit)]
-    small.model_copy(update={"corridors": cut}).save(tmp_path / "cut.json")
+    kept = {c.id for c in cut}
+    regions = [
+        r.model_copy(update={"corridors": [c for c in r.corridors if c in kept]})
+        for r in small.end_regions
+    ]
+    links = [k for k in small.connections if {k.from_corridor, k.to_corridor} <= kept]
+    update = {"corridors": cut, "end_regions": regions, "connections": links}
+    small.model_copy(update=update).save(tmp_path / "cut.json")
     assert main(["solve", str(tmp_path / "cut.json"), "--planner", "fast-downward-opt"]) == 1
     assert main(["solve", str(plan), "--planner", "fast-downward", "--timeout", "0.01"]) == 3
     assert "timed out" in capsys.readouterr().err

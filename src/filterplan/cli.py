@@ -1,12 +1,15 @@
 """The ``filterplan`` command line.
 
-Exit codes: 0 success, 1 no path, 2 bad input or usage. Errors are one line on stderr. Heavy
-modules (numba kernels, matplotlib, unified-planning) are imported inside the commands.
+Exit codes: 0 success, 1 no path, 2 bad input or usage (any other error too), 130 interrupted
+(Ctrl-C). Errors are one line on stderr. Outputs are written together once the command has
+succeeded (never half a file, never an input overwritten). Heavy modules (numba kernels,
+matplotlib, unified-planning) are imported inside the commands.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -46,6 +49,17 @@ def _load(path: str, classes: str | None, resolution: float | None, max_cells: i
         resolution=resolution,
         max_cells=max_cells if max_cells is not None else DEFAULT_MAX_CELLS,
     )
+
+
+def _optimum_lower_bound(grid: Any, start: str, goal: str) -> float:
+    """Seconds no start-goal path can beat: the octile distance at the cheapest cost."""
+    import numpy as np
+
+    (sx, sy), (gx, gy) = grid.check_cell(start, "start"), grid.check_cell(goal, "goal")
+    dx, dy = abs(sx - gx), abs(sy - gy)
+    finite = grid.cost[np.isfinite(grid.cost)]
+    octile = max(dx, dy) + (2**0.5 - 1) * min(dx, dy)
+    return float(octile * finite.min() * grid.resolution)
 
 
 def _emit(data: dict[str, Any]) -> None:
@@ -103,11 +117,17 @@ def path(
     as_json: bool = _JSON,
 ) -> None:
     """One optimal path (8-connected, no corner cutting) and its cost in seconds."""
+    from filterplan.files import Outputs
+    from filterplan.limits import check_stage_memory
     from filterplan.navigation import extract_path, navigation_function
 
     grid = _load(map, classes, resolution, max_cells)
     s = grid.check_cell(start, "start")
     g = grid.check_cell(goal, "goal")
+    outs = Outputs()
+    if plot is not None:
+        outs.claim_figure(plot, "--plot")
+    check_stage_memory(grid.cost.size, "path")
     t0 = time.perf_counter()
     nav = navigation_function(grid, s, stop_at=g)
     try:
@@ -115,10 +135,11 @@ def path(
     except NoPathError:
         raise NoPathError(f"no path from start {s} to goal {g}") from None
     elapsed = time.perf_counter() - t0
-    if plot is not None:
-        from filterplan.plotting import plot_navigation
+    with outs:
+        if plot is not None:
+            from filterplan.plotting import plot_navigation
 
-        plot_navigation(grid, nav, p, plot)
+            plot_navigation(grid, nav, p, outs.temp(plot))
     if as_json:
         _emit(
             {
@@ -138,14 +159,19 @@ def scen(
     as_json: bool = _JSON,
 ) -> None:
     """Check every scenario of a MovingAI .scen file against its optimal length."""
+    from filterplan.files import referenced
+    from filterplan.maps.movingai import read_scenarios
     from filterplan.navigation.check import check_scenarios
 
+    # errors in the .scen itself are shown in full; the maps it names are read withheld
+    read_scenarios(file)
     progress = None
     if not as_json and sys.stderr.isatty():
         from rich.progress import Progress
 
         progress = Progress(transient=True)
-    result = check_scenarios(file, progress=progress)
+    with referenced(f"{file}: map column"):
+        result = check_scenarios(file, progress=progress)
     if as_json:
         _emit(result)
     else:
@@ -175,20 +201,33 @@ def plan(
 ) -> None:
     """The corridor plan: every near-optimal corridor sequence from start to goal."""
     from filterplan.corridors.plan import plan_corridors_full
+    from filterplan.files import Outputs
+    from filterplan.limits import check_margin, check_plan_range, check_stage_memory
 
     grid = _load(map, classes, resolution, max_cells)
+    check_margin(margin, _optimum_lower_bound(grid, start, goal))
+    # every output checked (not an input, its folder exists, a figure suffix) before planning
+    outs = Outputs()
+    for option, target in (("--out", out), ("--geojson", geojson)):
+        if target is not None:
+            outs.claim(target, option)
+    if plot is not None:
+        outs.claim_figure(plot, "--plot")
+    check_stage_memory(grid.cost.size, "plan")
     t0 = time.perf_counter()
     res = plan_corridors_full(grid, start, goal, margin, min_hole_area=min_hole_area)
     elapsed = time.perf_counter() - t0
     p = res.plan
-    if out is not None:
-        p.save(out)
-    if geojson is not None:
-        geojson.write_text(json.dumps(p.to_geojson()) + "\n")
-    if plot is not None:
-        from filterplan.plotting import plot_plan
+    check_plan_range(p.optimal_cost, p.margin_s)
+    with outs:
+        if out is not None:
+            outs.write(out, p.to_json(indent=1) + "\n")
+        if geojson is not None:
+            outs.write(geojson, json.dumps(p.to_geojson(), allow_nan=False) + "\n")
+        if plot is not None:
+            from filterplan.plotting import plot_plan
 
-        plot_plan(grid, res, plot)
+            plot_plan(grid, res, outs.temp(plot))
     summary = {**p.summary(), "elapsed_s": elapsed}
     if as_json:
         _emit(summary)
@@ -224,20 +263,114 @@ _register_stages()
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the CLI; returns the exit code (errors are one line on stderr)."""
-    try:
-        # standalone mode: click reports usage errors itself (exit 2); ours propagate
-        app(args=argv, prog_name="filterplan", standalone_mode=True)
-    except SystemExit as exc:
-        code = exc.code
-        return code if isinstance(code, int) else (0 if code is None else 2)
-    except FilterplanError as exc:
-        sys.stderr.write(f"error: {exc}\n")
+    """Run the CLI; returns the exit code (every error is one line on stderr)."""
+    from filterplan.files import tracking_inputs
+
+    with _terminate_as_exit(), tracking_inputs():
+        try:
+            # not standalone: usage errors come here and are reported on one line like ours
+            code = app(args=argv, prog_name="filterplan", standalone_mode=False)
+        except BaseException as exc:  # noqa: BLE001 - every error ends as one line
+            try:
+                return _report(exc)
+            except BaseException:  # noqa: BLE001 - even a failing report stays one line
+                sys.stderr.write(f"error: {type(exc).__name__}\n")
+                return 2
+    if code == 130:  # typer turns KeyboardInterrupt into Exit(130)
+        return _report(KeyboardInterrupt())
+    return code if isinstance(code, int) else 0
+
+
+def _report(exc: BaseException) -> int:
+    """Write the one-line message of ``exc`` on stderr and return its exit code."""
+    click = _click_exceptions()
+    code, message = 2, None
+    if isinstance(exc, FilterplanError):
+        code, message = exc.exit_code, str(exc)
+    elif isinstance(exc, typer.Exit):
         return exc.exit_code
-    except (FileNotFoundError, PermissionError, IsADirectoryError) as exc:
-        sys.stderr.write(f"error: {exc}\n")
-        return 2
-    return 0
+    elif isinstance(exc, click.NoArgsIsHelpError):
+        exc.show()  # the help text, as click prints it
+        return exc.exit_code
+    elif isinstance(exc, click.UsageError):
+        hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx is not None else ""
+        message = f"{exc.format_message()}{hint}"
+    elif isinstance(exc, click.ClickException):
+        message = exc.format_message()
+        code = exc.exit_code if exc.exit_code not in (0, 1) else 2
+    elif isinstance(exc, KeyboardInterrupt | typer.Abort):
+        code, message = 130, "interrupted"
+    elif isinstance(exc, SystemExit):
+        c = exc.code
+        return c if isinstance(c, int) else (0 if c is None else 2)
+    elif isinstance(exc, BrokenPipeError):
+        # the reader of stdout went away (| head): nothing more to say to anyone
+        _silence_stdout()
+        return 141
+    elif isinstance(exc, MemoryError):
+        message = "out of memory: the input is too large for this machine (see --max-cells)"
+    elif isinstance(exc, RecursionError):
+        message = "input nested too deeply"
+    elif isinstance(exc, OSError):
+        where = f": {exc.filename}" if exc.filename else ""
+        message = f"{exc.strerror or type(exc).__name__}{where}"
+    else:
+        if os.environ.get("FILTERPLAN_DEBUG"):
+            import traceback
+
+            traceback.print_exception(exc)
+        first = str(exc).splitlines()[0][:200] if str(exc) else ""
+        message = (
+            f"internal error {type(exc).__name__}: {first} (a bug: please report it; "
+            "FILTERPLAN_DEBUG=1 shows the traceback)"
+        )
+    text = " ".join(str(message).split())  # one line, whatever the message holds
+    try:
+        sys.stderr.write(f"error: {text}\n" if code != 130 else f"{text}\n")
+        sys.stderr.flush()
+    except OSError:
+        pass
+    return code
+
+
+def _click_exceptions() -> Any:
+    """The exception classes typer raises: its own copy of click's (typer >= 0.2x), or click's."""
+    try:
+        from typer._click import exceptions
+    except ImportError:
+        from click import exceptions
+    return exceptions
+
+
+def _silence_stdout() -> None:
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
+class _terminate_as_exit:
+    """SIGTERM raises SystemExit(143) in the main thread, so that staged outputs are removed
+    and files already there stay untouched, as with Ctrl-C."""
+
+    def __enter__(self) -> None:
+        import signal
+        import threading
+
+        self._old = None
+        if threading.current_thread() is threading.main_thread():
+
+            def stop(signum: int, frame: Any) -> None:
+                raise SystemExit(128 + signum)
+
+            self._old = signal.signal(signal.SIGTERM, stop)
+
+    def __exit__(self, *exc: Any) -> None:
+        import signal
+
+        if self._old is not None:
+            signal.signal(signal.SIGTERM, self._old)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -46,6 +46,7 @@ __all__ = [
     "note_input",
     "Outputs",
     "atomic_write",
+    "staged_folder",
 ]
 
 #: YAML documents (scenarios, ROS map metadata) are small; bigger files are refused unread.
@@ -317,6 +318,19 @@ class Outputs:
         self._claimed[real] = option
         return p
 
+    def claim_figure(self, path: str | os.PathLike[str], option: str) -> Path:
+        """:meth:`claim` for a figure: its suffix must be a format matplotlib writes."""
+        from matplotlib.backend_bases import FigureCanvasBase
+
+        p = Path(path)
+        kinds = FigureCanvasBase.get_supported_filetypes()
+        if p.suffix.lower().lstrip(".") not in kinds:
+            raise InputError(
+                f"{option}: cannot write a figure as {p.suffix or 'a file without suffix'!r}; "
+                f"use one of {', '.join('.' + k for k in sorted(kinds))}"
+            )
+        return self.claim(p, option)
+
     def _check_not_input(self, p: Path, option: str) -> None:
         for used in _inputs.get() or ():
             if _same_file(p, used):
@@ -399,6 +413,60 @@ class Outputs:
                 self.abort()
         else:
             self.abort()
+
+
+@contextlib.contextmanager
+def staged_folder(path: str | os.PathLike[str], option: str) -> Iterator[Path]:
+    """A temporary folder beside ``path`` to write a command's output folder into; when the
+    block ends without an error its files are moved into ``path`` (files of ``path`` that the
+    command did not write stay as they were), else it is removed and ``path`` is untouched."""
+    import shutil
+    import tempfile
+
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise InputError(f"{option}: {target} exists and is not a folder")
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"{option}: folder {parent} does not exist")
+    for used in _inputs.get() or ():
+        if used == os.path.realpath(target) or used.startswith(os.path.realpath(target) + os.sep):
+            raise InputError(f"{option}: {target} holds an input of this command")
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name[:40]}.", suffix=".tmp", dir=parent))
+    except OSError as e:
+        raise InputError(f"{option}: cannot write into {parent}: {e.strerror or e}") from None
+    try:
+        yield tmp
+        _merge_folder(tmp, target)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _merge_folder(tmp: Path, target: Path) -> None:
+    import signal
+    import threading
+
+    mask = hasattr(signal, "pthread_sigmask") and threading.current_thread() is (
+        threading.main_thread()
+    )
+    if mask:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        if not target.exists():
+            os.replace(tmp, target)
+            return
+        for src in sorted(tmp.rglob("*")):
+            dst = target / src.relative_to(tmp)
+            if src.is_dir():
+                dst.mkdir(exist_ok=True)
+            else:
+                os.replace(src, dst)
+    except OSError as e:
+        raise InputError(f"cannot write into {target}: {e.strerror or e}") from None
+    finally:
+        if mask:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 _UMASK: int | None = None

@@ -37,6 +37,7 @@ __all__ = [
     "check_cells",
     "check_stage_memory",
     "available_memory",
+    "check_margin",
     "check_plan_range",
 ]
 
@@ -47,10 +48,11 @@ DEFAULT_MAX_CELLS = 2**25
 
 #: Metres per cell: a micrometre to a thousand kilometres.
 MIN_RESOLUTION, MAX_RESOLUTION = 1e-6, 1e6
-#: Seconds per metre of a passable cell (1 / max speed): 1 ns/m (10^9 m/s, above the speed of
-#: light) to 10^9 s/m (a metre in 30 years: use +inf for an obstacle). Together with the
-#: resolution and DEFAULT_MAX_CELLS this keeps every path cost below 10^23 s, far inside the
-#: float range, so no sum overflows to +inf and is mistaken for "no path".
+#: Seconds per metre of a passable cell (1 / max speed). Any grid: at most 10^9 s/m (a metre
+#: in 30 years: use +inf for an obstacle); with the resolution and DEFAULT_MAX_CELLS this keeps
+#: every path cost below 10^23 s, far inside the float range, so no sum overflows to +inf and
+#: reads as "no path". Class tables and ROS parameters: at least 1 ns/m too (10^9 m/s, above
+#: the speed of light); grids built in Python may go lower (navigation handles subnormals).
 MIN_COST, MAX_COST = 1e-9, 1e9
 #: World coordinates (origins), metres: beyond this, cell positions lose their precision.
 MAX_COORDINATE = 1e12
@@ -199,6 +201,31 @@ def check_stage_memory(
 
 def _gib(n: int) -> str:
     return f"{n / 2**30:.2f} GiB" if n >= 2**28 else f"{n / 2**20:.0f} MiB"
+
+
+def check_margin(margin: Any, optimal_at_least: float = 0.0) -> None:
+    """Parse a margin (as the planner does) and refuse one over the limits before planning:
+    seconds over MAX_MARGIN_S, a share of the optimum over MAX_MARGIN_FACTOR (1000%), or a
+    share of an optimum known to cost at least ``optimal_at_least`` s over MAX_MARGIN_S."""
+    from filterplan.corridors.region import parse_margin
+
+    m = parse_margin(margin)
+    if m.kind == "ratio" and m.value * optimal_at_least > MAX_MARGIN_S:
+        raise InputError(
+            f"margin {margin!r} of an optimum of at least {optimal_at_least:.6g} s is over the "
+            f"limit of {MAX_MARGIN_S:g} s (corridor costs are counted in plan units of at "
+            "least 10^-6 s^-1): costs or resolution are too large for a corridor plan"
+        )
+    if m.kind == "absolute" and m.value > MAX_MARGIN_S:
+        raise InputError(
+            f"margin {margin!r} is over the limit of {MAX_MARGIN_S:g} s "
+            "(corridor costs are counted in plan units of at least 10^-6 s^-1)"
+        )
+    if m.kind == "ratio" and m.value > MAX_MARGIN_FACTOR:
+        raise InputError(
+            f"margin {margin!r} is over the limit of {MAX_MARGIN_FACTOR * 100:g}% of the optimum "
+            "(plan units could not resolve the costs)"
+        )
 
 
 def check_plan_range(optimal_s: float, margin_s: float) -> None:

@@ -26,16 +26,21 @@ def bench(
 ) -> None:
     """Planner-comparison experiments on Dask: tidy CSV, markdown summary and figures."""
     from filterplan.bench.runner import run_experiment
+    from filterplan.files import staged_folder
 
-    df = run_experiment(
-        experiment,
-        out,
-        quick=quick,
-        seeds=seeds,
-        scheduler=scheduler,
-        workers=workers,
-        progress=None if not as_json else False,
-    )
+    if scheduler is not None:
+        _check_address(scheduler)
+    # results land in --out only once the whole experiment has succeeded
+    with staged_folder(out, "--out") as staging:
+        df = run_experiment(
+            experiment,
+            staging,
+            quick=quick,
+            seeds=seeds,
+            scheduler=scheduler,
+            workers=workers,
+            progress=None if not as_json else False,
+        )
     files = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
     if as_json:
         data = {"experiment": experiment, "out": str(out), "rows": len(df), "files": files}
@@ -46,6 +51,22 @@ def bench(
     con = Console(highlight=False)
     con.print(f"[bold]{experiment}[/bold]: {len(df)} rows -> {out}/results.csv")
     con.print(f"summary: {out}/summary.md; figures: {out}/figures/")
+
+
+def _check_address(address: str) -> None:
+    """Refuse a malformed scheduler address in one line (dask raises a bare ValueError)."""
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import get_address_host_port
+
+    from filterplan.errors import InputError
+
+    try:
+        parse_address(address)
+        _, port = get_address_host_port(address)
+    except (ValueError, TypeError) as exc:
+        raise InputError(f"--scheduler: {address!r} is not a Dask address ({exc})") from None
+    if not 0 < port < 65536:
+        raise InputError(f"--scheduler: port {port} of {address!r} is not in 1..65535")
 
 
 def register(app: typer.Typer) -> None:

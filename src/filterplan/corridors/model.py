@@ -417,9 +417,10 @@ class CorridorPlan(_Model):
         return cls.from_json(text)
 
     def save(self, path: Any) -> None:
-        from pathlib import Path
+        """Write the plan JSON atomically: a reader sees the old file or the new, never a part."""
+        from filterplan.files import atomic_write
 
-        Path(path).write_text(self.to_json(indent=1) + "\n")
+        atomic_write(path, self.to_json(indent=1) + "\n")
 
     def to_geojson(self) -> dict[str, Any]:
         """Medians (LineString) and corridor outlines (Polygon) in world metres, plus regions."""

@@ -36,6 +36,7 @@ def register(app: typer.Typer) -> None:
         ),
     ) -> None:
         """Simulate a mission: the plan manager keeping choices open (filter) or MoveTo(goal)."""
+        from filterplan.files import Outputs
         from filterplan.manager.mission import plot_mission, prepare_mission, run_mission
         from filterplan.manager.policies import get_policy
 
@@ -44,26 +45,34 @@ def register(app: typer.Typer) -> None:
 
             raise InputError(f"unknown strategy {strategy!r}; valid: filter, moveto")
         get_policy(policy)  # an unknown name fails before any planning
+        # outputs checked first and written together at the end (none if the mission fails)
+        outs = Outputs()
+        for option, target in (("--dot", dot), ("--bt", bt)):
+            if target is not None:
+                outs.claim(target, option)
+        if plot is not None:
+            outs.claim_figure(plot, "--plot")
         prepared = None
         if strategy == "filter" or plot is not None or dot is not None or bt is not None:
             prepared = prepare_mission(scenario, task_planner=task_planner)
         result = run_mission(scenario, strategy, seed, policy, noise=noise, prepared=prepared)
-        if prepared is not None and (dot is not None or bt is not None):
-            from filterplan.manager.build import build_plan_graph
-            from filterplan.manager.export import to_behavior_tree_xml, to_dot
+        with outs:
+            if prepared is not None and (dot is not None or bt is not None):
+                from filterplan.manager.build import build_plan_graph
+                from filterplan.manager.export import to_behavior_tree_xml, to_dot
 
-            pg = build_plan_graph(
-                prepared.ctx,
-                surveys=prepared.surveys,
-                regions=prepared.regions,
-                rover=prepared.scenario.rover_name,
-            )
-            if dot is not None:
-                dot.write_text(to_dot(pg))
-            if bt is not None:
-                bt.write_text(to_behavior_tree_xml(pg))
-        if plot is not None:
-            plot_mission(result, plot, prepared=prepared)
+                pg = build_plan_graph(
+                    prepared.ctx,
+                    surveys=prepared.surveys,
+                    regions=prepared.regions,
+                    rover=prepared.scenario.rover_name,
+                )
+                if dot is not None:
+                    outs.write(dot, to_dot(pg))
+                if bt is not None:
+                    outs.write(bt, to_behavior_tree_xml(pg))
+            if plot is not None:
+                plot_mission(result, outs.temp(plot), prepared=prepared)
         if as_json:
             sys.stdout.write(json.dumps(result.summary(), allow_nan=False) + "\n")
             return

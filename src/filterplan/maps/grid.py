@@ -23,7 +23,6 @@ from filterplan.limits import (
     MAX_COORDINATE,
     MAX_COST,
     MAX_RESOLUTION,
-    MIN_COST,
     MIN_RESOLUTION,
     check_cells,
     integer,
@@ -122,16 +121,16 @@ def _cost_array(cost: Any, max_cells: int) -> np.ndarray:
 
 
 def _check_cost_range(arr: np.ndarray, what: str) -> None:
-    """Finite costs within [MIN_COST, MAX_COST] s/m (path sums stay far inside floats)."""
-    finite = np.isfinite(arr)
-    low, high = finite & (arr < MIN_COST), finite & (arr > MAX_COST)
-    for bad, limit in ((low, f">= {MIN_COST:g}"), (high, f"<= {MAX_COST:g}")):
-        if bad.any():
-            y, x = np.argwhere(bad)[0]
-            raise InputError(
-                f"{what} has cost {float(arr[y, x])!r} s/m at cell ({x}, {y}); passable costs "
-                f"must be {limit} s/m (use +inf for an obstacle)"
-            )
+    """Finite costs at most MAX_COST s/m: path sums stay far inside the float range, so none
+    overflows to +inf and reads as "no path". (Tiny costs are valid for navigation; a corridor
+    plan refuses an optimum below its finest unit, limits.check_plan_range.)"""
+    high = np.isfinite(arr) & (arr > MAX_COST)
+    if high.any():
+        y, x = np.argwhere(high)[0]
+        raise InputError(
+            f"{what} has cost {float(arr[y, x])!r} s/m at cell ({x}, {y}); passable costs "
+            f"must be <= {MAX_COST:g} s/m (use +inf for an obstacle)"
+        )
 
 
 class CostGrid:
@@ -191,7 +190,7 @@ class CostGrid:
             unk = self._mask(unknown, arr.shape, "unknown mask")
         if unknown_cost is not None:
             unknown_cost = number(
-                unknown_cost, "unknown_cost", lo=MIN_COST, hi=MAX_COST, unit="s/m"
+                unknown_cost, "unknown_cost", lo=0, lo_open=True, hi=MAX_COST, unit="s/m"
             )
             if unk is not None:
                 arr[unk & np.isfinite(arr)] = unknown_cost

@@ -31,7 +31,7 @@ def export_plan(
     robot: str = "rover",
 ) -> tuple[Path, Path]:
     """Read a plan JSON and write its PDDL (classical/temporal) or HDDL (hierarchical) files."""
-    from filterplan.corridors.model import CorridorPlan
+    from filterplan.planfile import read_plan
     from filterplan.symbolic.problems import to_problem, write_pddl
 
     if fmt not in _FORMATS:
@@ -44,7 +44,7 @@ def export_plan(
         kind = "classical"
     elif kind == "hierarchical":
         raise InputError("hierarchical problems are written as HDDL: use --format hddl")
-    plan = CorridorPlan.load(plan_path)
+    plan = read_plan(plan_path)  # size, depth and consistency checked
     return write_pddl(to_problem(plan, kind, robot=robot), out)
 
 
@@ -63,10 +63,10 @@ def load_problem(paths: list[str]) -> tuple[Any, dict[str, str]]:
         return read_problem(first, paths[1]), {}
     suffix = first.suffix.lower()
     if suffix == ".json":
-        from filterplan.corridors.model import CorridorPlan
+        from filterplan.planfile import read_plan
         from filterplan.symbolic.problems import to_problem
 
-        return to_problem(CorridorPlan.load(first), "classical"), {}
+        return to_problem(read_plan(first), "classical"), {}
     if suffix in (".yaml", ".yml"):
         return _scenario(first), {}
     if first.is_dir():

@@ -474,19 +474,27 @@ def write_pddl(exported: ExportedProblem | Any, out_dir: str | Path) -> tuple[Pa
         dom_text, prob_text = writer.get_domain(), writer.get_problem()
     except UPException as exc:
         raise InputError(f"cannot write the problem as PDDL: {exc}") from None
-    try:
-        dom.write_text(_stable(dom_text))
-        prob.write_text(_stable(prob_text))
-        names = out / "names.json"
+    from filterplan.files import Outputs
+
+    other = "pddl" if ext == "hddl" else "hddl"
+    if (out / f"domain.{other}").exists() or (out / f"problem.{other}").exists():
+        # names.json belongs to the export already there: do not mix two exports in a folder
+        raise InputError(f"{out} holds a {other.upper()} export; write this one to another folder")
+    names = out / "names.json"
+    # all files at the end or none: never a new domain beside an old problem
+    with Outputs() as outs:
+        outs.write(dom, _stable(dom_text))
+        outs.write(prob, _stable(prob_text))
         if isinstance(exported, ExportedProblem) and exported.renamed:
             import json
 
             data = {"corridors": exported.corridor_of, "places": exported.place_of}
-            names.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-        elif names.exists():
-            names.unlink()
-    except OSError as exc:
-        raise InputError(f"cannot write into {out}: {exc.strerror or exc}") from None
+            outs.write(names, json.dumps(data, indent=1, sort_keys=True) + "\n")
+    if not (isinstance(exported, ExportedProblem) and exported.renamed) and names.exists():
+        try:
+            names.unlink()  # the old export's renames do not apply to the new one
+        except OSError as exc:
+            raise InputError(f"cannot remove {names}: {exc.strerror or exc}") from None
     return dom, prob
 
 
@@ -543,7 +551,9 @@ def export_demo(
         "sequence_bound_units": plan.sequence_bound_units,
         "cost_scale": plan.cost_scale,
     }
-    (out / "README.md").write_text(_demo_readme(summary, margin))
+    from filterplan.files import atomic_write
+
+    atomic_write(out / "README.md", _demo_readme(summary, margin))
     return summary
 
 
