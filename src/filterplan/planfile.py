@@ -122,6 +122,18 @@ class _Checker:
             raise self.fail("region_rle", f"covers {total} cells, the map has {cells}")
         for name in ("start", "goal"):
             self.cell(getattr(self.plan, name), name)
+        labels = getattr(self.plan, "corridor_cells", None)  # format 3: [index + 1, run, ...]
+        if labels is not None:
+            if len(labels) % 2:
+                raise self.fail("corridor_cells", "must hold (index + 1, run) pairs")
+            n = len(self.plan.corridors)
+            if any(not 0 <= v <= n for v in labels[0::2]):
+                raise self.fail("corridor_cells", f"corridor indices must be in 0..{n}")
+            if any(r < 0 for r in labels[1::2]):
+                raise self.fail("corridor_cells", "run lengths must be >= 0")
+            covered = sum(labels[1::2])
+            if covered != cells:
+                raise self.fail("corridor_cells", f"covers {covered} cells, the map has {cells}")
 
     def cell(self, c: Any, field: str) -> None:
         x, y = c
