@@ -214,7 +214,7 @@ def test_missing_key(tmp_path, key):
         ({"free_thresh": "0.7"}, "free_thresh (0.7) must be below occupied_thresh (0.65)"),
         ({"mode": "ternary"}, "key 'mode' must be one of trinary, scale, raw, got 'ternary'"),
         ({"image": "''"}, "key 'image' must be an image file name"),
-        ({"image": "nothere.pgm"}, "key 'image': map image file not found"),
+        ({"image": "nothere.pgm"}, "key 'image': file "),
         ({"image": "bad.yaml"}, "key 'image': 'bad.yaml' is not a map image file"),
         ({"image": "m.pgm/.."}, "key 'image': 'm.pgm/..' is not a map image file"),
     ],

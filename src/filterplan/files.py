@@ -163,6 +163,8 @@ def resolve_data_path(
             f"{source}: {field}: {value!r} is not a {what} file (its name must end in "
             f"{', '.join(suffixes)})"
         )
+    if not os.path.exists(p):  # a dangling symlink too
+        raise InputError(f"{source}: {field}: file {p} not found")
     try:
         check_input_file(p, what)
     except InputError as e:

@@ -312,16 +312,20 @@ class Scenario(_Model):
 
     def _map_grid(self) -> CostGrid:
         if self._grid is None:
-            from filterplan.maps.io import load_map
+            from filterplan.files import referenced, resolve_data_path
+            from filterplan.maps.io import MAP_SUFFIXES, load_map
 
             src = self._source
-            if not self.map_path.is_file():
-                raise InputError(f"{src}: map: file {self.map_path} not found")
-            classes = self.classes_path
-            if classes is not None and not classes.is_file():
-                raise InputError(f"{src}: classes: file {classes} not found")
+            # relative to the scenario, a map or table suffix, a regular file; what they hold
+            # is never quoted in an error (a scenario must not be a way to read other files)
+            here = self._base_dir / src
+            map_path = resolve_data_path(self.map, here, "map", MAP_SUFFIXES, "map")
+            classes = None
+            if self.classes is not None:
+                classes = resolve_data_path(self.classes, here, "classes", (".txt",), "class table")
             try:
-                grid = load_map(self.map_path, classes=classes, resolution=self.resolution)
+                with referenced(f"{src}: map"):
+                    grid = load_map(map_path, classes=classes, resolution=self.resolution)
             except InputError as exc:
                 raise InputError(f"{src}: map: {exc}") from None
             self._grid = grid
@@ -420,24 +424,11 @@ class Scenario(_Model):
 
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     """Read and check a scenario YAML file (map loaded, every cell checked against it)."""
-    import yaml
+    from filterplan.files import load_yaml
 
     p = Path(path)
-    if not p.exists():
-        raise InputError(f"scenario file not found: {p}")
-    if p.is_dir():
-        raise InputError(f"scenario path is a directory, not a file: {p}")
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"cannot read scenario {p}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{p.name}: not a text file") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or "invalid YAML"
-        raise InputError(f"{p.name}{where}: {problem}") from None
+    # size, nesting and alias expansion bounded: a 700-byte "billion laughs" once ran for minutes
+    data = load_yaml(p, "scenario")
     return Scenario.from_dict(data, base_dir=p.parent, source=p.name).check()
 
 
