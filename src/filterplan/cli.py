@@ -264,9 +264,9 @@ _register_stages()
 
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit code (every error is one line on stderr)."""
-    from filterplan.files import tracking_inputs
+    from filterplan.files import interrupted, tracking_inputs
 
-    with _terminate_as_exit(), tracking_inputs():
+    with _signals_as_exits(), tracking_inputs():
         try:
             # not standalone: usage errors come here and are reported on one line like ours
             code = app(args=argv, prog_name="filterplan", standalone_mode=False)
@@ -276,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
             except BaseException:  # noqa: BLE001 - even a failing report stays one line
                 sys.stderr.write(f"error: {type(exc).__name__}\n")
                 return 2
-    if code == 130:  # typer turns KeyboardInterrupt into Exit(130)
+    if code == 130 or interrupted():  # typer turns KeyboardInterrupt into Exit(130)
         return _report(KeyboardInterrupt())
     return code if isinstance(code, int) else 0
 
@@ -328,7 +328,12 @@ def _report(exc: BaseException) -> int:
     try:
         sys.stderr.write(f"error: {text}\n" if code != 130 else f"{text}\n")
         sys.stderr.flush()
-    except OSError:
+        if code == 130:
+            # interrupted libraries (dask's event loop, worker threads) report their own
+            # cancelled tasks while the interpreter shuts down: the one line is said
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stderr.fileno())
+    except (OSError, ValueError):
         pass
     return code
 
@@ -350,27 +355,44 @@ def _silence_stdout() -> None:
         pass
 
 
-class _terminate_as_exit:
-    """SIGTERM raises SystemExit(143) in the main thread, so that staged outputs are removed
-    and files already there stay untouched, as with Ctrl-C."""
+class _signals_as_exits:
+    """While a command runs: SIGTERM raises SystemExit(143) and SIGINT KeyboardInterrupt in the
+    main thread, both recorded so that no staged output is committed afterwards (files already
+    there stay untouched), and an interrupt swallowed by a finalizer prints nothing."""
 
     def __enter__(self) -> None:
         import signal
         import threading
 
-        self._old = None
-        if threading.current_thread() is threading.main_thread():
+        from filterplan.files import mark_interrupted
 
-            def stop(signum: int, frame: Any) -> None:
-                raise SystemExit(128 + signum)
+        self._old: dict[int, Any] = {}
+        if threading.current_thread() is not threading.main_thread():
+            return
 
-            self._old = signal.signal(signal.SIGTERM, stop)
+        def stop(signum: int, frame: Any) -> None:
+            mark_interrupted()
+            if signum == signal.SIGINT:
+                raise KeyboardInterrupt
+            raise SystemExit(128 + signum)
+
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._old[sig] = signal.signal(sig, stop)
+        self._hook = sys.unraisablehook
+
+        def unraisable(info: Any) -> None:
+            if not isinstance(info.exc_value, KeyboardInterrupt | SystemExit):
+                self._hook(info)
+
+        sys.unraisablehook = unraisable
 
     def __exit__(self, *exc: Any) -> None:
         import signal
 
-        if self._old is not None:
-            signal.signal(signal.SIGTERM, self._old)
+        for sig, handler in self._old.items():
+            signal.signal(sig, handler)
+        if self._old:
+            sys.unraisablehook = self._hook
 
 
 if __name__ == "__main__":  # pragma: no cover

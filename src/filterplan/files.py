@@ -47,6 +47,8 @@ __all__ = [
     "Outputs",
     "atomic_write",
     "staged_folder",
+    "mark_interrupted",
+    "interrupted",
 ]
 
 #: YAML documents (scenarios, ROS map metadata) are small; bigger files are refused unread.
@@ -64,6 +66,28 @@ _KINDS = (
     (stat.S_ISBLK, "a block device"),
     (stat.S_ISSOCK, "a socket"),
 )
+
+
+# -- interruption ------------------------------------------------------------------------------
+_INTERRUPTED = False
+
+
+def mark_interrupted() -> None:
+    """Record a Ctrl-C (the CLI's SIGINT handler calls this): from now on no output of this
+    process is committed, even if the KeyboardInterrupt itself was swallowed somewhere (Python
+    ignores exceptions raised inside finalizers and weakref callbacks)."""
+    global _INTERRUPTED
+    _INTERRUPTED = True
+
+
+def interrupted() -> bool:
+    """Whether :func:`mark_interrupted` was called."""
+    return _INTERRUPTED
+
+
+def _refuse_if_interrupted() -> None:
+    if _INTERRUPTED:
+        raise KeyboardInterrupt
 
 
 # -- inputs ------------------------------------------------------------------------------------
@@ -375,6 +399,7 @@ class Outputs:
         import signal
         import threading
 
+        _refuse_if_interrupted()
         for tmp, target in self._staged:
             # inputs read after the claim (a scenario's map, a table found by lookup) count too
             self._check_not_input(target, str(target))
@@ -455,6 +480,7 @@ def _merge_folder(tmp: Path, target: Path) -> None:
     if mask:
         old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
+        _refuse_if_interrupted()
         if not target.exists():
             os.replace(tmp, target)
             return

@@ -128,8 +128,22 @@ def read_image(
 
 
 def _read_tiff(p: Path, max_cells: int, palette_colours: bool) -> np.ndarray:
+    import logging
+
     import tifffile
 
+    # tifffile logs what it finds wrong in a damaged file on stderr, several lines; the error
+    # raised below says it in one
+    log = logging.getLogger("tifffile")
+    level = log.level
+    log.setLevel(logging.CRITICAL + 1)
+    try:
+        return _read_tiff_pages(tifffile, p, max_cells, palette_colours)
+    finally:
+        log.setLevel(level)
+
+
+def _read_tiff_pages(tifffile: Any, p: Path, max_cells: int, palette_colours: bool) -> np.ndarray:
     try:
         with tifffile.TiffFile(p) as tif:
             # Later pages of a GeoTIFF are overviews or masks; the first page is the map (and
