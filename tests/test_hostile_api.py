@@ -283,7 +283,7 @@ def test_interrupted_process_commits_nothing(tmp_path):
         with pytest.raises(KeyboardInterrupt), files.Outputs() as outs:
             outs.write(target, "new")
     finally:
-        files._INTERRUPTED = False
+        files.mark_interrupted(False)
     assert target.read_text() == "old" and len(list(tmp_path.iterdir())) == 1
 
 

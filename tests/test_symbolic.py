@@ -325,7 +325,16 @@ def test_cli_export_and_solve(small, tmp_path, capsys):
         for r in small.end_regions
     ]
     links = [k for k in small.connections if {k.from_corridor, k.to_corridor} <= kept]
-    update = {"corridors": cut, "end_regions": regions, "connections": links}
+    new_index = {c.id: i + 1 for i, c in enumerate(cut)}
+    old_ids = [c.id for c in small.corridors]
+    labels = list(small.corridor_cells)
+    labels[0::2] = [new_index.get(old_ids[v - 1], 0) if v else 0 for v in labels[0::2]]
+    update = {
+        "corridors": cut,
+        "end_regions": regions,
+        "connections": links,
+        "corridor_cells": labels,
+    }
     small.model_copy(update=update).save(tmp_path / "cut.json")
     assert main(["solve", str(tmp_path / "cut.json"), "--planner", "fast-downward-opt"]) == 1
     assert main(["solve", str(plan), "--planner", "fast-downward", "--timeout", "0.01"]) == 3

@@ -264,9 +264,14 @@ _register_stages()
 
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; returns the exit code (every error is one line on stderr)."""
+    import warnings
+
     from filterplan.files import interrupted, tracking_inputs
 
-    with _signals_as_exits(), tracking_inputs():
+    with _signals_as_exits(), tracking_inputs(), warnings.catch_warnings():
+        if not os.environ.get("FILTERPLAN_DEBUG"):
+            # library warnings are for developers; a user gets results or one error line
+            warnings.simplefilter("ignore")
         try:
             # not standalone: usage errors come here and are reported on one line like ours
             code = app(args=argv, prog_name="filterplan", standalone_mode=False)
@@ -367,6 +372,7 @@ class _signals_as_exits:
         from filterplan.files import mark_interrupted
 
         self._old: dict[int, Any] = {}
+        mark_interrupted(False)
         if threading.current_thread() is not threading.main_thread():
             return
 

@@ -72,12 +72,13 @@ _KINDS = (
 _INTERRUPTED = False
 
 
-def mark_interrupted() -> None:
+def mark_interrupted(value: bool = True) -> None:
     """Record a Ctrl-C (the CLI's SIGINT handler calls this): from now on no output of this
     process is committed, even if the KeyboardInterrupt itself was swallowed somewhere (Python
-    ignores exceptions raised inside finalizers and weakref callbacks)."""
+    ignores exceptions raised inside finalizers and weakref callbacks). ``False`` clears it
+    (the CLI does, as each command starts)."""
     global _INTERRUPTED
-    _INTERRUPTED = True
+    _INTERRUPTED = value
 
 
 def interrupted() -> bool:

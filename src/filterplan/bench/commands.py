@@ -61,8 +61,9 @@ def _check_address(address: str) -> None:
     from filterplan.errors import InputError
 
     try:
-        parse_address(address)
-        _, port = get_address_host_port(address)
+        scheme, _ = parse_address(address)
+        # inproc:// (one process) and ucx:// addresses have no host:port to check
+        port = get_address_host_port(address)[1] if scheme in ("tcp", "tls", "ws", "wss") else 1
     except (ValueError, TypeError) as exc:
         raise InputError(f"--scheduler: {address!r} is not a Dask address ({exc})") from None
     if not 0 < port < 65536:
