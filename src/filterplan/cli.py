@@ -9,6 +9,7 @@ matplotlib, unified-planning) are imported inside the commands.
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 import time
@@ -87,9 +88,12 @@ def info(
         _emit(s)
         return
     con = _console()
+    ox, oy, yaw = s["origin"]
+    geo = f", yaw {math.degrees(yaw):.4g} deg" if yaw else ""
+    geo += f", crs {s['crs']}" if s["crs"] else ""
     con.print(
         f"[bold]{s['name'] or map}[/bold]: {s['width']} x {s['height']} cells, "
-        f"{s['resolution']:g} m/cell, origin {tuple(s['origin'])}"
+        f"{s['resolution']:g} m/cell, origin ({ox:g}, {oy:g}){geo}"
     )
     con.print(f"passable {s['passable_fraction']:.1%}, unknown {s['unknown_fraction']:.1%}")
     if "cost_min" in s:
@@ -223,7 +227,7 @@ def plan(
         if out is not None:
             outs.write(out, p.to_json(indent=1) + "\n")
         if geojson is not None:
-            outs.write(geojson, json.dumps(p.to_geojson(), allow_nan=False) + "\n")
+            outs.write(geojson, json.dumps(p.to_geojson(grid), allow_nan=False) + "\n")
         if plot is not None:
             from filterplan.plotting import plot_plan
 

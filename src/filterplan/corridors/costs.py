@@ -14,17 +14,14 @@ optimal route has regret 0 (docs/corridors.md).
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
 
-from filterplan.corridors._kernels import crossing_window
 from filterplan.corridors.geometry import junction_zone
-from filterplan.corridors.partition import voronoi_partition
 from filterplan.corridors.skeleton import SkeletonDistance
-from filterplan.corridors.topology import CorridorDraft, Topology
+from filterplan.corridors.topology import Topology
 from filterplan.maps.grid import CostGrid
 
 __all__ = [
@@ -47,6 +44,14 @@ class Zone:
     y0: int
     x0: int
     mask: np.ndarray  # bool, the disc's bounding box from (x0, y0)
+
+    @property
+    def box(self) -> tuple[slice, slice]:
+        """The disc's bounding box as (rows, columns) slices of the map."""
+        return (
+            slice(self.y0, self.y0 + self.mask.shape[0]),
+            slice(self.x0, self.x0 + self.mask.shape[1]),
+        )
 
     def window(self, a: np.ndarray) -> np.ndarray:
         """The part of a map-sized array under the disc's bounding box."""
@@ -93,107 +98,185 @@ def junction_zones(
     return portals, zones
 
 
-def _spurs(corrs: list[CorridorDraft], protected: tuple[int, ...]) -> dict[int, list[int]]:
-    """Dead-end corridors hanging off each end region (their cells belong to the crossing)."""
-    degree: dict[int, int] = {}
-    for c in corrs:
-        degree[c.a] = degree.get(c.a, 0) + 1
-        degree[c.b] = degree.get(c.b, 0) + 1
-    spurs_at: dict[int, list[int]] = {}
-    for k, c in enumerate(corrs):
-        for end, other in ((c.a, c.b), (c.b, c.a)):
-            if degree[end] == 1 and end not in protected:
-                spurs_at.setdefault(other, []).append(k)
-    return spurs_at
+def _sides(part: np.ndarray, cut: np.ndarray, k: int, cells: np.ndarray, win) -> tuple:
+    """In a window round corridor k's cut: its cells on the a side and on the b side.
+
+    The corridor's own cells without the cut fall apart into the two sides; the median, drawn
+    from a to b, says which is which. None if the median does not cross the cut.
+    """
+    from scipy import ndimage
+
+    y0, x0 = win[0].start, win[1].start
+    own = part[win] == k
+    on_cut = cut[win] == k
+    lab, _ = ndimage.label(own & ~on_cut)
+    med = cells - np.array([x0, y0])
+    inside = (
+        (med[:, 0] >= 0)
+        & (med[:, 1] >= 0)
+        & (med[:, 0] < own.shape[1])
+        & (med[:, 1] < own.shape[0])
+    )  # noqa: E501
+    hit = np.flatnonzero(inside)
+    hit = hit[on_cut[med[hit, 1], med[hit, 0]]]
+    if hit.size == 0:
+        return None
+    before = [lab[med[j, 1], med[j, 0]] for j in range(hit[0] - 1, -1, -1) if inside[j]]
+    after = [lab[med[j, 1], med[j, 0]] for j in range(hit[-1] + 1, len(med)) if inside[j]]
+    side_a = next((v for v in before if v), 0)
+    side_b = next((v for v in after if v), 0)
+    if not side_a or not side_b or side_a == side_b:
+        return None
+    return lab == side_a, lab == side_b, on_cut
 
 
-def _window(c: CorridorDraft, boxes: list, shape: tuple[int, int]) -> tuple[slice, slice]:
-    """The bounding box (+3 cells) of a crossing's median and its allowed cells' boxes."""
-    ys = [int(c.cells[:, 1].min()), int(c.cells[:, 1].max()) + 1]
-    xs = [int(c.cells[:, 0].min()), int(c.cells[:, 0].max()) + 1]
-    for box in boxes:
-        if box is not None:
-            ys += [box[0].start, box[0].stop]
-            xs += [box[1].start, box[1].stop]
-    hh, ww = shape
-    return (
-        slice(max(0, min(ys) - 3), min(hh, max(ys) + 3)),
-        slice(max(0, min(xs) - 3), min(ww, max(xs) + 3)),
+def _bridge_regrets(topo: Topology, k: int, margin_s: float) -> tuple[float, float]:
+    """A corridor on no cycle: crossed towards the goal's side at no regret, never back."""
+    import networkx as nx
+
+    c = topo.corridors[k]
+    g = nx.MultiGraph()
+    g.add_nodes_from(range(len(topo.regions)))
+    for j, d in enumerate(topo.corridors):
+        if j != k:
+            g.add_edge(d.a, d.b)
+    reach = nx.node_connected_component(g, topo.start)
+    never = margin_s + 1.0
+    if topo.goal in reach:
+        return never, never  # start and goal on one side: a dead branch
+    return (0.0, never) if c.a in reach else (never, 0.0)
+
+
+def _through(grid, usable, part, cut, k, c, g, h, box, bound) -> tuple[float, float] | None:
+    """Best cost of a path from the start that steps across corridor k's cut a -> b (and
+    b -> a), then on to the goal; +inf past ``bound``; None if the cut has no two sides.
+    ``box``: the cut's bounding box."""
+    from filterplan.navigation import _kernels, half_steps
+
+    half_orth, half_diag = half_steps(grid.resolution)
+    hh, ww = grid.shape
+    win = (
+        slice(max(0, box[0].start - 3), min(hh, box[0].stop + 3)),
+        slice(max(0, box[1].start - 3), min(ww, box[1].stop + 3)),
     )
+    sides = _sides(part, cut, k, c.cells, win)
+    if sides is None:
+        return None
+    side_a, side_b, on_cut = sides
+    room = (side_a | side_b | on_cut) & usable[win]
+    sub = np.where(room, grid.cost[win], np.inf).ravel()
+    pot = np.where(room, h[win], np.inf).ravel()
+    gw = g[win].ravel()
+    w = win[1].stop - win[1].start
+    out = []
+    for src, dst in ((side_a, side_b), (side_b, side_a)):
+        seeds = np.flatnonzero((src & room).ravel() & np.isfinite(gw))
+        if not seeds.size:
+            out.append(math.inf)
+            continue
+        out.append(
+            _kernels.astar_across(
+                sub,
+                w,
+                seeds,
+                gw[seeds],
+                half_orth,
+                half_diag,
+                pot,
+                on_cut.ravel(),
+                (dst & room).ravel(),
+                bound,
+            )  # fmt: skip
+        )
+    return out[0], out[1]
 
 
 def crossing_regrets(
     grid: CostGrid,
     usable: np.ndarray,
-    mask: np.ndarray,
-    near: np.ndarray,
+    part: np.ndarray,
+    cut: np.ndarray,
     topo: Topology,
-    zones: list[Zone | None],
     g: np.ndarray,
     h: np.ndarray,
+    optimal: float,
     margin_s: float,
 ) -> list[tuple[float | None, float | None]]:
     """The regret of crossing each corridor a -> b and b -> a (None: not measurable).
 
-    The path stays in the corridor's cells (its own, its dead-end spurs', those of its two end
-    regions, plus 2 cells); the discs only say where it may start and end. A regret above the
-    margin puts the crossing on no sequence; it is then only known to exceed the margin and is
-    recorded as margin + 1 s. The search is an A* (h is consistent on any restriction of the
-    grid) that never expands beyond the reference + margin.
+    Crossing corridor c from a to b has a *through cost*: the best path from the start that
+    steps across c's cross-cut from its a side to its b side, then on to the goal. The cost from
+    the start g and to the goal h are exact, so only the cells round the cut are searched (an A*
+    that must step on the cut, seeded with g on the a side, ending on the b side at h). The
+    best path through end region a is the least through cost of the corridors that meet there
+    (every path through a crosses one of them; the optimum at the start), and the regret is
+    what the crossing loses against it. A corridor without a cut (on no cycle) is crossed
+    towards the goal at no regret. A regret above the margin puts the crossing on no sequence;
+    it is then only known to exceed the margin and is recorded as margin + 1 s.
     """
-    from filterplan.navigation import _kernels, half_steps
+    bound = optimal + margin_s
+    boxes = ndimage.find_objects(cut + 1) if cut.size else []
+    through: list[tuple[float, float] | None] = []
+    for k, c in enumerate(topo.corridors):
+        box = boxes[k] if k < len(boxes) else None
+        through.append(
+            None if box is None else _through(grid, usable, part, cut, k, c, g, h, box, bound)
+        )
+    best = dict.fromkeys(range(len(topo.regions)), math.inf)
+    best[topo.start] = optimal
+    for c, t in zip(topo.corridors, through, strict=True):
+        for v in t or ():
+            if math.isfinite(v):
+                best[c.a] = min(best[c.a], v)
+                best[c.b] = min(best[c.b], v)
+    never = margin_s + 1.0
+    out: list[tuple[float | None, float | None]] = []
+    for k, (c, t) in enumerate(zip(topo.corridors, through, strict=True)):
+        has_cut = k < len(boxes) and boxes[k] is not None
+        if t is None:
+            out.append((None, None) if has_cut else _bridge_regrets(topo, k, margin_s))
+            continue
+        pair: list[float | None] = []
+        for v, r in ((t[0], c.a), (t[1], c.b)):
+            if not math.isfinite(v):
+                pair.append(never)
+            else:
+                pair.append(max(0.0, v - best[r]) if math.isfinite(best[r]) else None)
+        out.append((pair[0], pair[1]))
+    return out
 
-    corrs, regions = topo.corridors, topo.regions
-    half_orth, half_diag = half_steps(grid.resolution)
-    part = voronoi_partition(near, [c.cells for c in corrs], mask)
-    boxes = ndimage.find_objects(part + 1)
-    hh, ww = grid.shape
-    lab = np.zeros(hh * ww, dtype=np.int32)
-    for r, reg in enumerate(regions):
-        lab[reg.cells[:, 1] * ww + reg.cells[:, 0]] = r + 1
-    lab = lab[near].reshape(hh, ww)  # end region owning each cell's nearest skeleton cell
-    lab[~mask] = 0
-    region_boxes = ndimage.find_objects(lab)
-    t_all = g + h
-    best_through = {
-        r: float(np.min(z.window(t_all)[z.mask], initial=np.inf))
-        for r, z in enumerate(zones)
-        if z is not None
-    }
-    spurs_at = _spurs(corrs, (topo.start, topo.goal))
-    too_much = margin_s + 1.0
 
-    def measure(k: int) -> tuple[float | None, float | None]:
-        c = corrs[k]
-        labels = sorted({k, *spurs_at.get(c.a, ()), *spurs_at.get(c.b, ())})
-        own = [boxes[j] if j < len(boxes) else None for j in labels]
-        ends = [region_boxes[r] if r < len(region_boxes) else None for r in (c.a, c.b)]
-        win = _window(c, own + ends, (hh, ww))
-        y0, x0 = win[0].start, win[1].start
-        za, zb = zones[c.a], zones[c.b]
-        sub_cost, pot, seeds_a, init_a, into_b, seeds_b, init_b, into_a = crossing_window(
-            part[win], lab[win], usable[win], grid.cost[win], g[win], h[win],
-            np.asarray(labels, dtype=np.int32), c.a + 1, c.b + 1,
-            za.mask, za.y0 - y0, za.x0 - x0, zb.mask, zb.y0 - y0, zb.x0 - x0,
-            c.cells[:, 1] - y0, c.cells[:, 0] - x0,
-        )  # fmt: skip
-        out: list[float | None] = []
-        ways = ((seeds_a, init_a, into_b, c.a), (seeds_b, init_b, into_a, c.b))
-        for seeds, init, target, r in ways:
-            ref = best_through[r]
-            if not seeds.size or not math.isfinite(ref):
-                out.append(None)
-                continue
-            through = _kernels.astar_to_targets(
-                sub_cost, win[1].stop - x0, seeds, init, half_orth, half_diag, pot, target,
-                ref + margin_s, np.full(sub_cost.shape[0], np.inf),
-            )  # fmt: skip
-            out.append(max(0.0, through - ref) if math.isfinite(through) else too_much)
-        return out[0], out[1]
+def feasible_potentials(
+    p0: np.ndarray, edges: list[tuple[int, int, int]], start: int
+) -> np.ndarray:
+    """The largest potentials P <= p0 with P(b) <= P(a) + w for every edge (a, b, w >= 0).
 
-    # the kernels release the GIL: two corridors at a time on two cores
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        return list(pool.map(measure, range(len(corrs))))
+    A crossing then costs P(a) - P(b) + w >= 0 and the costs still telescope; regions whose
+    reference cost to goal would make an uphill crossing negative are lowered just enough
+    (a multi-source Dijkstra seeded with p0). The start keeps p0: it is never re-entered.
+
+    >>> feasible_potentials(np.array([10, 8, 9]), [(0, 1, 0), (1, 2, 0)], 0).tolist()
+    [10, 8, 8]
+    """
+    import heapq
+
+    pot = np.asarray(p0, dtype=np.int64).copy()
+    out: dict[int, list[tuple[int, int]]] = {}
+    for a, b, w in edges:
+        out.setdefault(a, []).append((b, w))
+    heap = [(int(v), r) for r, v in enumerate(pot)]
+    heapq.heapify(heap)
+    done = np.zeros(len(pot), dtype=bool)
+    while heap:
+        v, r = heapq.heappop(heap)
+        if done[r] or v != pot[r]:
+            continue
+        done[r] = True
+        for b, w in out.get(r, ()):
+            if b != start and v + w < pot[b]:
+                pot[b] = v + w
+                heapq.heappush(heap, (int(pot[b]), b))
+    return pot
 
 
 def crossing_costs(
@@ -205,24 +288,32 @@ def crossing_costs(
 ) -> tuple[list[CrossingCost], np.ndarray]:
     """Integer costs of every crossing and the regions' potentials (plan units).
 
-    A crossing A -> B costs ``max(0, P(A) - P(B) + round(regret * scale))`` with
-    ``P = round(h(portal) * scale)`` (0 at the goal): the telescoping is exact in units too.
-    Where a regret could not be measured, the median's travel time stands in for the cost.
+    A crossing A -> B costs ``P(A) - P(B) + round(regret * scale)``: the potentials telescope,
+    so a sequence costs the optimum plus its regrets, exactly, in units too. P starts as the
+    cost to goal at each region's portal (0 at the goal) and is lowered where a crossing would
+    otherwise be negative (:func:`feasible_potentials`). Where a regret could not be measured,
+    the median's travel time stands in for the cost.
     """
     p0 = np.rint(h[portals[:, 1], portals[:, 0]] * scale)
-    pot = np.where(np.isfinite(p0), p0, 0).astype(np.int64)
-    pot[topo.goal] = 0
-    out = []
+    p0 = np.where(np.isfinite(p0), p0, 0).astype(np.int64)
+    p0[topo.goal] = 0
+    ways = []
     for c, (fwd, back) in zip(topo.corridors, regrets, strict=True):
-        drop = float(pot[c.a] - pot[c.b]) / scale
+        drop = float(p0[c.a] - p0[c.b]) / scale
         fwd = max(0.0, c.median_cost - drop) if fwd is None else fwd
         back = max(0.0, c.median_cost + drop) if back is None else back
-        out.append(
-            CrossingCost(
-                units=max(0, int(pot[c.a] - pot[c.b]) + int(round(fwd * scale))),
-                units_back=max(0, int(pot[c.b] - pot[c.a]) + int(round(back * scale))),
-                regret=fwd,
-                regret_back=back,
-            )
+        ways.append((fwd, back, int(round(fwd * scale)), int(round(back * scale))))
+    edges = [(c.a, c.b, w[2]) for c, w in zip(topo.corridors, ways, strict=True)]
+    edges += [(c.b, c.a, w[3]) for c, w in zip(topo.corridors, ways, strict=True)]
+    pot = feasible_potentials(p0, edges, topo.start)
+    out = [
+        CrossingCost(
+            # >= 0 by construction, but for crossings into the start (on no sequence)
+            units=max(0, int(pot[c.a] - pot[c.b]) + uf),
+            units_back=max(0, int(pot[c.b] - pot[c.a]) + ub),
+            regret=fwd,
+            regret_back=back,
         )
+        for c, (fwd, back, uf, ub) in zip(topo.corridors, ways, strict=True)
+    ]
     return out, pot

@@ -16,10 +16,11 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from filterplan.corridors.assemble import assemble, trivial_plan
-from filterplan.corridors.costs import crossing_costs, crossing_regrets, junction_zones
+from filterplan.corridors.costs import crossing_costs, crossing_regrets
+from filterplan.corridors.cuts import bridges, cross_cuts
 from filterplan.corridors.enumeration import paused_gc
 from filterplan.corridors.model import CorridorPlan, choose_cost_scale
-from filterplan.corridors.partition import nearest_skeleton
+from filterplan.corridors.partition import nearest_skeleton, voronoi_partition
 from filterplan.corridors.region import NavigationRegion, navigation_region
 from filterplan.corridors.significance import DEFAULT_SIGNIFICANCE, path_length, route_choices
 from filterplan.corridors.simplify import contract_short, count, merge_to_fixed_point, prune
@@ -29,7 +30,7 @@ from filterplan.corridors.skeleton import (
     medial_skeleton,
     skeleton_graph,
 )
-from filterplan.corridors.topology import corridor_topology, monotonic_tolerance
+from filterplan.corridors.topology import corridor_topology, monotonic_tolerance, numbered
 from filterplan.errors import InputError
 from filterplan.maps.grid import CostGrid
 
@@ -169,18 +170,23 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     topo = corridor_topology(sg, grid, usable, h, start, goal, tol)
     if opts.simplify:
         topo = contract_short(topo, dist)
-    portals, zones = junction_zones(topo, dist, usable, reg.total)
+    topo = numbered(topo)
     near = near_job.result()
+    medians = [c.cells for c in topo.corridors]
+    part = voronoi_partition(near, medians, choices.mask, skel)
+    ends = [(c.a, c.b) for c in topo.corridors]
+    cut = cross_cuts(medians, skel, border, part, bridges(ends))
     regrets = crossing_regrets(
-        grid, usable, choices.mask, near, topo, zones, reg.from_start, h, reg.margin_s
+        grid, usable, part, cut, topo, reg.from_start, h, reg.optimal, reg.margin_s
     )
+    portals = np.array([r.rep for r in topo.regions], dtype=np.int64).reshape(-1, 2)
     costs, pot = crossing_costs(topo, regrets, portals, h, scale)
 
     margin_units = int(math.floor(reg.margin_s * scale + 1e-9))
     counted = count(topo, costs, margin_units, int(pot[topo.start]))
     counted = merge_to_fixed_point(counted, h, grid, usable) if opts.simplify else prune(counted)
     plan, partition = assemble(
-        grid, reg, start, goal, counted, portals, skel, near, dist, choices, scale, options
+        grid, reg, start, goal, counted, portals, skel, near, dist, choices, cut, scale, options
     )
     return PlanningResult(plan=plan, region=reg, skeleton=skel, corridor_of_cell=partition)
 
@@ -202,3 +208,4 @@ def warm_up() -> None:
     cost[24:32, 35:50] = np.inf
     plan = plan_corridors(CostGrid(cost), (2, 20), (57, 20), "30%", significance=0)
     plan.route(plan.best(), CostGrid(cost))
+    assert plan.zones  # junction discs, for executors

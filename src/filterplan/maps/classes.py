@@ -258,7 +258,9 @@ def load_class_raster(
 ) -> CostGrid:
     """Load a greyscale class raster with its class table (a ClassTable or a table file).
 
-    ``resolution`` defaults to 1.0 m/cell; ``unknown_cost`` to :func:`default_unknown_cost`.
+    ``resolution`` defaults to the GeoTIFF's pixel size (its origin, yaw and CRS are kept too,
+    see :mod:`filterplan.maps.geotiff`), else 1.0 m/cell; ``unknown_cost`` defaults to
+    :func:`default_unknown_cost`.
     """
     p = Path(path)
     if isinstance(classes, ClassTable):
@@ -273,6 +275,13 @@ def load_class_raster(
     ):
         raise InputError(f"unknown_cost must be a finite number > 0, got {unknown_cost!r}")
     grey = _to_greyscale(read_image(p, max_cells=max_cells), p.name)
+    geo = None
+    if p.suffix.lower() in _TIFF_SUFFIXES:
+        from filterplan.maps.geotiff import read_georeference
+
+        geo = read_georeference(p, height=grey.shape[0])
+        if geo is not None and geo.flip_rows:
+            grey = np.ascontiguousarray(grey[::-1])
 
     values, inverse, counts = np.unique(grey, return_inverse=True, return_counts=True)
     by_grey = {c.greyscale: c for c in table.classes}
@@ -304,7 +313,12 @@ def load_class_raster(
     try:
         return CostGrid(
             cost_of[inverse],
-            resolution=1.0 if resolution is None else resolution,
+            resolution=(1.0 if geo is None else geo.resolution)
+            if resolution is None
+            else resolution,
+            origin=(0.0, 0.0) if geo is None else geo.origin,
+            yaw=0.0 if geo is None else geo.yaw,
+            crs=None if geo is None else geo.crs,
             unknown=is_unknown[inverse] if has_unknown_class else None,
             unknown_cost=prior if has_unknown_class else None,
             classes=grey,
@@ -324,6 +338,8 @@ def write_class_raster(
 ) -> tuple[Path, Path]:
     """Write the class raster (PNG, PGM or TIFF) and its table (default ``<stem>.classes.txt``).
 
+    A TIFF carries the grid's georeferencing (GeoTIFF tags) unless the grid is at the defaults.
+
     A grid without classes, or whose costs no longer match its table, gets a table derived from
     its distinct costs. Returns (raster path, table path).
     """
@@ -341,9 +357,14 @@ def write_class_raster(
     else:
         raster, table = _derive_classes(grid)
     raster = raster.astype(np.uint8 if raster.max(initial=0) <= 255 else np.uint16)
+    extratags: list[Any] = []
+    if suffix in _TIFF_SUFFIXES:
+        from filterplan.maps.geotiff import georeference_tags
+
+        extratags = georeference_tags(grid)
     # both files or neither: a raster beside a table that does not match it reads wrongly
     with files.Outputs() as outs:
-        _write_image(outs.temp(p), raster, p)
+        _write_image(outs.temp(p), raster, extratags, target=p)
         outs.write(tp, _table_text(table))
     return p, tp
 
@@ -395,14 +416,16 @@ def _derive_classes(grid: CostGrid) -> tuple[np.ndarray, ClassTable]:
     return raster, ClassTable(classes=rows)
 
 
-def _write_image(p: Path, arr: np.ndarray, target: Path | None = None) -> None:
+def _write_image(
+    p: Path, arr: np.ndarray, extratags: list[Any] | None = None, target: Path | None = None
+) -> None:
     """Write ``arr`` to ``p`` (a temporary file of ``target``, whose name errors use)."""
     target = p if target is None else target
     try:
         if p.suffix.lower() in _TIFF_SUFFIXES:
             import tifffile
 
-            tifffile.imwrite(p, arr, photometric="minisblack")
+            tifffile.imwrite(p, arr, photometric="minisblack", extratags=extratags or ())
         else:
             from PIL import Image
 
