@@ -48,7 +48,7 @@ def plan():
         (lambda: CostGrid(None), "cost grid"),
         (lambda: CostGrid(np.ones((3, 3)) * (1 + 1j)), "real numbers"),
         (lambda: CostGrid([[1, 2], [3]]), "cost grid"),
-        (lambda: CostGrid(np.ones((3, 3)), origin=(math.nan, 0)), "origin x"),
+        (lambda: CostGrid(np.ones((3, 3)), origin=(math.nan, 0)), "origin must be finite"),
         (lambda: CostGrid(np.ones((3, 3)), origin=5), "origin"),
         (lambda: CostGrid(np.ones((3, 3)), resolution=True), "resolution"),
         (lambda: CostGrid(np.ones((3, 3)), resolution=1e300), "resolution"),

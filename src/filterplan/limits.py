@@ -106,9 +106,9 @@ def number(
     try:
         f = float(value)
     except (OverflowError, ValueError, TypeError):
-        raise InputError(f"{name} must be a finite number, got {_show(value)}") from None
+        raise InputError(f"{name} must be finite, got {_show(value)}") from None
     if not math.isfinite(f):
-        raise InputError(f"{name} must be a finite number, got {_show(value)}")
+        raise InputError(f"{name} must be finite, got {_show(value)}")
     u = f" {unit}" if unit else ""
     if lo is not None and (f <= lo if lo_open else f < lo):
         op = ">" if lo_open else ">="

@@ -406,15 +406,20 @@ class CostGrid:
 
 def _origin(origin: Any) -> tuple[float, float]:
     """``origin`` as two finite floats within MAX_COORDINATE metres; InputError otherwise."""
+    shown = _short(origin)
     if not isinstance(origin, Sequence | np.ndarray) or isinstance(origin, str) or len(origin) != 2:
-        raise InputError(f"origin must be two numbers (x, y) in metres, got {_short(origin)}")
-    ox, oy = (
-        number(v, f"origin {k}", lo=-MAX_COORDINATE, hi=MAX_COORDINATE, unit="m")
-        for k, v in zip("xy", origin, strict=True)
-    )
+        raise InputError(f"origin must be two numbers (x, y) in metres, got {shown}")
+    try:
+        ox, oy = (number(v, "origin") for v in origin)
+    except InputError as e:
+        if "finite" in str(e):
+            raise InputError(f"origin must be finite, got {shown}") from None
+        raise InputError(f"origin must be two numbers (x, y) in metres, got {shown}") from None
+    for v in (ox, oy):
+        number(v, "origin", lo=-MAX_COORDINATE, hi=MAX_COORDINATE, unit="m")
     return ox, oy
 
 
 def _yaw(yaw: Any) -> float:
     """``yaw`` (radians) as a finite float; InputError otherwise (bools and strings too)."""
-    return number(yaw, "yaw (radians)")
+    return number(yaw, "yaw")
