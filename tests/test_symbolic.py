@@ -337,11 +337,18 @@ def test_cli_export_and_solve(small, tmp_path, capsys):
     old_ids = [c.id for c in small.corridors]
     labels = list(small.corridor_cells)
     labels[0::2] = [new_index.get(old_ids[v - 1], 0) if v else 0 for v in labels[0::2]]
+    unused = len(cut) + 1  # a cut's index len(corridors): no sequence uses that corridor
+    cuts = list(small.cuts)
+    cuts[0::2] = [
+        0 if not v else new_index.get(old_ids[v - 1], unused) if v <= len(old_ids) else unused
+        for v in cuts[0::2]
+    ]
     update = {
         "corridors": cut,
         "end_regions": regions,
         "connections": links,
         "corridor_cells": labels,
+        "cuts": cuts,
     }
     small.model_copy(update=update).save(tmp_path / "cut.json")
     assert main(["solve", str(tmp_path / "cut.json"), "--planner", "fast-downward-opt"]) == 1

@@ -122,18 +122,23 @@ class _Checker:
             raise self.fail("region_rle", f"covers {total} cells, the map has {cells}")
         for name in ("start", "goal"):
             self.cell(getattr(self.plan, name), name)
-        labels = getattr(self.plan, "corridor_cells", None)  # format 3: [index + 1, run, ...]
-        if labels is not None:
-            if len(labels) % 2:
-                raise self.fail("corridor_cells", "must hold (index + 1, run) pairs")
-            n = len(self.plan.corridors)
-            if any(not 0 <= v <= n for v in labels[0::2]):
-                raise self.fail("corridor_cells", f"corridor indices must be in 0..{n}")
-            if any(r < 0 for r in labels[1::2]):
-                raise self.fail("corridor_cells", "run lengths must be >= 0")
-            covered = sum(labels[1::2])
-            if covered != cells:
-                raise self.fail("corridor_cells", f"covers {covered} cells, the map has {cells}")
+        n = len(self.plan.corridors)
+        # run-length labels [index + 1, run, ...]; a cut's index n is "no sequence uses it"
+        for field, top in (("corridor_cells", n), ("cuts", n + 1)):
+            labels = getattr(self.plan, field, None)
+            if labels is not None:
+                self.labels(labels, field, top, cells)
+
+    def labels(self, labels: list[int], field: str, top: int, cells: int) -> None:
+        if len(labels) % 2:
+            raise self.fail(field, "must hold (index + 1, run) pairs")
+        if any(not 0 <= v <= top for v in labels[0::2]):
+            raise self.fail(field, f"corridor indices must be in 0..{top}")
+        if any(r < 0 for r in labels[1::2]):
+            raise self.fail(field, "run lengths must be >= 0")
+        covered = sum(labels[1::2])
+        if covered != cells:
+            raise self.fail(field, f"covers {covered} cells, the map has {cells}")
 
     def cell(self, c: Any, field: str) -> None:
         x, y = c

@@ -17,6 +17,7 @@ import numpy as np
 from scipy import ndimage
 
 from filterplan.errors import InputError
+from filterplan.files import atomic_write
 from filterplan.maps.grid import ClassTable, CostGrid, TerrainClass
 
 __all__ = [
@@ -255,7 +256,7 @@ def write_outdoor_domain(
     )
     start, goal = start_goal(width, height)
     readme = out_dir / "README.md"
-    readme.write_text(_readme(grid, seed, start, goal))
+    atomic_write(readme, _readme(grid, seed, start, goal))
     return [png, table, readme]
 
 

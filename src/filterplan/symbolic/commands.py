@@ -130,9 +130,13 @@ def _export_cmd(
         raise InputError(f"unknown format {fmt!r}; choose from pddl, hddl, nav2-route, geojson")
     if fmt in ("nav2-route", "geojson"):
         from filterplan.corridors.nav2_route import export_geojson_file
+        from filterplan.files import Outputs
+        from filterplan.planfile import read_plan
 
         if kind is not None:
             raise InputError(f"--kind does not apply to --format {fmt}")
+        read_plan(plan)  # size, depth and consistency checked; the plan is now an input
+        Outputs().claim(out, "--out")  # never the plan file itself
         sys.stdout.write(f"wrote {export_geojson_file(plan, out, fmt, frame)}\n")
         return
     dom, prob = export_plan(plan, out, fmt=fmt, kind=kind, robot=robot)
