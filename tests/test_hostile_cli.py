@@ -293,11 +293,25 @@ def test_deeply_nested_and_huge_plan_files(work, plan_json):
     assert not (work / "o").exists()
 
 
+def _link(data: dict, from_corridor: str) -> dict:
+    """A connection from ``from_corridor`` into the plan's first corridor."""
+    first = data["corridors"][0]
+    return {
+        "region": first["entry"],
+        "from_corridor": from_corridor,
+        "from_direction": 1,
+        "to_corridor": first["id"],
+        "to_direction": first["directions"][0],
+        "usage": 1,
+        "turn_angle": 0.0,
+    }
+
+
 @pytest.mark.parametrize(
     ("mutate", "field"),
     [
         (lambda d: d["corridors"][1].update(id=d["corridors"][0]["id"]), "corridors.1.id"),
-        (lambda d: d["connections"][0].update(to_corridor="c999"), "connections.0.to_corridor"),
+        (lambda d: d.update(connections=[_link(d, "c999")]), "connections.0.from_corridor"),
         (lambda d: d["corridors"][0].update(cost_units=-5), "corridors.0.cost_units"),
         (lambda d: d["corridors"][0].update(cost_units=10**30), "corridors.0.cost_units"),
         (lambda d: d["corridors"][0].update(cost=float("nan")), "corridors.0.cost"),
@@ -310,8 +324,6 @@ def test_deeply_nested_and_huge_plan_files(work, plan_json):
 )
 def test_inconsistent_plan_files_are_refused(work, plan_json, mutate, field):
     data = json.loads(json.dumps(plan_json))
-    if not data["connections"] and "connections" in field:
-        pytest.skip("this plan has no connections")
     mutate(data)
     (work / "plan.json").write_text(json.dumps(data))  # NaN written as NaN, as Python does
     line = one_line_error(cli("export", "plan.json", "--out", "o", cwd=work))
