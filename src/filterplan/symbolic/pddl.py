@@ -155,17 +155,26 @@ def write_pddl(exported: ExportedProblem | Any, out_dir: str | Path) -> tuple[Pa
     ext = "hddl" if isinstance(problem, htn.HierarchicalProblem) else "pddl"
     dom, prob = out / f"domain.{ext}", out / f"problem.{ext}"
     dom_text, prob_text = pddl_texts(exported)
-    try:
-        dom.write_text(dom_text)
-        prob.write_text(prob_text)
-        names = out / "names.json"
-        if isinstance(exported, ExportedProblem) and exported.renamed:
+    from filterplan.files import Outputs
+
+    other = "pddl" if ext == "hddl" else "hddl"
+    if (out / f"domain.{other}").exists() or (out / f"problem.{other}").exists():
+        # names.json belongs to the export already there: do not mix two exports in a folder
+        raise InputError(f"{out} holds a {other.upper()} export; write this one to another folder")
+    names = out / "names.json"
+    renamed = isinstance(exported, ExportedProblem) and exported.renamed
+    # all files at the end or none: never a new domain beside an old problem
+    with Outputs() as outs:
+        outs.write(dom, dom_text)
+        outs.write(prob, prob_text)
+        if renamed:
             data = {"corridors": exported.corridor_of, "places": exported.place_of}
-            names.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-        elif names.exists():
-            names.unlink()
-    except OSError as exc:
-        raise InputError(f"cannot write into {out}: {exc.strerror or exc}") from None
+            outs.write(names, json.dumps(data, indent=1, sort_keys=True) + "\n")
+    if not renamed and names.exists():
+        try:
+            names.unlink()  # the old export's renames do not apply to the new one
+        except OSError as exc:
+            raise InputError(f"cannot remove {names}: {exc.strerror or exc}") from None
     return dom, prob
 
 
