@@ -147,10 +147,6 @@ def test_not_optimising_stops_at_the_first_plan(crossroads):
         build_survey_problem(sc, "plan.json")
 
 
-@pytest.mark.xfail(
-    reason="route-level plans (issue 10) changed the corridor structure these expectations name; "
-    "to be updated by the owner of this module",
-)
 def test_outdoor_survey_of_the_patch_on_the_best_route():
     sc = load_scenario(SCENARIOS / "outdoor.yaml")
     result = sc.plan()

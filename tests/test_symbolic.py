@@ -176,10 +176,6 @@ def test_recursive_methods_follow_the_corridor_graph():
     assert res.cost == seqs(plan)[tuple(res.corridors)].cost_units
 
 
-@pytest.mark.xfail(
-    reason="route-level plans (issue 10) changed the corridor structure these expectations name; "
-    "to be updated by the owner of this module",
-)
 def test_temporal_tamer_plan_validates_with_travel_time(small, tmp_path):
     from unified_planning.plans import TimeTriggeredPlan
     from unified_planning.shortcuts import PlanValidator
@@ -215,10 +211,6 @@ def test_temporal_tamer_plan_validates_with_travel_time(small, tmp_path):
     assert read_problem(tmp_path).kind.has_continuous_time()
 
 
-@pytest.mark.xfail(
-    reason="route-level plans (issue 10) changed the corridor structure these expectations name; "
-    "to be updated by the owner of this module",
-)
 def test_temporal_integer_durations_for_aries(small):
     ex = to_problem(small, "temporal", durations="units")
     with pytest.raises(InputError, match="durations='units'"):
