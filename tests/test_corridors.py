@@ -173,7 +173,7 @@ def test_json_round_trip_exact_and_byte_stable(tmp_path):
         CorridorPlan.from_json('{"format_version": 2}')
     with pytest.raises(InputError, match="format_version 1 is not supported"):
         CorridorPlan.from_json('{"format_version": 1}')
-    with pytest.raises(InputError, match="cannot read plan"):
+    with pytest.raises(InputError, match="plan file not found"):
         CorridorPlan.load(tmp_path / "missing.json")
 
 

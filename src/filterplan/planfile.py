@@ -52,12 +52,14 @@ def read_plan(path: str | os.PathLike[str], *, max_cells: int = DEFAULT_MAX_CELL
     if depth > MAX_PLAN_DEPTH:
         raise InputError(f"{p.name}: JSON nested {depth} levels deep (a plan has fewer than 10)")
     try:
-        plan = CorridorPlan.from_json(data)
+        plan = CorridorPlan.from_json(data, source=p.name)  # consistency checked there
     except InputError as e:
-        raise InputError(f"{p.name}: {e}") from None
+        msg = str(e)
+        raise InputError(msg if msg.startswith(f"{p.name}:") else f"{p.name}: {msg}") from None
     except (RecursionError, MemoryError, TypeError, ValueError) as e:
         raise InputError(f"{p.name}: cannot read corridor plan ({type(e).__name__})") from None
-    check_plan(plan, source=p.name, max_cells=max_cells)
+    if max_cells != DEFAULT_MAX_CELLS:
+        check_plan(plan, source=p.name, max_cells=max_cells)
     return plan
 
 

@@ -467,13 +467,17 @@ class CorridorPlan(_Model):
         return json.dumps(data, indent=indent, sort_keys=True, allow_nan=False)
 
     @classmethod
-    def from_json(cls, text: str | bytes) -> CorridorPlan:
+    def from_json(cls, text: str | bytes, *, source: str = "corridor plan") -> CorridorPlan:
         """Read a plan written by :meth:`to_json`; InputError naming the problem otherwise."""
         from pydantic import ValidationError
 
+        from filterplan.planfile import check_plan
+
+        if not isinstance(text, str | bytes | bytearray):
+            raise InputError(f"a corridor plan is JSON text, got {type(text).__name__}")
         try:
             version = json.loads(text).get("format_version")
-        except (ValueError, AttributeError):
+        except (ValueError, AttributeError, RecursionError):
             version = None
         if version is not None and version != FORMAT_VERSION:
             raise InputError(
@@ -482,23 +486,23 @@ class CorridorPlan(_Model):
                 "choices); plan it again"
             )
         try:
-            return cls.model_validate_json(text)
+            plan = cls.model_validate_json(text)
         except ValidationError as exc:
             err = exc.errors()[0]
             loc = ".".join(str(p) for p in err["loc"])
             raise InputError(f"invalid corridor plan: {loc}: {err['msg']}") from None
+        return check_plan(plan, source=source)  # the parts fit together (indices, cells)
 
     @classmethod
     def load(cls, path: Any) -> CorridorPlan:
-        """Read a plan JSON file."""
-        from pathlib import Path
+        """Read a plan JSON file: size, nesting and consistency checked (one-line errors).
 
-        p = Path(path)
-        try:
-            text = p.read_text()
-        except OSError as exc:
-            raise InputError(f"cannot read plan {p}: {exc.strerror or exc}") from None
-        return cls.from_json(text)
+        >>> CorridorPlan.load("plan.json").num_sequences  # doctest: +SKIP
+        4
+        """
+        from filterplan.planfile import read_plan
+
+        return read_plan(path)
 
     def save(self, path: Any) -> None:
         """Write the plan JSON atomically: a reader sees the old file or the new, never a part."""

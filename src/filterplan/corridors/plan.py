@@ -32,6 +32,7 @@ from filterplan.corridors.skeleton import (
 )
 from filterplan.corridors.topology import corridor_topology, monotonic_tolerance, numbered
 from filterplan.errors import InputError
+from filterplan.limits import check_plan_range
 from filterplan.maps.grid import CostGrid
 
 __all__ = ["PlanOptions", "PlanningResult", "plan_corridors", "plan_corridors_full", "warm_up"]
@@ -142,6 +143,7 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     from filterplan.navigation import extract_path
 
     reg = navigation_region(grid, start, goal, margin, min_hole_area=0)
+    check_plan_range(reg.optimal, reg.margin_s)  # what integer plan units can represent
     scale = opts.cost_scale if opts.cost_scale is not None else choose_cost_scale(reg.margin_s)
     options = opts.model_dump()
     if start == goal:
