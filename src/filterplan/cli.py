@@ -198,6 +198,12 @@ def plan(
     resolution: float | None = _RES,
     max_cells: int | None = _MAXC,
     min_hole_area: int = typer.Option(13, "--min-hole-area", help="Fill smaller holes (cells)"),
+    significance: float = typer.Option(
+        1.0 / 3.0,
+        "--significance",
+        help="A hole is a route choice when a way round it is this share of the region's mean "
+        "width (0: every hole, the fine plan)",
+    ),
     out: Path | None = typer.Option(None, "--out", help="Write the plan JSON here"),
     plot: Path | None = typer.Option(None, "--plot", help="Write a figure of the plan (PNG)"),
     geojson: Path | None = typer.Option(None, "--geojson", help="Write the plan as GeoJSON"),
@@ -219,7 +225,9 @@ def plan(
         outs.claim_figure(plot, "--plot")
     check_stage_memory(grid.cost.size, "plan")
     t0 = time.perf_counter()
-    res = plan_corridors_full(grid, start, goal, margin, min_hole_area=min_hole_area)
+    res = plan_corridors_full(
+        grid, start, goal, margin, min_hole_area=min_hole_area, significance=significance
+    )
     elapsed = time.perf_counter() - t0
     p = res.plan
     check_plan_range(p.optimal_cost, p.margin_s)
@@ -232,7 +240,9 @@ def plan(
             from filterplan.plotting import plot_plan
 
             plot_plan(grid, res, outs.temp(plot))
-    summary = {**p.summary(), "elapsed_s": elapsed}
+    best = p.best()
+    route_cost = p.route(best, grid).cost if best is not None and best.corridors else None
+    summary = {**p.summary(), "best_route_cost": route_cost, "elapsed_s": elapsed}
     if as_json:
         _emit(summary)
         return
@@ -243,6 +253,8 @@ def plan(
         f"[bold]{p.num_sequences}[/bold] near-optimal sequences ({elapsed:.2f} s)"
     )
     con.print(f"best: {' '.join(summary['best']) or '(start = goal)'}")
+    if route_cost is not None:
+        con.print(f"best route: {route_cost:.2f} s (the grid path the best sequence stands for)")
 
 
 def _register_stages() -> None:
