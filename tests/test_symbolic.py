@@ -176,10 +176,6 @@ def test_recursive_methods_follow_the_corridor_graph():
     assert res.cost == seqs(plan)[tuple(res.corridors)].cost_units
 
 
-@pytest.mark.xfail(
-    reason="route-level plans (issue 10) changed the corridor structure these expectations name; "
-    "to be updated by the owner of this module",
-)
 def test_temporal_tamer_plan_validates_with_travel_time(small, tmp_path):
     from unified_planning.plans import TimeTriggeredPlan
     from unified_planning.shortcuts import PlanValidator
@@ -215,10 +211,6 @@ def test_temporal_tamer_plan_validates_with_travel_time(small, tmp_path):
     assert read_problem(tmp_path).kind.has_continuous_time()
 
 
-@pytest.mark.xfail(
-    reason="route-level plans (issue 10) changed the corridor structure these expectations name; "
-    "to be updated by the owner of this module",
-)
 def test_temporal_integer_durations_for_aries(small):
     ex = to_problem(small, "temporal", durations="units")
     with pytest.raises(InputError, match="durations='units'"):
@@ -326,8 +318,32 @@ def test_cli_export_and_solve(small, tmp_path, capsys):
     assert main(["solve", str(tmp_path / "h"), "--planner", "pyperplan"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 2 and "use --format hddl" in err and "hierarchical" in err
+    # a consistent plan (plan files are checked on load) whose goal no corridor reaches
     cut = [c for c in small.corridors if small.goal_region not in (c.entry, c.exit)]
-    small.model_copy(update={"corridors": cut}).save(tmp_path / "cut.json")
+    kept = {c.id for c in cut}
+    regions = [
+        r.model_copy(update={"corridors": [c for c in r.corridors if c in kept]})
+        for r in small.end_regions
+    ]
+    links = [k for k in small.connections if {k.from_corridor, k.to_corridor} <= kept]
+    new_index = {c.id: i + 1 for i, c in enumerate(cut)}
+    old_ids = [c.id for c in small.corridors]
+    labels = list(small.corridor_cells)
+    labels[0::2] = [new_index.get(old_ids[v - 1], 0) if v else 0 for v in labels[0::2]]
+    unused = len(cut) + 1  # a cut's index len(corridors): no sequence uses that corridor
+    cuts = list(small.cuts)
+    cuts[0::2] = [
+        0 if not v else new_index.get(old_ids[v - 1], unused) if v <= len(old_ids) else unused
+        for v in cuts[0::2]
+    ]
+    update = {
+        "corridors": cut,
+        "end_regions": regions,
+        "connections": links,
+        "corridor_cells": labels,
+        "cuts": cuts,
+    }
+    small.model_copy(update=update).save(tmp_path / "cut.json")
     assert main(["solve", str(tmp_path / "cut.json"), "--planner", "fast-downward-opt"]) == 1
     assert main(["solve", str(plan), "--planner", "fast-downward", "--timeout", "0.01"]) == 3
     assert "timed out" in capsys.readouterr().err

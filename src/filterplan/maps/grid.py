@@ -26,11 +26,18 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from filterplan.errors import InputError
+from filterplan.limits import (
+    DEFAULT_MAX_CELLS,
+    MAX_COORDINATE,
+    MAX_COST,
+    MAX_RESOLUTION,
+    MIN_RESOLUTION,
+    check_cells,
+    integer,
+    number,
+)
 
 __all__ = ["CostGrid", "TerrainClass", "ClassTable", "DEFAULT_MAX_CELLS", "parse_cell"]
-
-#: Maps larger than this many cells are refused unless a caller raises the limit.
-DEFAULT_MAX_CELLS = 10**8
 
 
 class TerrainClass(BaseModel):
@@ -81,15 +88,57 @@ def parse_cell(value: Any, name: str = "cell") -> tuple[int, int]:
             return int(parts[0]), int(parts[1])
         except ValueError:
             raise InputError(f"{name} must be X,Y (two integers), got {value!r}") from None
+    if isinstance(value, np.ndarray) and value.shape == (2,):
+        value = value.tolist()
     if isinstance(value, Sequence) and len(value) == 2:
         try:
-            x, y = value
-            if float(x) != int(x) or float(y) != int(y):
-                raise ValueError
-            return int(x), int(y)
-        except (TypeError, ValueError):
+            # bools are not coordinates: (True, 50) is a mistake, not (1, 50)
+            x, y = (integer(v, name) for v in value)
+            return x, y
+        except InputError:
             pass
-    raise InputError(f"{name} must be a pair of integers (x, y), got {value!r}")
+    raise InputError(f"{name} must be a pair of integers (x, y), got {_short(value)}")
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:57]}..."
+
+
+def _numeric(value: Any, what: str) -> np.ndarray:
+    """A float64 copy of a real-valued array; InputError for strings, objects, complex."""
+    if isinstance(value, str | bytes) or value is None:
+        raise InputError(f"{what} must be a 2-D array of numbers, got {type(value).__name__}")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nested lists
+        raise InputError(f"{what} must be a 2-D array of numbers (rows of one length)") from None
+    if arr.dtype.kind not in "uif":
+        raise InputError(f"{what} must hold real numbers, got dtype {arr.dtype}")
+    return np.array(arr, dtype=np.float64, copy=True)
+
+
+def _cost_array(cost: Any, max_cells: int) -> np.ndarray:
+    if isinstance(cost, np.ndarray) and cost.ndim == 2:
+        check_cells(cost.size, max_cells, "cost grid")  # before the float64 copy is made
+    arr = _numeric(cost, "cost grid")
+    if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:
+        raise InputError(f"cost grid must be a non-empty 2-D array, got shape {arr.shape}")
+    check_cells(arr.size, max_cells, "cost grid")
+    return arr
+
+
+def _check_cost_range(arr: np.ndarray, what: str) -> None:
+    """Finite costs at most MAX_COST s/m: path sums stay far inside the float range, so none
+    overflows to +inf and reads as "no path". (Tiny costs are valid for navigation; a corridor
+    plan refuses an optimum below its finest unit, limits.check_plan_range.)"""
+    high = np.isfinite(arr) & (arr > MAX_COST)
+    if high.any():
+        y, x = np.argwhere(high)[0]
+        raise InputError(
+            f"{what} has cost {float(arr[y, x])!r} s/m at cell ({x}, {y}); passable costs "
+            f"must be <= {MAX_COST:g} s/m (use +inf for an obstacle)"
+        )
 
 
 class CostGrid:
@@ -132,14 +181,8 @@ class CostGrid:
         name: str = "",
         max_cells: int = DEFAULT_MAX_CELLS,
     ) -> None:
-        arr = np.array(cost, dtype=np.float64, copy=True)
-        if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:
-            raise InputError(f"cost grid must be a non-empty 2-D array, got shape {arr.shape}")
-        if arr.size > max_cells:
-            raise InputError(
-                f"map has {arr.size} cells, over the limit of {max_cells} "
-                "(raise max_cells / --max-cells to allow it)"
-            )
+        max_cells = integer(max_cells, "max_cells", lo=1)
+        arr = _cost_array(cost, max_cells)
         if np.isnan(arr).any():
             n = int(np.isnan(arr).sum())
             raise InputError(f"cost grid has {n} NaN cost(s); use +inf for obstacles")
@@ -149,34 +192,38 @@ class CostGrid:
                 f"cost grid has non-positive cost {float(arr[bad[0], bad[1]])!r} at cell "
                 f"({bad[1]}, {bad[0]}); costs are seconds per metre and must be > 0"
             )
-        try:
-            res = float(resolution)
-        except (TypeError, ValueError):
-            raise InputError(f"resolution must be a number, got {resolution!r}") from None
-        if not np.isfinite(res) or res <= 0:
-            raise InputError(f"resolution must be > 0 metres per cell, got {resolution!r}")
+        _check_cost_range(arr, "cost grid")
+        res = number(resolution, "resolution", lo=MIN_RESOLUTION, hi=MAX_RESOLUTION, unit="m/cell")
         if obstacles is not None:
             obs = self._mask(obstacles, arr.shape, "obstacle mask")
             arr[obs] = np.inf
         unk = None
         if unknown is not None:
             unk = self._mask(unknown, arr.shape, "unknown mask")
-            if unknown_cost is not None:
-                if not np.isfinite(unknown_cost) or unknown_cost <= 0:
-                    raise InputError(f"unknown_cost must be > 0 and finite, got {unknown_cost!r}")
-                arr[unk & np.isfinite(arr)] = float(unknown_cost)
+        if unknown_cost is not None:
+            unknown_cost = number(
+                unknown_cost, "unknown_cost", lo=0, lo_open=True, hi=MAX_COST, unit="s/m"
+            )
+            if unk is not None:
+                arr[unk & np.isfinite(arr)] = unknown_cost
         std = None
         if cost_std is not None:
-            std = np.array(cost_std, dtype=np.float64, copy=True)
+            std = _numeric(cost_std, "cost_std")
             if std.shape != arr.shape:
                 raise InputError(f"cost_std has shape {std.shape}, the grid has {arr.shape}")
-            if np.isnan(std).any() or (std < 0).any():
+            if not np.isfinite(std).all() or (std < 0).any():
                 raise InputError("cost_std must be finite and >= 0 everywhere")
         cls = None
         if classes is not None:
             cls = np.asarray(classes)
             if cls.shape != arr.shape:
                 raise InputError(f"class raster has shape {cls.shape}, the grid has {arr.shape}")
+            if cls.dtype.kind not in "ui":
+                raise InputError(f"class raster must hold integers, got {cls.dtype}")
+        if class_table is not None and not isinstance(class_table, ClassTable):
+            raise InputError(f"class_table must be a ClassTable, got {type(class_table).__name__}")
+        if not isinstance(name, str):
+            raise InputError(f"name must be a string, got {type(name).__name__}")
         self.cost = arr
         self.resolution = res
         self.origin = _origin(origin)
@@ -193,7 +240,11 @@ class CostGrid:
 
     @staticmethod
     def _mask(mask: Any, shape: tuple[int, int], what: str) -> np.ndarray:
-        m = np.asarray(mask, dtype=bool)
+        m = np.asarray(mask)
+        if m.dtype != np.bool_:
+            if m.dtype.kind not in "ui" or ((m != 0) & (m != 1)).any():
+                raise InputError(f"{what} must be a boolean array, got {m.dtype}")
+            m = m.astype(bool)
         if m.shape != shape:
             raise InputError(f"{what} has shape {m.shape}, the grid has {shape}")
         return m.copy()
@@ -354,22 +405,21 @@ class CostGrid:
 
 
 def _origin(origin: Any) -> tuple[float, float]:
-    """``origin`` as two finite floats; InputError otherwise."""
+    """``origin`` as two finite floats within MAX_COORDINATE metres; InputError otherwise."""
+    shown = _short(origin)
+    if not isinstance(origin, Sequence | np.ndarray) or isinstance(origin, str) or len(origin) != 2:
+        raise InputError(f"origin must be two numbers (x, y) in metres, got {shown}")
     try:
-        ox, oy = (float(v) for v in origin)
-    except (TypeError, ValueError):
-        raise InputError(f"origin must be two numbers (x, y) in metres, got {origin!r}") from None
-    if not (math.isfinite(ox) and math.isfinite(oy)):
-        raise InputError(f"origin must be finite, got {origin!r}")
+        ox, oy = (number(v, "origin") for v in origin)
+    except InputError as e:
+        if "finite" in str(e):
+            raise InputError(f"origin must be finite, got {shown}") from None
+        raise InputError(f"origin must be two numbers (x, y) in metres, got {shown}") from None
+    for v in (ox, oy):
+        number(v, "origin", lo=-MAX_COORDINATE, hi=MAX_COORDINATE, unit="m")
     return ox, oy
 
 
 def _yaw(yaw: Any) -> float:
-    """``yaw`` (radians) as a finite float; InputError otherwise."""
-    try:
-        y = float(yaw)
-    except (TypeError, ValueError):
-        raise InputError(f"yaw must be a number (radians), got {yaw!r}") from None
-    if not math.isfinite(y):
-        raise InputError(f"yaw must be finite, got {yaw!r}")
-    return y
+    """``yaw`` (radians) as a finite float; InputError otherwise (bools and strings too)."""
+    return number(yaw, "yaw")

@@ -30,7 +30,7 @@ def export_plan(
     profile: str = "ipc",
 ) -> list[Path]:
     """Read a plan JSON and write it as PDDL (classical/temporal), HDDL or ANML; the files."""
-    from filterplan.corridors.model import CorridorPlan
+    from filterplan.planfile import read_plan
     from filterplan.symbolic.problems import to_problem
 
     if fmt not in _FORMATS:
@@ -42,7 +42,7 @@ def export_plan(
         kind = "hierarchical"
     elif kind == "hierarchical":
         raise InputError("hierarchical problems are written as HDDL: use --format hddl")
-    plan = CorridorPlan.load(plan_path)
+    plan = read_plan(plan_path)  # size, depth and consistency checked
     exported = to_problem(plan, kind, robot=robot, profile=profile)
     if fmt == "anml":
         from filterplan.symbolic.anml import write_anml
@@ -72,12 +72,12 @@ def load_problem(paths: list[str], kind: str | None = None) -> tuple[Any, dict[s
     if len(paths) == 2:
         return read_problem(first, paths[1]), {}
     if suffix == ".json":
-        from filterplan.corridors.model import CorridorPlan
+        from filterplan.planfile import read_plan
         from filterplan.symbolic.problems import to_problem
 
         if kind == "mission":
             raise InputError("--kind mission needs a scenario .yaml, not a plan .json")
-        return to_problem(CorridorPlan.load(first), kind or "classical"), {}
+        return to_problem(read_plan(first), kind or "classical"), {}
     if suffix in (".yaml", ".yml"):
         return _scenario(first, kind or "mission")
     if first.is_dir() or suffix == ".anml":
@@ -156,9 +156,13 @@ def _export_cmd(
     Server graph / GeoJSON file."""
     if fmt in ("nav2-route", "geojson"):
         from filterplan.corridors.nav2_route import export_geojson_file
+        from filterplan.files import Outputs
+        from filterplan.planfile import read_plan
 
         if kind is not None:
             raise InputError(f"--kind does not apply to --format {fmt}")
+        read_plan(plan)  # size, depth and consistency checked; the plan is now an input
+        Outputs().claim(out, "--out")  # never the plan file itself
         sys.stdout.write(f"wrote {export_geojson_file(plan, out, fmt, frame)}\n")
         return
     files = export_plan(plan, out, fmt=fmt, kind=kind, robot=robot, profile=profile)

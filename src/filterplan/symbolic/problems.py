@@ -566,7 +566,9 @@ def export_demo(
         "sequence_bound_units": plan.sequence_bound_units,
         "cost_scale": plan.cost_scale,
     }
-    (out / "README.md").write_text(_demo_readme(summary, margin))
+    from filterplan.files import atomic_write
+
+    atomic_write(out / "README.md", _demo_readme(summary, margin))
     return summary
 
 
