@@ -282,7 +282,7 @@ def test_run_experiment_bad_input(tmp_path):
 
 def test_missions_experiment_states_what_it_needs():
     try:
-        import filterplan.manager.mission  # noqa: F401
+        import filterplan.missions.run  # noqa: F401
     except ImportError:
         with pytest.raises(InputError, match="run_mission"):
             get_experiment("missions").plan(quick=True, seeds=1)

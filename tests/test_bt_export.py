@@ -12,20 +12,26 @@ import pytest
 
 from filterplan.corridors.plan import plan_corridors_full
 from filterplan.errors import InputError
-from filterplan.manager.build import CorridorContext, RegionSpec, build_plan_graph
-from filterplan.manager.executor import World
+from filterplan.manager.build import CorridorContext, build_plan_graph
 from filterplan.manager.export import (
     BT_ACTION_ID,
     behavior_tree_from_xml,
     to_behavior_tree_xml,
 )
+from filterplan.manager.regions import UncertainRegion
+from filterplan.manager.simulation import World
 from filterplan.maps.grid import CostGrid
 
 py_trees = pytest.importorskip("py_trees")
 
+
+def region(name: str, rect: tuple[int, int, int, int], p: float = 0.5) -> UncertainRegion:
+    return UncertainRegion(name=name, rect=rect, p_blocked=p)
+
+
 START, GOAL = (7, 20), (73, 20)
-GATE = RegionSpec("gate", (55, 5, 58, 10), 0.2)  # top rail, right of the rung
-SOUTH = RegionSpec("south", (55, 31, 58, 36), 0.2)  # bottom rail, right of the rung
+GATE = region("gate", (55, 5, 58, 10), 0.2)  # top rail, right of the rung
+SOUTH = region("south", (55, 31, 58, 36), 0.2)  # bottom rail, right of the rung
 
 
 def ladder() -> CostGrid:

@@ -15,11 +15,10 @@ from filterplan.errors import InputError, NoPathError
 from filterplan.manager.build import (
     REACH_GOAL,
     CorridorContext,
-    RegionSpec,
     ScheduledSurvey,
     build_plan_graph,
 )
-from filterplan.manager.executor import Executor, UavSpec, World, drive, run_moveto
+from filterplan.manager.executor import Executor
 from filterplan.manager.policies import (
     POLICIES,
     Chain,
@@ -29,12 +28,20 @@ from filterplan.manager.policies import (
     get_policy,
     value_with_information,
 )
+from filterplan.manager.regions import UncertainRegion
+from filterplan.manager.simulation import UavSpec, World, drive
 from filterplan.maps.grid import CostGrid
+from filterplan.missions.strategies import run_moveto
 from filterplan.navigation import shortest_path
 
+
+def region(name: str, rect: tuple[int, int, int, int], p: float = 0.5) -> UncertainRegion:
+    return UncertainRegion(name=name, rect=rect, p_blocked=p)
+
+
 START, GOAL = (7, 20), (73, 20)
-GATE = RegionSpec("gate", (55, 5, 58, 10), 0.1)  # on the top rail, right of the rung
-SOUTH = RegionSpec("south", (55, 31, 58, 36), 0.1)  # on the bottom rail, right of the rung
+GATE = region("gate", (55, 5, 58, 10), 0.1)  # on the top rail, right of the rung
+SOUTH = region("south", (55, 31, 58, 36), 0.1)  # on the bottom rail, right of the rung
 
 
 def ladder(top: float = 0.8, rungs=(38,), third_rail: bool = False) -> CostGrid:
@@ -124,7 +131,7 @@ def test_influenced_choice_uses_the_survey_result():
 
 def test_informed_policy_waits_when_waiting_is_cheaper():
     # the rover reaches the top-right choice at 31 s, the survey ends at 35 s
-    gate = RegionSpec("gate", GATE.rect, 0.5)
+    gate = region("gate", GATE.rect, 0.5)
     for blocked in (False, True):
         ex = setup(
             ladder(top=0.6),
@@ -234,7 +241,7 @@ def test_expected_cost_model():
 
 def test_world_sampling_is_reproducible():
     grid = ladder()
-    regions = [RegionSpec(f"r{k}", (10 + 6 * k, 5, 14 + 6 * k, 10), 0.5) for k in range(8)]
+    regions = [region(f"r{k}", (10 + 6 * k, 5, 14 + 6 * k, 10), 0.5) for k in range(8)]
     a = World.sample(grid, regions, seed=3, noise=0.1)
     b = World.sample(grid, regions, seed=3, noise=0.1)
     c = World.sample(grid, regions, seed=4, noise=0.1)
@@ -242,9 +249,9 @@ def test_world_sampling_is_reproducible():
     assert a.blocked != c.blocked or not np.array_equal(a.factor, c.factor)
     # the blocked draws come first: noise does not change the world's regions
     assert World.sample(grid, regions, seed=3).blocked == a.blocked
-    sure = [RegionSpec("never", (10, 5, 12, 10), 0.0), RegionSpec("always", (20, 5, 22, 10), 1.0)]
+    sure = [region("never", (10, 5, 12, 10), 0.0), region("always", (20, 5, 22, 10), 1.0)]
     assert World.sample(grid, sure, seed=1).blocked == {"never": False, "always": True}
-    held = World.sample(grid, [RegionSpec("home", (5, 18, 10, 22), 1.0)], protect=[START])
+    held = World.sample(grid, [region("home", (5, 18, 10, 22), 1.0)], protect=[START])
     assert held.blocked == {"home": False}
     with pytest.raises(InputError, match="noise"):
         World.sample(grid, regions, noise=-1)
@@ -294,7 +301,7 @@ def missions(draw):
         x = draw(st.integers(12, 66))
         y0, y1 = SITES[rail]
         name = f"u{k}"
-        regions.append(RegionSpec(name, (x, y0, x + 3, y1), draw(st.sampled_from([0.2, 0.6]))))
+        regions.append(region(name, (x, y0, x + 3, y1), draw(st.sampled_from([0.2, 0.6]))))
         blocked[name] = draw(st.booleans())
     policy = draw(st.sampled_from(sorted(POLICIES)))
     survey = draw(st.booleans()) and bool(regions)

@@ -14,13 +14,18 @@ from filterplan.errors import InputError
 from filterplan.manager.build import (
     REACH_GOAL,
     CorridorContext,
-    RegionSpec,
     ScheduledSurvey,
     build_plan_graph,
 )
 from filterplan.manager.export import to_dot
 from filterplan.manager.model import PlanGraph, PlanInvariantError
+from filterplan.manager.regions import UncertainRegion
 from filterplan.maps.grid import CostGrid
+
+
+def region(name: str, rect: tuple[int, int, int, int], p: float = 0.5) -> UncertainRegion:
+    return UncertainRegion(name=name, rect=rect, p_blocked=p)
+
 
 START, GOAL = (7, 20), (73, 20)
 
@@ -124,11 +129,11 @@ def test_survey_influences_the_choices_whose_branches_cross_it(rung, p, all_kind
     grid, res = rung
     plan = res.plan
     top = on_right_rail(plan, top=True)
-    region = RegionSpec("gate", (55, 5, 58, 10), p)
-    ctx = CorridorContext.from_result(res, grid, [region])
+    gate = region("gate", (55, 5, 58, 10), p)
+    ctx = CorridorContext.from_result(res, grid, [gate])
     assert ctx.blocks == {"gate": {top}}
     survey = ScheduledSurvey("gate", "uav", 0.0, 20.0, 15.0, 5.0)
-    pg = build_plan_graph(ctx, surveys=[survey], regions=[region])
+    pg = build_plan_graph(ctx, surveys=[survey], regions=[gate])
     task = "UAV::Survey(gate)"
     assert pg.node(task)["robot"] == "uav"
     edges = {(v, d["relation"], d["option"]) for _, v, d in pg.g.out_edges(task, data=True)}
@@ -223,10 +228,10 @@ def test_max_sequences_keeps_the_cheapest(rung):
 def test_dot_export_like_figure_5(rung):
     grid, res = rung
     plan = res.plan
-    region = RegionSpec("gate", (55, 5, 58, 10), 0.3)
-    ctx = CorridorContext.from_result(res, grid, [region])
+    gate = region("gate", (55, 5, 58, 10), 0.3)
+    ctx = CorridorContext.from_result(res, grid, [gate])
     assert ctx.blocks == {"gate": {on_right_rail(plan, top=True)}}
-    pg = build_plan_graph(ctx, surveys=[ScheduledSurvey("gate", "uav", 0, 20)], regions=[region])
+    pg = build_plan_graph(ctx, surveys=[ScheduledSurvey("gate", "uav", 0, 20)], regions=[gate])
     dot = to_dot(pg)
     assert dot.startswith("digraph plan {") and dot.rstrip().endswith("}")
     assert dot.count("⊗") == len(pg.choices()) == 3

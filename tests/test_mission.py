@@ -12,10 +12,10 @@ import yaml
 
 from filterplan.cli import main
 from filterplan.errors import InputError, NoPathError
-from filterplan.manager.mission import (
+from filterplan.missions.plot import plot_mission
+from filterplan.missions.run import (
     SUMMARY_FIELDS,
     MissionResult,
-    plot_mission,
     prepare_mission,
     run_mission,
 )

@@ -31,7 +31,7 @@ def test_notebook_runs(name, tmp_path, shared_data):
     from filterplan.bench.runner import run_notebooks
 
     if name == "missions":
-        pytest.importorskip("filterplan.manager.mission")
+        pytest.importorskip("filterplan.missions.run")
     (out,) = run_notebooks(NOTEBOOKS, tmp_path, names=[name], full=False, timeout=600)
     nb = nbformat.read(out, as_version=4)
     code = [c for c in nb.cells if c.cell_type == "code"]

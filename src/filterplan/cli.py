@@ -208,7 +208,7 @@ def _register_stages() -> None:
 
     for module in (
         "filterplan.symbolic.commands",
-        "filterplan.manager.commands",
+        "filterplan.missions.commands",
         "filterplan.bench.commands",
     ):
         try:

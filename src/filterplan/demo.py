@@ -101,7 +101,8 @@ def main(argv: list[str] | None = None) -> int:
     )
 
     _step("Mission scenario: a UAV can survey the unknown patch before the rover gets there")
-    from filterplan.manager.mission import plot_mission, run_mission
+    from filterplan.missions.plot import plot_mission
+    from filterplan.missions.run import run_mission
     from filterplan.missions.scenario import load_scenario
     from filterplan.missions.survey import build_survey_problem, solve_survey
 

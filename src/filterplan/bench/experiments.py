@@ -10,7 +10,7 @@ generator seeded by the task's own key, so results do not depend on which worker
 * ``stability``: per-cell cost noise (uniform +-p %, p = 1..5) or a jittered start; the single
   optimal path against the corridor plan.
 * ``missions``: ``filter`` against ``moveto`` over seeds on every shipped scenario (needs
-  ``filterplan.manager.mission.run_mission``).
+  ``filterplan.missions.run.run_mission``).
 """
 
 from __future__ import annotations
@@ -586,7 +586,7 @@ def mission_task(scenario: str, strategy: str, seed: int) -> dict[str, Any]:
     """One mission run of a scenario file with a strategy and a seed."""
     import time
 
-    from filterplan.manager.mission import run_mission
+    from filterplan.missions.run import run_mission
     from filterplan.missions.scenario import load_scenario
 
     sc = load_scenario(scenario)
@@ -631,10 +631,10 @@ class Missions(Experiment):
     def plan(self, *, quick: bool, seeds: int) -> Plan:
         """Scenarios x strategies x seeds."""
         try:
-            import filterplan.manager.mission as _mission  # noqa: F401
+            import filterplan.missions.run as _mission  # noqa: F401
         except ImportError:
             raise InputError(
-                "the missions experiment needs filterplan.manager.mission.run_mission, "
+                "the missions experiment needs filterplan.missions.run.run_mission, "
                 "which is not available in this checkout"
             ) from None
         files = sorted(scenario_dir().glob("*.yaml"))

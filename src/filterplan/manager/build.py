@@ -13,7 +13,7 @@ branches cross the surveyed region (see ``docs/plan_manager.md`` for what each k
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -22,17 +22,15 @@ import numpy as np
 from filterplan.corridors.model import FORWARD, CorridorPlan
 from filterplan.errors import InputError
 from filterplan.manager.model import INFLUENCES, PlanGraph
+from filterplan.manager.regions import UncertainRegion
+from filterplan.manager.routing import median_partition, region_approach, region_blocks
 
 __all__ = [
     "ScheduledSurvey",
-    "RegionSpec",
     "CorridorContext",
     "build_plan_graph",
     "graft_sequences",
     "attach_influences",
-    "region_blocks",
-    "region_approach",
-    "median_partition",
     "crossing_label",
     "MISSION_START",
     "REACH_GOAL",
@@ -47,35 +45,6 @@ DEFAULT_MAX_SEQUENCES = 256
 PRESUMED_BLOCKED = 0.5
 
 Crossing = tuple[str, int]
-
-
-@dataclass(frozen=True)
-class RegionSpec:
-    """An uncertain region: a half-open rect ``[x0, y0, x1, y1)`` blocked with ``p_blocked``."""
-
-    name: str
-    rect: tuple[int, int, int, int]
-    p_blocked: float = 0.5
-
-    def mask(self, shape: tuple[int, int]) -> np.ndarray:
-        """The rect as a boolean (H, W) mask."""
-        m = np.zeros(shape, dtype=bool)
-        x0, y0, x1, y1 = self.rect
-        m[max(0, y0) : max(0, y1), max(0, x0) : max(0, x1)] = True
-        return m
-
-    @property
-    def centre(self) -> tuple[float, float]:
-        """Centre of the rect, cell coordinates (x, y), fractional."""
-        x0, y0, x1, y1 = self.rect
-        return ((x0 + x1 - 1) / 2.0, (y0 + y1 - 1) / 2.0)
-
-    @classmethod
-    def of(cls, region: Any) -> RegionSpec:
-        """From any object with name, rect and p_blocked (a scenario's UncertainRegion)."""
-        if isinstance(region, RegionSpec):
-            return region
-        return cls(str(region.name), tuple(int(v) for v in region.rect), float(region.p_blocked))
 
 
 @dataclass(frozen=True)
@@ -117,7 +86,7 @@ class CorridorContext:
         max_sequences: int = DEFAULT_MAX_SEQUENCES,
     ) -> CorridorContext:
         """From a ``PlanningResult``: sequences enumerated, region cuts computed."""
-        specs = [RegionSpec.of(r) for r in regions]
+        specs = [UncertainRegion.of(r) for r in regions]
         ctx = cls(result.plan, median_partition(result.plan), generation, grid=grid)
         ctx.sequences = _sequence_labels(result.plan, max_sequences)
         ctx.blocks = region_blocks(grid, result.plan, ctx.corridor_of_cell, specs)
@@ -135,62 +104,6 @@ def crossing_label(cid: str, direction: int, generation: int = 0) -> str:
     sign = "" if direction == FORWARD else "-"
     gen = "" if generation == 0 else f"@p{generation}"
     return f"Corr::Exec({sign}{cid}{gen})"
-
-
-def median_partition(plan: CorridorPlan) -> np.ndarray:
-    """(H, W) int: index of the corridor whose median is nearest, -1 outside the region.
-
-    Rebuilt from the plan itself so that routes and region effects do not depend on how the
-    planner partitioned its cells.
-    """
-    return plan.corridor_partition()
-
-
-def region_blocks(
-    grid: Any,
-    plan: CorridorPlan,
-    corridor_of_cell: np.ndarray,
-    regions: Iterable[RegionSpec],
-) -> dict[str, set[str]]:
-    """Region -> corridors it cuts: no path between the corridor's ends stays inside it once
-    the region's cells are obstacles (touching a wide corridor on one side is not cutting it)."""
-    from filterplan.manager.executor import corridor_route
-
-    out: dict[str, set[str]] = {}
-    for r in regions:
-        m = r.mask(corridor_of_cell.shape)
-        touched = np.unique(corridor_of_cell[m])
-        cut: set[str] = set()
-        for k in touched.tolist():
-            if k < 0:
-                continue
-            c = plan.corridors[k]
-            if corridor_route(grid, corridor_of_cell, k, c.median[0], c.median[-1], m) is None:
-                cut.add(c.id)
-        out[r.name] = cut
-    return out
-
-
-def region_approach(
-    plan: CorridorPlan, regions: Iterable[RegionSpec], blocks: dict[str, set[str]]
-) -> dict[tuple[str, str, int], float]:
-    """For each region and corridor it cuts, the share of the crossing (each direction) driven
-    before the region: where along the median it begins (the median point nearest to it)."""
-    out: dict[tuple[str, str, int], float] = {}
-    for r in regions:
-        x0, y0, x1, y1 = r.rect
-        for cid in sorted(blocks.get(r.name, ())):
-            med = np.asarray(plan.corridor[cid].median, dtype=float)
-            n = len(med) - 1
-            if n <= 0:
-                continue
-            dx = np.maximum(np.maximum(x0 - med[:, 0], med[:, 0] - (x1 - 1)), 0)
-            dy = np.maximum(np.maximum(y0 - med[:, 1], med[:, 1] - (y1 - 1)), 0)
-            d = np.hypot(dx, dy)
-            near = np.flatnonzero(d <= d.min() + 1e-9)
-            out[(r.name, cid, FORWARD)] = float(near[0] / n)
-            out[(r.name, cid, -FORWARD)] = float((n - near[-1]) / n)
-    return out
 
 
 # -- the automaton ----------------------------------------------------------------------------
@@ -396,7 +309,7 @@ def build_plan_graph(
         raise InputError(f"expected a corridor plan, got {type(ctx).__name__}")
     if max_sequences < 1:
         raise InputError(f"max_sequences must be >= 1, got {max_sequences}")
-    specs = [RegionSpec.of(r) for r in regions]
+    specs = [UncertainRegion.of(r) for r in regions]
     priors = {r.name: r.p_blocked for r in specs}
     for s in surveys:
         if s.region not in priors:

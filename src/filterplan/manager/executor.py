@@ -12,18 +12,16 @@ from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
 
 from filterplan.errors import FilterplanError, InputError, NoPathError
 from filterplan.manager.build import (
     REACH_GOAL,
     CorridorContext,
-    RegionSpec,
     attach_influences,
     graft_sequences,
 )
@@ -38,226 +36,14 @@ from filterplan.manager.policies import (
     get_policy,
     value_with_information,
 )
-from filterplan.maps.grid import CostGrid
+from filterplan.manager.routing import corridor_route
+from filterplan.manager.simulation import Drive, UavSpec, World, drive
 
-__all__ = [
-    "World",
-    "Drive",
-    "UavSpec",
-    "drive",
-    "corridor_route",
-    "Executor",
-    "Execution",
-    "run_moveto",
-    "MAX_WAITS_PER_CHOICE",
-]
+__all__ = ["Executor", "Execution", "MAX_WAITS_PER_CHOICE"]
 
 Cell = tuple[int, int]
 #: a choice is re-examined at most this many times after waiting for information
 MAX_WAITS_PER_CHOICE = 5
-
-
-# -- the world --------------------------------------------------------------------------------
-@dataclass
-class World:
-    """The truth the executor simulates: blocked regions and travel-time noise."""
-
-    grid: CostGrid
-    regions: list[RegionSpec]
-    blocked: dict[str, bool]
-    noise: float = 0.0
-    factor: np.ndarray | None = None
-    seed: int | None = None
-
-    @classmethod
-    def sample(
-        cls,
-        grid: CostGrid,
-        regions: Sequence[Any],
-        seed: int = 0,
-        *,
-        noise: float = 0.0,
-        protect: Sequence[Cell] = (),
-    ) -> World:
-        """Draw each region blocked with its p_blocked (``default_rng(seed)``, in order), then
-        the noise field ``exp(noise * N(0, 1))`` per cell. Regions holding a ``protect`` cell
-        (the rover's start and goal) stay clear."""
-        if not (isinstance(noise, int | float) and math.isfinite(noise) and noise >= 0):
-            raise InputError(f"noise must be a number >= 0, got {noise!r}")
-        specs = [RegionSpec.of(r) for r in regions]
-        rng = np.random.default_rng(seed)
-        blocked = {}
-        for r in specs:
-            draw = bool(rng.random() < r.p_blocked)
-            x0, y0, x1, y1 = r.rect
-            held = any(x0 <= x < x1 and y0 <= y < y1 for x, y in protect)
-            blocked[r.name] = draw and not held
-        factor = None
-        if noise > 0:
-            # mean-one lognormal: the map's costs stay the expected travel times
-            factor = np.exp(noise * rng.standard_normal(grid.shape) - 0.5 * noise**2)
-        return cls(grid, specs, blocked, float(noise), factor, seed)
-
-    def region(self, name: str) -> RegionSpec:
-        """The uncertain region called ``name``."""
-        for r in self.regions:
-            if r.name == name:
-                return r
-        raise KeyError(name)
-
-    def mask(self, names: Sequence[str]) -> np.ndarray:
-        """The cells of the named regions."""
-        m = np.zeros(self.grid.shape, dtype=bool)
-        for n in names:
-            m |= self.region(n).mask(self.grid.shape)
-        return m
-
-    @property
-    def blocked_mask(self) -> np.ndarray:
-        """The cells of every blocked region."""
-        return self.mask([n for n, b in self.blocked.items() if b])
-
-    def step_times(self, cells: np.ndarray) -> np.ndarray:
-        """True seconds of each step of a cell chain (map cost x noise)."""
-        from filterplan.navigation import step_costs
-
-        base = step_costs(self.grid, cells)
-        if self.factor is None or len(cells) < 2:
-            return base
-        f = self.factor[cells[:, 1], cells[:, 0]]
-        return base * 0.5 * (f[:-1] + f[1:])
-
-    def step_lengths(self, cells: np.ndarray) -> np.ndarray:
-        """Metres of each step of a cell chain."""
-        if len(cells) < 2:
-            return np.zeros(0)
-        d = np.abs(np.diff(cells, axis=0)).sum(axis=1)
-        return np.where(d == 2, math.sqrt(2.0), 1.0) * self.grid.resolution
-
-
-@dataclass
-class Drive:
-    """The part of a cell path the rover drove, with times and what it sensed on the way."""
-
-    cells: np.ndarray
-    times: np.ndarray
-    distance: float
-    #: (index of the cell it was sensed from, region, blocked)
-    sensed: list[tuple[int, str, bool]]
-    obstructed_by: str | None
-
-    @property
-    def end_time(self) -> float:
-        """When the drive ended, seconds."""
-        return float(self.times[-1])
-
-
-def drive(
-    world: World, cells: Any, t0: float, sensing_range: float, known: Mapping[str, bool] = {}
-) -> Drive:
-    """Drive along ``cells`` from time ``t0`` until the end or until a blocked region the rest
-    of the path enters comes within sensing range (the rover stops where it saw it)."""
-    arr = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
-    res = world.grid.resolution
-    reach = max(float(sensing_range), 1.5 * res)  # it always sees the next cell
-    seen: list[tuple[int, str, bool]] = []
-    for r in world.regions:
-        x0, y0, x1, y1 = r.rect
-        dx = np.maximum(np.maximum(x0 - arr[:, 0], arr[:, 0] - (x1 - 1)), 0)
-        dy = np.maximum(np.maximum(y0 - arr[:, 1], arr[:, 1] - (y1 - 1)), 0)
-        close = np.flatnonzero(np.hypot(dx, dy) * res <= reach)
-        if close.size:
-            seen.append((int(close[0]), r.name, bool(world.blocked[r.name])))
-    seen.sort()
-    stop, by = len(arr) - 1, None
-    for i, name, blocked in seen:
-        if i > stop:
-            break
-        if not blocked:
-            continue
-        x0, y0, x1, y1 = world.region(name).rect
-        rest = arr[i:]
-        inside = (rest[:, 0] >= x0) & (rest[:, 0] < x1) & (rest[:, 1] >= y0) & (rest[:, 1] < y1)
-        if inside.any():
-            stop, by = i, name
-            break
-    sensed = [s for s in seen if s[0] <= stop and s[1] not in known]
-    part = arr[: stop + 1]
-    dt = world.step_times(part)
-    times = t0 + np.concatenate([[0.0], np.cumsum(dt)])
-    return Drive(part, times, float(world.step_lengths(part).sum()), sensed, by)
-
-
-def corridor_route(
-    grid: CostGrid,
-    corridor_of_cell: np.ndarray,
-    k: int | Sequence[int],
-    a: Any,
-    b: Any,
-    blocked: np.ndarray | None = None,
-    *,
-    pad: int = 2,
-    reach: int = 3,
-    via: Any = (),
-):
-    """The best path from ``a`` to ``b`` (a cell, or a list of cells: the cheapest to reach)
-    staying in corridor(s) ``k`` (their cells, ``pad`` more, ``reach`` cells round the ends,
-    and the ``via`` cells with ``pad`` more), avoiding ``blocked``; None when there is none."""
-    from filterplan.navigation import extract_path, navigation_function
-    from filterplan.navigation.paths import GridPath
-
-    a = (int(a[0]), int(a[1]))
-    many = len(b) > 0 and not isinstance(b[0], int | np.integer)
-    # targets and via cells come by the thousand (junction zones): handled as arrays
-    targets = np.asarray(b if many else [b], dtype=np.int64).reshape(-1, 2)
-    ks = [k] if isinstance(k, int | np.integer) else list(k)
-    part = np.isin(corridor_of_cell, ks)
-    if len(via):
-        v = np.asarray(via, dtype=np.int64).reshape(-1, 2)
-        part[v[:, 1], v[:, 0]] = True
-    ys, xs = np.nonzero(part)
-    m = pad + reach + 1
-    h, w = grid.shape
-    px = np.concatenate([xs, [a[0]], targets[:, 0]])
-    py = np.concatenate([ys, [a[1]], targets[:, 1]])
-    x0, x1 = max(0, int(px.min()) - m), min(w, int(px.max()) + m + 1)
-    y0, y1 = max(0, int(py.min()) - m), min(h, int(py.max()) + m + 1)
-    own = ndimage.binary_dilation(part[y0:y1, x0:x1], iterations=pad) if pad else part[y0:y1, x0:x1]
-    ends = np.zeros_like(own)
-    pts = np.concatenate([[a], targets]) - np.array([x0, y0])
-    ends[pts[:, 1], pts[:, 0]] = True  # every point is inside the window by construction
-    r = np.arange(-reach, reach + 1)
-    disc = r[:, None] ** 2 + r[None, :] ** 2 <= reach * reach
-    own |= ndimage.binary_dilation(ends, structure=disc)
-    allowed = own & np.isfinite(grid.cost[y0:y1, x0:x1])
-    if blocked is not None:
-        allowed &= ~blocked[y0:y1, x0:x1]
-    la = (a[0] - x0, a[1] - y0)
-    local = targets - np.array([x0, y0])
-    local = local[allowed[local[:, 1], local[:, 0]]]
-    if not allowed[la[1], la[0]] or not len(local):
-        return None
-    if ((local[:, 0] == la[0]) & (local[:, 1] == la[1])).any():
-        return GridPath(cells=[a], cost=0.0)
-    sub = CostGrid(np.where(allowed, grid.cost[y0:y1, x0:x1], np.inf), resolution=grid.resolution)
-    stop = tuple(local[0].tolist()) if len(local) == 1 else None
-    nav = navigation_function(sub, la, stop_at=stop)
-    # the cheapest target, ties broken by (x, y)
-    k0 = int(np.lexsort((local[:, 1], local[:, 0], nav[local[:, 1], local[:, 0]]))[0])
-    best = (int(local[k0, 0]), int(local[k0, 1]))
-    if not np.isfinite(nav[best[1], best[0]]):
-        return None
-    p = extract_path(sub, nav, best)
-    return GridPath(cells=[(x + x0, y + y0) for x, y in p.cells], cost=p.cost)
-
-
-@dataclass(frozen=True)
-class UavSpec:
-    """A UAV: start cell, flight speed (m/s), seconds over a region."""
-
-    start: Cell
-    speed: float
-    survey_time: float = 5.0
 
 
 @dataclass
@@ -954,79 +740,3 @@ class Executor:
             )
         rows.sort(key=lambda r: (r["start"], r["task"]))
         return rows
-
-
-# -- the MoveTo baseline ------------------------------------------------------------------------
-def run_moveto(
-    world: World, start: Cell, goal: Cell, *, sensing_range: float = 2.0, rover: str = "rover"
-) -> Execution:
-    """One optimal path (uncertain cells at their map cost), driven until a blockage is sensed,
-    then a new optimal path from scratch with every blocked cell seen so far as an obstacle.
-
-    NoPathError when the goal cannot be reached even on the prior map.
-    """
-    from filterplan.navigation import shortest_path
-
-    out = Execution(success=False, mission_time=math.nan, distance=0.0)
-    out.trajectories = {rover: [(0.0, float(start[0]), float(start[1]))]}
-    t, cell = 0.0, (int(start[0]), int(start[1]))
-    known: dict[str, bool] = {}
-
-    def log(kind: str, reason: str, **extra: Any) -> None:
-        out.decisions.append({"time": round(t, 3), "kind": kind, "reason": reason, **extra})
-
-    log("start", "MoveTo(goal): one optimal path, replanned when a blockage is sensed")
-    first = True
-    while True:
-        blocked = world.mask([n for n, b in known.items() if b])
-        grid = world.grid.copy(cost=np.where(blocked, np.inf, world.grid.cost))
-        try:
-            path = shortest_path(grid, cell, goal)
-        except NoPathError as exc:
-            if first:  # unreachable on the prior map: no mission to run
-                raise
-            log("failed", f"no path from {list(cell)}: {exc}", cell=list(cell))
-            return out
-        if not first:
-            out.replans += 1
-        log(
-            "plan" if first else "replan",
-            f"optimal path from {list(cell)}: {path.cost:.1f} s, {len(path.cells)} cells",
-            cost=path.cost,
-        )
-        first = False
-        dr = drive(world, path.cells, t, sensing_range, known)
-        traj = out.trajectories[rover]
-        for (x, y), tt in zip(dr.cells[1:].tolist(), dr.times[1:].tolist(), strict=True):
-            traj.append((float(tt), float(x), float(y)))
-        out.distance += dr.distance
-        start_t, t = t, dr.end_time
-        out.timeline.append(
-            {
-                "robot": rover,
-                "task": f"MoveTo#{len(out.timeline) + 1}",
-                "label": "MoveTo(goal)",
-                "start": start_t,
-                "end": t,
-                "status": "failed" if dr.obstructed_by else "success",
-            }
-        )
-        cell = (int(dr.cells[-1, 0]), int(dr.cells[-1, 1]))
-        for i, name, b in dr.sensed:
-            known[name] = b
-            out.decisions.append(
-                {
-                    "time": round(float(dr.times[i]), 3),
-                    "kind": "sensed",
-                    "reason": f"region {name} {'blocked' if b else 'clear'}, "
-                    f"seen from {dr.cells[i].tolist()}",
-                    "region": name,
-                    "blocked": b,
-                    "cell": dr.cells[i].tolist(),
-                }
-            )
-        if dr.obstructed_by is None:
-            out.success = True
-            out.mission_time = t
-            log("goal", f"goal {list(goal)} reached", cell=list(cell))
-            return out

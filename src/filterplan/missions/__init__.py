@@ -1,4 +1,5 @@
-"""Missions: scenarios, UAV information gathering, contingency plans, the task planner as a filter.
+"""Whole missions: scenarios, strategies, UAV information gathering, contingency plans, the task
+planner as a filter, and running a mission from a scenario to its result.
 
 Names load lazily: ``import filterplan.missions`` imports neither unified-planning nor the map
 readers; see ``docs/missions.md``.
@@ -13,7 +14,13 @@ from filterplan._lazy import lazy_exports
 _EXPORTS = {
     "Robot": "filterplan.missions.scenario",
     "Goal": "filterplan.missions.scenario",
-    "UncertainRegion": "filterplan.missions.scenario",
+    "UncertainRegion": "filterplan.manager.regions",
+    "MissionResult": "filterplan.missions.run",
+    "MissionPlan": "filterplan.missions.run",
+    "prepare_mission": "filterplan.missions.run",
+    "run_mission": "filterplan.missions.run",
+    "plot_mission": "filterplan.missions.plot",
+    "run_moveto": "filterplan.missions.strategies",
     "Scenario": "filterplan.missions.scenario",
     "load_scenario": "filterplan.missions.scenario",
     "corridor_cells": "filterplan.missions.scenario",
@@ -37,6 +44,12 @@ _EXPORTS = {
 }
 
 __all__ = [
+    "MissionPlan",
+    "MissionResult",
+    "plot_mission",
+    "prepare_mission",
+    "run_mission",
+    "run_moveto",
     "Branch",
     "ChoiceNode",
     "ChoiceTree",
@@ -63,17 +76,20 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # pragma: no cover
+    from filterplan.manager.regions import UncertainRegion
     from filterplan.missions.contingency import Branch, ContingencyPlan, contingency_plan
+    from filterplan.missions.plot import plot_mission
+    from filterplan.missions.run import MissionPlan, MissionResult, prepare_mission, run_mission
     from filterplan.missions.scenario import (
         Goal,
         Robot,
         Scenario,
-        UncertainRegion,
         corridor_cells,
         crossroads_raster,
         load_scenario,
         uncertain_corridors,
     )
+    from filterplan.missions.strategies import run_moveto
     from filterplan.missions.survey import (
         CrossingSpec,
         SurveyProblem,

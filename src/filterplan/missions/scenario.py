@@ -25,6 +25,7 @@ from pydantic import (
 )
 
 from filterplan.errors import InputError
+from filterplan.manager.regions import NAME_PATTERN, UncertainRegion, int_list
 
 if TYPE_CHECKING:  # pragma: no cover
     from filterplan.corridors.model import CorridorPlan
@@ -51,20 +52,8 @@ DEFAULT_SENSING_RANGE = 2.0
 #: Seconds a UAV spends over a region to survey it, flight excluded.
 DEFAULT_SURVEY_TIME = 5.0
 
-_NAME = r"^[A-Za-z][A-Za-z0-9_-]*$"
+_NAME = NAME_PATTERN
 Cell = tuple[int, int]
-
-
-def _int_list(value: Any, n: int, what: str) -> Any:
-    """A list of ``n`` integers, checked before pydantic (one message, not one per item)."""
-    ok = isinstance(value, list | tuple) and len(value) == n
-    ok = ok and all(
-        not isinstance(v, bool) and isinstance(v, int | float) and float(v).is_integer()
-        for v in value
-    )
-    if not ok:
-        raise ValueError(f"must be {what}, got {value!r}")
-    return tuple(int(v) for v in value)
 
 
 def pydantic_error_line(exc: ValidationError, source: str) -> str:
@@ -120,7 +109,7 @@ class Robot(_Model):
     @field_validator("start", mode="before")
     @classmethod
     def _cell(cls, value: Any) -> Any:
-        return _int_list(value, 2, "[x, y] (two integers, a cell)")
+        return int_list(value, 2, "[x, y] (two integers, a cell)")
 
     @model_validator(mode="after")
     def _fields_of_kind(self) -> Robot:
@@ -147,41 +136,7 @@ class Goal(_Model):
     @field_validator("at", mode="before")
     @classmethod
     def _cell(cls, value: Any) -> Any:
-        return _int_list(value, 2, "[x, y] (two integers, a cell)")
-
-
-class UncertainRegion(_Model):
-    """A rectangle whose traversability is unknown before the mission, blocked with p_blocked."""
-
-    name: str = Field(pattern=_NAME)
-    rect: tuple[int, int, int, int] = Field(description="[x0, y0, x1, y1), cells")
-    p_blocked: float = Field(default=0.5, ge=0, le=1)
-
-    @field_validator("rect", mode="before")
-    @classmethod
-    def _four(cls, value: Any) -> Any:
-        return _int_list(value, 4, "[x0, y0, x1, y1] (four integers, cells)")
-
-    @field_validator("rect")
-    @classmethod
-    def _non_empty(cls, rect: tuple[int, int, int, int]) -> tuple[int, int, int, int]:
-        x0, y0, x1, y1 = rect
-        if x1 <= x0 or y1 <= y0:
-            raise ValueError(f"rect {list(rect)} is empty: it needs x0 < x1 and y0 < y1")
-        return rect
-
-    @property
-    def centre(self) -> tuple[float, float]:
-        """Centre of the rect in cell coordinates (x, y), fractional."""
-        x0, y0, x1, y1 = self.rect
-        return ((x0 + x1 - 1) / 2.0, (y0 + y1 - 1) / 2.0)
-
-    def mask(self, shape: tuple[int, int]) -> np.ndarray:
-        """The rect as a boolean (H, W) mask."""
-        m = np.zeros(shape, dtype=bool)
-        x0, y0, x1, y1 = self.rect
-        m[y0:y1, x0:x1] = True
-        return m
+        return int_list(value, 2, "[x, y] (two integers, a cell)")
 
 
 class Scenario(_Model):

@@ -36,8 +36,9 @@ def register(app: typer.Typer) -> None:
         ),
     ) -> None:
         """Simulate a mission: the plan manager keeping choices open (filter) or MoveTo(goal)."""
-        from filterplan.manager.mission import plot_mission, prepare_mission, run_mission
         from filterplan.manager.policies import get_policy
+        from filterplan.missions.plot import plot_mission
+        from filterplan.missions.run import prepare_mission, run_mission
 
         if strategy not in ("filter", "moveto"):
             from filterplan.errors import InputError
