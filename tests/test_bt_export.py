@@ -44,6 +44,11 @@ def ladder() -> CostGrid:
     return CostGrid(cost)
 
 
+def sequences(ctx: CorridorContext) -> list[list[tuple[str, int]]]:
+    """The plan's near-optimal sequences as (corridor, direction) lists, cheapest first."""
+    return [list(zip(s.corridors, s.directions, strict=True)) for s in ctx.plan.sequences()]
+
+
 @pytest.fixture(scope="module")
 def exported():
     grid = ladder()
@@ -135,7 +140,7 @@ def test_xml_structure(exported):
     assert {p.get("name") for p in model.findall("input_port")} >= {"corridor", "direction"}
     # the tree's runs (one outcome per Fallback) are exactly the near-optimal sequences
     runs = {tuple(r) for r in _runs(bt[0])}
-    assert runs == {tuple(s) for s in ctx.sequences} and len(runs) == 4
+    assert runs == {tuple(s) for s in sequences(ctx)} and len(runs) == 4
 
 
 def _runs(el: ET.Element) -> list[list[tuple[str, int]]]:
@@ -166,7 +171,7 @@ def test_tree_ticked_against_the_world(exported, gate, south, expect):
     status = tick(root, sim)
     crossed = [c for k, c in sim.log if k == "crossed"]
     blocked = [c for k, c in sim.log if k == "blocked"]
-    nominal = [f"{'-' if d < 0 else ''}{c}" for c, d in ctx.sequences[0]]
+    nominal = [f"{'-' if d < 0 else ''}{c}" for c, d in sequences(ctx)[0]]
     if expect == "fails":
         assert status == py_trees.common.Status.FAILURE and sim.place != sim.goal
         return
@@ -209,7 +214,7 @@ def test_py_trees_own_xml_parser_reads_the_export(exported, tmp_path):
     path.write_text(xml)
     root = parser.parse_behaviour_tree_xml(str(path), node_registry={"Action": PortsCorridor})
     assert tick(root, sim) == py_trees.common.Status.SUCCESS and sim.place == sim.goal
-    assert ("blocked", ctx.sequences[0][1][0]) in sim.log
+    assert ("blocked", sequences(ctx)[0][1][0]) in sim.log
 
 
 def test_bad_behavior_tree_xml():

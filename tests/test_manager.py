@@ -209,19 +209,39 @@ def test_invariants_are_checked():
 def test_plan_without_sequences_is_refused(rung):
     grid, res = rung
     empty = res.plan.model_copy(update={"sequence_bound_units": 0})
-    with pytest.raises(InputError, match="no near-optimal sequence"):
+    with pytest.raises(InputError, match="no near-optimal corridor sequence"):
         build_plan_graph(empty)
-    with pytest.raises(InputError, match="max_sequences"):
-        build_plan_graph(res.plan, max_sequences=0)
     with pytest.raises(InputError, match="unknown region"):
         build_plan_graph(res.plan, surveys=[ScheduledSurvey("nowhere", "uav", 0, 1)])
 
 
-def test_max_sequences_keeps_the_cheapest(rung):
+def test_every_sequence_stays_a_choice_without_listing_them():
+    """The automaton keeps all sequences: exactly the plan's, however many (no cap)."""
+    from filterplan.corridors.enumeration import Crossing
+    from filterplan.manager.automaton import sequence_automaton
+
+    # a chain of 40 diamonds: 2^40 sequences, a few dozen states
+    xs = []
+    for k in range(40):
+        xs += [
+            Crossing(f"a{k}", 1, f"p{k}", f"p{k + 1}", 1),
+            Crossing(f"b{k}", 1, f"p{k}", f"p{k + 1}", 2),
+        ]
+    auto = sequence_automaton(xs, "p0", "p40", budget=60)
+    # within budget 60 at most 20 of the 40 steps may take the dearer b
+    from math import comb
+
+    assert auto.count() == sum(comb(40, j) for j in range(21))
+    assert len(auto.transitions) < 40 * 22
+    full = sequence_automaton(xs, "p0", "p40", budget=80)
+    assert full.count() == 2**40 and len(full.transitions) == 41
+
+
+def test_plan_graph_chains_are_the_plans_sequences(rung):
     grid, res = rung
-    pg = build_plan_graph(res.plan, max_sequences=2)
-    best = {tuple(zip(s.corridors, s.directions, strict=True)) for s in res.plan.k_best(2)}
-    assert chains(pg) == best
+    pg = build_plan_graph(res.plan)
+    seqs = {tuple(zip(s.corridors, s.directions, strict=True)) for s in res.plan.sequences()}
+    assert chains(pg) == seqs and len(seqs) == res.plan.num_sequences
 
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")

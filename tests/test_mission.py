@@ -1,5 +1,6 @@
-"""Whole missions: both strategies on every shipped scenario and several seeds, the same world
-for both, the figure, the ``mission`` command and bad input."""
+"""Whole missions: every strategy on every shipped scenario and several seeds, the same world for
+all, no overhead without uncertainty, a survey turning the rover back, miss rates and budgets,
+the figure, the ``mission`` command and bad input."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from filterplan.cli import main
 from filterplan.errors import InputError, NoPathError
 from filterplan.missions.plot import plot_mission
 from filterplan.missions.run import (
+    STRATEGIES,
     SUMMARY_FIELDS,
     MissionResult,
     prepare_mission,
@@ -44,53 +46,102 @@ def prepared():
 
 
 def test_scenarios_are_shipped():
-    assert {p.stem for p in SCENARIOS} >= {"crossroads"}
+    assert {p.stem for p in SCENARIOS} >= {"crossroads", "outdoor", "dfki"}
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
-def test_both_strategies_reach_the_goal(path, prepared, request):
+def test_every_strategy_reaches_the_goal(path, prepared, request):
     if _needs_shared(path):
         request.getfixturevalue("shared_data")
     mp = prepared(path)
     goal = tuple(float(v) for v in mp.scenario.goal.at)
     rover = mp.scenario.rover_name
     for seed in SEEDS:
-        f = run_mission(None, "filter", seed, prepared=mp)
-        m = run_mission(None, "moveto", seed, prepared=mp)
-        assert f.success and m.success, (seed, f.decisions[-1], m.decisions[-1])
-        assert f.blocked == m.blocked  # the same seed, the same world
-        for r in (f, m):
+        runs = {st: run_mission(None, st, seed, prepared=mp) for st in STRATEGIES}
+        assert all(r.success for r in runs.values()), {k: r.decisions[-1] for k, r in runs.items()}
+        assert len({json.dumps(r.world, sort_keys=True) for r in runs.values()}) == 1
+        for r in runs.values():
             assert r.trajectories[rover][-1] == goal
-            assert r.mission_time >= r.times[rover][-1] - 1e-6
-            assert r.distance > 0
-        assert m.choices_made == 0 and m.surveys == 0
-        assert f.choices_made >= 1 or mp.result.plan.num_sequences == 1
+            assert r.mission_time >= r.times[rover][-1] - 1e-6 and r.distance > 0
+        oracle = runs["oracle"].mission_time
+        assert all(r.mission_time >= oracle - 1e-6 for r in runs.values())
+        assert runs["moveto"].surveys == 0 and runs["moveto"].choices_made == 0
 
 
-def test_crossroads_filter_against_moveto(prepared):
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_no_overhead_with_nothing_uncertain(path, request):
+    if _needs_shared(path):
+        request.getfixturevalue("shared_data")
+    from filterplan.missions.scenario import load_scenario
+
+    sc = load_scenario(path).derive(uncertain=[])
+    f = run_mission(sc, "filter", 0)
+    m = run_mission(sc, "moveto", 0)
+    assert f.success and m.success
+    assert f.mission_time == pytest.approx(m.mission_time, rel=0.005)
+    assert f.turn_backs == 0 and f.replans == 0
+
+
+def test_crossroads_survey_result_turns_the_rover_back(prepared):
     mp = prepared(CROSSROADS)
-    assert mp.task_planner == "tamer" and [s.region for s in mp.surveys] == ["north-channel"]
-    blocked_seed = next(s for s in range(20) if run_mission(None, "moveto", s, prepared=mp).replans)
-    f = run_mission(None, "filter", blocked_seed, prepared=mp)
-    m = run_mission(None, "moveto", blocked_seed, prepared=mp)
-    assert f.blocked == m.blocked == {"north-channel": True}
-    # MoveTo drives into the blocked channel and back; the plan manager asks the UAV first
-    assert m.replans == 1 and m.mission_time > f.mission_time + 50
-    assert f.surveys == 1 and f.choices_informed == 1 and f.replans == 0
-    assert f.path_switches == 0 and "wait" in [d["kind"] for d in f.decisions]
+    assert mp.task_planner == "voi" and [s.region for s in mp.surveys] == ["north-channel"]
+    assert mp.task_plan.engine == "fast-downward-opt" and mp.task_plan.utility > 0
+    blocked = next(s for s in range(20) if run_mission(None, "moveto", s, prepared=mp).replans)
+    f = run_mission(None, "filter", blocked, prepared=mp)
+    m = run_mission(None, "moveto", blocked, prepared=mp)
+    scout = run_mission(None, "moveto-scout", blocked, prepared=mp)
+    assert f.world == m.world == {"north-channel": True}
+    # MoveTo drives into the blocked channel and back; filter learns it from the UAV on the way
+    kinds = [d["kind"] for d in f.decisions]
+    assert "interrupt" in kinds and f.turn_backs == 1 and "sensed" not in kinds
+    assert m.mission_time > f.mission_time + 50
+    assert f.mission_time == pytest.approx(scout.mission_time, abs=1.0)
     clear = next(s for s in range(20) if not run_mission(None, "moveto", s, prepared=mp).replans)
     f2 = run_mission(None, "filter", clear, prepared=mp)
     m2 = run_mission(None, "moveto", clear, prepared=mp)
-    # when the channel is clear the price of asking is the survey's wait
-    wait = [d for d in f2.decisions if d["kind"] == "wait"][0]
-    assert f2.mission_time == pytest.approx(
-        m2.mission_time + (wait["until"] - wait["time"]), abs=1.5
-    )
+    assert f2.mission_time == pytest.approx(m2.mission_time, rel=0.005)  # it did not wait
     # a blind policy takes the sure southern channel either way
-    for seed in (blocked_seed, clear):
+    for seed in (blocked, clear):
         c = run_mission(None, "filter", seed, "cheapest", prepared=mp)
-        assert c.choices_informed == 0 and c.path_switches == 0
-        assert c.mission_time == pytest.approx(113.4, abs=1.0)
+        assert c.choices_informed == 0
+        assert c.mission_time == pytest.approx(98.4 if seed == clear else 123.4, abs=1.5)
+
+
+def test_miss_rate_and_budget_in_scenarios():
+    from filterplan.missions.run import sample_world
+    from filterplan.missions.scenario import load_scenario
+
+    sc = load_scenario(CROSSROADS)
+    # a world where the channel is blocked and a UAV missing 35 % of blockages misses this one
+    seed = next(
+        s
+        for s in range(50)
+        if (w := sample_world(sc, s)).blocked["north-channel"]
+        and w.miss_draw["north-channel"] < 0.35
+    )
+    sure = run_mission(sc, "filter", seed)
+    unsure = sc.derive(robots={"uav": {"miss_rate": 0.35}})
+    # the less a survey can be trusted, the less it is worth to the task planner
+    worth = [
+        prepare_mission(sc.derive(robots={"uav": {"miss_rate": m}})).task_plan.values
+        for m in (0.0, 0.2, 0.5)
+    ]
+    first = [v["north-channel"][0][1] for v in worth]
+    assert first[0] > first[1] > first[2] == 0.0
+    # surveyed anyway (greedy), the miss is the world's: the same report for every strategy
+    missed = run_mission(unsure, "filter", seed, task_planner="greedy")
+    scout = run_mission(unsure, "moveto-scout", seed)
+    for r in (missed, scout):
+        assert [d["blocked"] for d in r.decisions if d["kind"] == "survey"] == [False]
+    # MoveTo believes the report and drives into the blockage; the plan manager, knowing the
+    # UAV misses a third of them, keeps to the sure channel
+    assert "sensed" in [d["kind"] for d in scout.decisions] and scout.replans >= 1
+    assert missed.mission_time < scout.mission_time
+    assert sure.surveys == 1
+    poor = sc.derive(robots={"uav": {"flight_budget": 1.0}})
+    assert prepare_mission(poor).surveys == []  # the task planner knows it cannot get there
+    for st in ("filter", "moveto-scout"):
+        assert run_mission(poor, st, seed).surveys == 0
 
 
 def test_results_are_reproducible_and_summarised(prepared):
@@ -99,11 +150,16 @@ def test_results_are_reproducible_and_summarised(prepared):
     b = run_mission(None, "filter", 3, noise=0.1, prepared=mp)
     assert a.model_dump() == b.model_dump()
     s = a.summary()
-    assert tuple(s) == SUMMARY_FIELDS
+    assert tuple(s) == SUMMARY_FIELDS and s["world"] == a.world
     assert json.loads(json.dumps(s))["decisions"] == a.model_dump(mode="json")["decisions"]
     for d in a.decisions:
         assert {"time", "kind", "reason"} <= set(d) and d["reason"]
     assert MissionResult.model_validate_json(a.model_dump_json()) == a
+    # the noise is the same for every strategy: the oracle is a lower bound in noisy worlds too
+    for seed in range(3):
+        o = run_mission(None, "oracle", seed, noise=0.1, prepared=mp).mission_time
+        for st in ("filter", "moveto", "moveto-scout"):
+            assert run_mission(None, st, seed, noise=0.1, prepared=mp).mission_time >= o - 1e-6
 
 
 def test_mission_figure(prepared, tmp_path):
@@ -169,7 +225,7 @@ def test_bad_parameters(prepared):
     mp = prepared(CROSSROADS)
     with pytest.raises(InputError, match="valid policies: cheapest, informed, redundant, widest"):
         run_mission(None, "filter", 0, "bravest", prepared=mp)
-    with pytest.raises(InputError, match="unknown strategy 'goto'; valid: filter, moveto"):
+    with pytest.raises(InputError, match="unknown strategy 'goto'; valid: filter, moveto, moveto"):
         run_mission(None, "goto", 0, prepared=mp)
     with pytest.raises(InputError, match="seed"):
         run_mission(None, "filter", -1, prepared=mp)
@@ -189,6 +245,10 @@ def test_mission_command_json(capsys):
     assert tuple(out) == SUMMARY_FIELDS
     assert out["strategy"] == "moveto" and out["seed"] == 2 and out["success"] is True
     assert out["replans"] == 1 and out["decisions"][-1]["kind"] == "goal"
+    assert out["world"] == {"north-channel": True}
+    for st in ("moveto-scout", "oracle", "filter"):
+        assert main(["mission", str(CROSSROADS), "--strategy", st, "--seed", "2", "--json"]) == 0
+        assert json.loads(capsys.readouterr().out)["world"] == out["world"]
 
 
 def test_mission_command_files_and_text(tmp_path, capsys):
@@ -197,7 +257,7 @@ def test_mission_command_files_and_text(tmp_path, capsys):
     files += ["--bt", str(tmp_path / "p.xml")]
     assert main(args + files) == 0
     text = capsys.readouterr().out
-    assert "goal reached in" in text and "1 choices (1 informed)" in text
+    assert "goal reached in" in text and "north-channel blocked" in text
     assert (tmp_path / "t.png").stat().st_size > 10_000
     assert (tmp_path / "p.dot").read_text().startswith("digraph plan {")
     assert 'BTCPP_format="4"' in (tmp_path / "p.xml").read_text()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -165,6 +166,18 @@ def test_a_valid_file_with_defaults(tmp_path):
     assert sc.flight_time("uav", "north") == pytest.approx(
         np.hypot(79.5 - 8, 13.5 - 50) * 0.5 / 10.0
     )
+    spec = sc.uav_specs()["uav"]
+    assert spec.flight_budget == math.inf and spec.miss_rate == 0.0
+
+
+def test_several_regions_budget_and_miss_rate(tmp_path):
+    data = _base()
+    data["robots"]["uav"].update(flight_budget=60, miss_rate=0.2)
+    data["uncertain"].append({"name": "south", "rect": [70, 80, 90, 92], "p_blocked": 0.4})
+    sc = load_scenario(_write(tmp_path, data))
+    assert [r.name for r in sc.uncertain] == ["north", "south"]
+    spec = sc.uav_specs()["uav"]
+    assert spec.flight_budget == 60.0 and spec.miss_rate == 0.2
 
 
 def test_relative_paths_are_relative_to_the_file(tmp_path):
@@ -236,6 +249,25 @@ _DELETE = object()
         (_set("robots.uav.speed", _DELETE), "s.yaml: robots.uav: a uav needs speed (m/s)"),
         (_set("robots.uav.survey_time", -2), "s.yaml: robots.uav.survey_time: must be >= 0"),
         (_set("robots.rover.speed", 1.0), "s.yaml: robots.rover: speed applies to uavs only"),
+        (_set("robots.uav.flight_budget", 0), "s.yaml: robots.uav.flight_budget: must be > 0"),
+        (
+            _set("robots.uav.flight_budget", "lots"),
+            "s.yaml: robots.uav.flight_budget: input should be a valid number",
+        ),
+        (
+            _set("robots.uav.flight_budget", float("inf")),
+            "s.yaml: robots.uav: flight_budget must be a finite number of seconds",
+        ),
+        (_set("robots.uav.miss_rate", 1.5), "s.yaml: robots.uav.miss_rate: must be <= 1, got 1.5"),
+        (_set("robots.uav.miss_rate", -0.1), "s.yaml: robots.uav.miss_rate: must be >= 0"),
+        (
+            _set("robots.rover.flight_budget", 10),
+            "s.yaml: robots.rover: flight_budget applies to uavs only",
+        ),
+        (
+            _set("robots.rover.miss_rate", 0.1),
+            "s.yaml: robots.rover: miss_rate applies to uavs only",
+        ),
         (_set("robots.rover.kind", "boat"), "s.yaml: robots.rover.kind: must be 'rover' or 'uav'"),
         (
             _set("robots.rover.start", [1.5, 2]),

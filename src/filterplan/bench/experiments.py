@@ -579,7 +579,7 @@ class Stability(Experiment):
 
 
 # -- missions --------------------------------------------------------------------------------
-STRATEGIES = ("filter", "moveto")
+STRATEGIES = ("filter", "moveto", "moveto-scout", "oracle")
 
 
 def mission_task(scenario: str, strategy: str, seed: int) -> dict[str, Any]:
@@ -592,7 +592,7 @@ def mission_task(scenario: str, strategy: str, seed: int) -> dict[str, Any]:
     sc = load_scenario(scenario)
     t0 = time.perf_counter()
     r = run_mission(sc, strategy=strategy, seed=seed)
-    blocked = sorted(k for k, v in r.blocked.items() if v)
+    blocked = sorted(k for k, v in r.world.items() if v)
     row = {
         "scenario": Path(scenario).stem,
         "strategy": strategy,

@@ -1,11 +1,12 @@
 """Building the plan manager's plan from a corridor plan and a task plan (figure 5).
 
 The near-optimal sequences are folded into the smallest acyclic automaton that accepts exactly
-them (a trie whose equal sub-tries are merged). Each transition becomes a ``Corr::Exec`` task,
-one per (crossing, state it leads to) — so one per used crossing whenever what may follow a
-crossing does not depend on how the rover got there, as in figure 5. A state with two or more
-continuations becomes a choice event. Every chain of tasks in the result is a near-optimal
-sequence and every near-optimal sequence (up to ``max_sequences``) is a chain.
+them (:mod:`filterplan.manager.automaton`, built from the crossing graph without listing the
+sequences, so all of them are kept however many there are). Each transition becomes a
+``Corr::Exec`` task, one per (crossing, state it leads to) — so one per used crossing whenever
+what may follow a crossing does not depend on how the rover got there, as in figure 5. A state
+with two or more continuations becomes a choice event. Every chain of tasks is a near-optimal
+sequence and every near-optimal sequence is a chain.
 
 UAV survey tasks from the task plan are added with influence relations to the choices whose
 branches cross the surveyed region (see ``docs/plan_manager.md`` for what each kind means).
@@ -17,30 +18,27 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from filterplan.corridors.model import FORWARD, CorridorPlan
 from filterplan.errors import InputError
+from filterplan.manager.automaton import Automaton, sequence_automaton
+from filterplan.manager.decisions import Hit
 from filterplan.manager.model import INFLUENCES, PlanGraph
 from filterplan.manager.regions import UncertainRegion
-from filterplan.manager.routing import median_partition, region_approach, region_blocks
+from filterplan.manager.routing import crossing_hits, region_cuts
 
 __all__ = [
     "ScheduledSurvey",
     "CorridorContext",
     "build_plan_graph",
-    "graft_sequences",
+    "graft_automaton",
     "attach_influences",
     "crossing_label",
     "MISSION_START",
     "REACH_GOAL",
-    "DEFAULT_MAX_SEQUENCES",
 ]
 
 MISSION_START = "mission.start"
 REACH_GOAL = "Rover::ReachGoal"
-#: sequences folded into the plan graph (cheapest first); the rest stay in the corridor plan
-DEFAULT_MAX_SEQUENCES = 256
 #: p_blocked at or above which an uncertain region is presumed blocked (enables / facilitates)
 PRESUMED_BLOCKED = 0.5
 
@@ -61,42 +59,69 @@ class ScheduledSurvey:
 
 @dataclass
 class CorridorContext:
-    """A corridor plan with what execution needs: the cell partition and region effects."""
+    """A corridor plan with what execution needs: the grid it was made on, its cell partition,
+    and what each uncertain region does to its crossings."""
 
     plan: CorridorPlan
-    corridor_of_cell: np.ndarray
+    grid: Any = None
     generation: int = 0
+    #: (corridor, direction) -> the uncertain regions on that crossing (see crossing_hits)
+    hits: dict[Crossing, tuple[Hit, ...]] = field(default_factory=dict)
     #: region -> corridors whose crossing is cut when that region alone is blocked
     blocks: dict[str, set[str]] = field(default_factory=dict)
-    #: the grid the plan was made on (routes inside corridors are searched on it)
-    grid: Any = None
-    #: the near-optimal sequences folded into the plan graph, as (corridor, direction) lists
-    sequences: list[list[Crossing]] = field(default_factory=list)
-    #: (region, corridor, direction) -> share of the crossing driven before reaching the region
-    approach: dict[tuple[str, str, int], float] = field(default_factory=dict)
+    regions: list[UncertainRegion] = field(default_factory=list)
 
     @classmethod
-    def from_result(
+    def from_plan(
         cls,
-        result: Any,
+        plan: Any,
         grid: Any,
         regions: Sequence[Any] = (),
         *,
         generation: int = 0,
-        max_sequences: int = DEFAULT_MAX_SEQUENCES,
+        sensing_range: float = 2.0,
     ) -> CorridorContext:
-        """From a ``PlanningResult``: sequences enumerated, region cuts computed."""
+        """From a ``CorridorPlan`` (or a ``PlanningResult``) and the grid it was made on."""
+        plan = getattr(plan, "plan", plan)
+        if not isinstance(plan, CorridorPlan):
+            raise InputError(f"expected a corridor plan, got {type(plan).__name__}")
         specs = [UncertainRegion.of(r) for r in regions]
-        ctx = cls(result.plan, median_partition(result.plan), generation, grid=grid)
-        ctx.sequences = _sequence_labels(result.plan, max_sequences)
-        ctx.blocks = region_blocks(grid, result.plan, ctx.corridor_of_cell, specs)
-        ctx.approach = region_approach(result.plan, specs, ctx.blocks)
+        ctx = cls(plan, grid, generation, regions=specs)
+        if specs and grid is not None:
+            ctx.hits = crossing_hits(plan, grid, specs, sensing_range=sensing_range)
+        ctx.blocks = {r.name: set() for r in specs} | region_cuts(ctx.hits)
         return ctx
+
+    from_result = from_plan
 
     @property
     def index(self) -> dict[str, int]:
         """Corridor id -> its index in ``plan.corridors`` (the partition's labels)."""
         return {c.id: k for k, c in enumerate(self.plan.corridors)}
+
+    def automaton(self, place: str | None = None, exclude: Sequence[Crossing] = ()) -> Automaton:
+        """The near-optimal sequences from ``place`` (default the start) as an automaton.
+
+        From the start: exactly the plan's sequences. From another place: its simple ways to
+        the goal within the plan's bound less the cheapest way there from the start (the
+        suffixes of the sequences through it), at least the cheapest one.
+        """
+        plan = self.plan
+        xs = plan.crossings
+        banned = set(exclude)
+        if place is None or place == plan.start_region:
+            place, budget = plan.start_region, plan.sequence_bound_units
+        else:
+            from filterplan.manager.automaton import _min_to_goal
+
+            kept = [x for x in xs if (x.corridor, x.direction) not in banned]
+            to_goal = _min_to_goal(kept, plan.goal_region).get(place)
+            if to_goal is None:
+                raise InputError(f"no corridor sequence from {place} to the goal is left")
+            rev = [type(x)(x.corridor, x.direction, x.dst, x.src, x.cost) for x in xs]
+            from_start = _min_to_goal(rev, plan.start_region).get(place, 0)
+            budget = max(plan.sequence_bound_units - from_start, to_goal)
+        return sequence_automaton(xs, place, plan.goal_region, budget, exclude=banned)
 
 
 def crossing_label(cid: str, direction: int, generation: int = 0) -> str:
@@ -106,79 +131,29 @@ def crossing_label(cid: str, direction: int, generation: int = 0) -> str:
     return f"Corr::Exec({sign}{cid}{gen})"
 
 
-# -- the automaton ----------------------------------------------------------------------------
-class _Trie:
-    def __init__(self) -> None:
-        self.children: list[dict[Crossing, int]] = [{}]
-        self.end: list[bool] = [False]
-
-    def add(self, seq: Sequence[Crossing]) -> None:
-        n = 0
-        for lab in seq:
-            nxt = self.children[n].get(lab)
-            if nxt is None:
-                nxt = len(self.children)
-                self.children.append({})
-                self.end.append(False)
-                self.children[n][lab] = nxt
-            n = nxt
-        self.end[n] = True
-
-    def minimise(self) -> tuple[int, dict[int, dict[Crossing, int]], set[int]]:
-        """(root state, transitions, accepting states) of the minimal acyclic automaton."""
-        sig_id: dict[tuple, int] = {}
-        cls = [0] * len(self.children)
-        # children have larger indices than their parent: a reverse sweep is post-order
-        for n in range(len(self.children) - 1, -1, -1):
-            sig = (self.end[n], tuple(sorted((lab, cls[c]) for lab, c in self.children[n].items())))
-            cls[n] = sig_id.setdefault(sig, len(sig_id))
-        trans: dict[int, dict[Crossing, int]] = {}
-        accept: set[int] = set()
-        for n in range(len(self.children)):
-            s = cls[n]
-            if self.end[n]:
-                accept.add(s)
-            trans.setdefault(s, {lab: cls[c] for lab, c in self.children[n].items()})
-        return cls[0], trans, accept
-
-
-def _sequence_labels(plan: CorridorPlan, max_sequences: int) -> list[list[Crossing]]:
-    seqs = [
-        list(zip(s.corridors, s.directions, strict=True))
-        for s in plan.sequences(limit=max_sequences)
-    ]
-    if not seqs:
-        raise InputError(
-            "corridor plan has no near-optimal sequence from start to goal: nothing to execute"
-        )
-    return seqs
-
-
-def graft_sequences(
+def graft_automaton(
     pg: PlanGraph,
     ctx: CorridorContext,
-    sequences: Sequence[Sequence[Crossing]],
+    auto: Automaton,
     after: str,
     goal_event: str,
     *,
     robot: str = "rover",
     parent: str | None = REACH_GOAL,
 ) -> dict[str, Any]:
-    """Add the sequences (from the place the rover is at) after event ``after``.
+    """Add the automaton's sequences (from the place the rover is at) after event ``after``.
 
     The last tasks signal ``goal_event``. Returns counts of what was added.
     """
-    if not sequences:
-        raise InputError("no corridor sequence to add to the plan")
     plan = ctx.plan
-    trie = _Trie()
-    for seq in sequences:
-        trie.add(list(seq))
-    root, trans, accept = trie.minimise()
+    root, trans, accept = auto.root, auto.transitions, auto.accept
+    counts: dict[int, int] = {}
+    for s in auto.order()[::-1]:
+        counts[s] = int(s in accept) + sum(counts[t] for t in trans[s].values())
     task_of: dict[tuple[Crossing, int], str] = {}
     entry: dict[int, str] = {}
     n_choices = 0
-    order = _topological(root, trans)
+    order = auto.order()
     for s in order:
         out = trans.get(s, {})
         if not out:
@@ -205,6 +180,7 @@ def graft_sequences(
                 cost=float(c.cost_of(d)),
                 length=float(c.length),
                 min_width=float(c.min_width),
+                sequences=counts[t],
                 label=crossing_label(cid, d),
             )
             task_of[(lab, t)] = tid
@@ -229,23 +205,47 @@ def graft_sequences(
     link(after, entry[root])
     for (_, t), tid in task_of.items():
         link(pg.event_of(tid, "success"), entry[t])
-    return {"tasks": len(task_of), "choices": n_choices, "sequences": len(sequences)}
+    return {"tasks": len(task_of), "choices": n_choices}
 
 
-def _topological(root: int, trans: dict[int, dict[Crossing, int]]) -> list[int]:
-    seen: set[int] = set()
-    order: list[int] = []
+def _crossing_reach(pg: PlanGraph, robot: str, cut: set[str]) -> dict[str, tuple[bool, bool]]:
+    """Task -> (every chain from it crosses a corridor in ``cut``, some chain does), by a pass
+    over the flow from the goal back (no chain is listed)."""
+    memo: dict[str, tuple[bool, bool]] = {}
 
-    def visit(s: int) -> None:
-        if s in seen:
-            return
-        seen.add(s)
-        for t in trans.get(s, {}).values():
-            visit(t)
-        order.append(s)
+    def after(task: str) -> list[str]:
+        out, todo = [], list(pg.next_events(pg.event_of(task, "success")))
+        while todo:
+            e = todo.pop()
+            t = pg.task_of(e)
+            if t is None:  # a choice: its outcomes follow
+                todo.extend(pg.next_events(e))
+            elif pg.node(e)["role"] == "start" and pg.node(t).get("robot") == robot:
+                out.append(t)
+        return out
 
-    visit(root)
-    return order[::-1]
+    tasks = [t for t in pg.tasks() if pg.node(t).get("robot") == robot]
+    stack = [t for t in tasks if pg.node(t)["action"] in ("Corr::Exec", "Rover::Return")]
+    while stack:
+        t = stack[-1]
+        if t in memo:
+            stack.pop()
+            continue
+        nxt = after(t)
+        todo = [n for n in nxt if n not in memo]
+        if todo:
+            stack.extend(todo)
+            continue
+        stack.pop()
+        here = pg.node(t).get("corridor") in cut
+        if not nxt:
+            memo[t] = (here, here)
+        else:
+            memo[t] = (
+                here or all(memo[n][0] for n in nxt),
+                here or any(memo[n][1] for n in nxt),
+            )
+    return memo
 
 
 def attach_influences(
@@ -266,25 +266,25 @@ def attach_influences(
             pg.g.remove_edge(u, v, key=k)
     # finished surveys too: their results still bear on the choices not reached yet
     surveys = pg.tasks(action="UAV::Survey")
+    choices = [c for c in pg.choices() if pg.node(c).get("robot") == robot]
     n = 0
-    for choice in pg.choices():
-        if pg.node(choice).get("robot") != robot:
+    reach: dict[str, dict[str, tuple[bool, bool]]] = {}
+    for s in surveys:
+        region = pg.node(s)["region"]
+        cut = blocks.get(region, set())
+        if not cut:
             continue
-        by_option: dict[str, list[list[str]]] = {}
-        for chain in pg.iter_paths(choice, robot=robot):
-            if chain:
-                by_option.setdefault(pg.event_of(chain[0], "start"), []).append(chain)
-        for s in surveys:
-            region = pg.node(s)["region"]
-            cut = blocks.get(region, set())
-            if not cut:
-                continue
-            presumed_blocked = priors.get(region, 0.5) >= PRESUMED_BLOCKED
-            for option, chains in by_option.items():
-                uses = [any(pg.node(t).get("corridor") in cut for t in ch) for ch in chains]
-                if not any(uses):
+        if region not in reach:
+            reach[region] = _crossing_reach(pg, robot, cut)
+        memo = reach[region]
+        presumed_blocked = priors.get(region, 0.5) >= PRESUMED_BLOCKED
+        for choice in choices:
+            for option in pg.options(choice):
+                t = pg.task_of(option)
+                every, some = memo.get(t, (False, False)) if t is not None else (False, False)
+                if not some:
                     continue
-                if all(uses):
+                if every:
                     kind = "enables" if presumed_blocked else "disables"
                 else:
                     kind = "facilitates" if presumed_blocked else "hinders"
@@ -299,34 +299,30 @@ def build_plan_graph(
     surveys: Sequence[ScheduledSurvey] = (),
     regions: Sequence[Any] = (),
     rover: str = "rover",
-    max_sequences: int = DEFAULT_MAX_SEQUENCES,
 ) -> PlanGraph:
     """The plan manager's plan: the rover's corridor tasks with choices, the UAVs' surveys and
     the influence relations between them (figure 5)."""
     if isinstance(ctx, CorridorPlan):
-        ctx = CorridorContext(ctx, np.full((ctx.map.height, ctx.map.width), -1, np.int32))
+        ctx = CorridorContext.from_plan(ctx, None)
     if not isinstance(ctx, CorridorContext):
         raise InputError(f"expected a corridor plan, got {type(ctx).__name__}")
-    if max_sequences < 1:
-        raise InputError(f"max_sequences must be >= 1, got {max_sequences}")
     specs = [UncertainRegion.of(r) for r in regions]
     priors = {r.name: r.p_blocked for r in specs}
     for s in surveys:
         if s.region not in priors:
             raise InputError(f"survey of unknown region {s.region!r}")
-    seqs = ctx.sequences or _sequence_labels(ctx.plan, max_sequences)
-    ctx.sequences = seqs
+    auto = ctx.automaton()
     pg = PlanGraph()
     pg.add_event(MISSION_START, root=True, label="mission start")
     pg.add_task(REACH_GOAL, REACH_GOAL, robot=rover, goal=list(ctx.plan.goal))
     pg.relate(MISSION_START, pg.event_of(REACH_GOAL, "start"), "signal")
-    if seqs == [[]]:  # start == goal
+    if not auto.transitions[auto.root]:  # start == goal
         pg.relate(pg.event_of(REACH_GOAL, "start"), pg.event_of(REACH_GOAL, "success"), "signal")
     else:
-        graft_sequences(
+        graft_automaton(
             pg,
             ctx,
-            seqs,
+            auto,
             pg.event_of(REACH_GOAL, "start"),
             pg.event_of(REACH_GOAL, "success"),
             robot=rover,

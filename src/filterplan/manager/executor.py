@@ -1,11 +1,19 @@
-"""Discrete-event execution of a plan graph over a simulated world, with repair.
+"""Discrete-event execution of a plan graph over a simulated world.
 
-The world holds the truth: which uncertain regions are blocked (their cells are obstacles) and,
-optionally, a per-cell multiplicative noise on travel times. The rover drives cell paths and
-senses a region when it comes within its sensing range; the UAVs fly straight to the regions
-they survey. At a choice the policy picks the outcome (or waits); a blocked corridor is first
-worked around inside the corridor, then by switching to another sequence of the corridor plan
-from the place the rover came from, and only when none is left by replanning corridors.
+The rover always drives **the route of its current best choice**: one grid path
+(``CorridorPlan.route``) from where it is through the rest of the corridor sequence it chose, on
+the map as it knows it. It decides again at every end region with several ways on and as soon
+as information arrives — a region seen from the route, a UAV survey result — even in the middle
+of a crossing: the drive under way is cut where the rover is when the result comes, and the
+options there include turning back. Options are valued by the decision model
+(:mod:`filterplan.manager.decisions`) and picked by the policy (:mod:`filterplan.manager.policies`).
+
+The plan graph follows execution: choices are resolved when the rover takes an outcome, a
+crossing task starts and succeeds as the rover drives it, a turn-back fails the crossing and
+runs a ``Rover::Return``; whenever the rover leaves the plan graph's continuations they are
+regrafted from where it is (:mod:`filterplan.manager.repair`), and when no crossing of the
+corridor plan leads on, corridors are planned again. UAV surveys run in the order of the task
+plan within each UAV's flight budget; a survey of a region already known is skipped.
 """
 
 from __future__ import annotations
@@ -19,31 +27,30 @@ from typing import Any
 import numpy as np
 
 from filterplan.errors import FilterplanError, InputError, NoPathError
-from filterplan.manager.build import (
-    REACH_GOAL,
-    CorridorContext,
-    attach_influences,
-    graft_sequences,
+from filterplan.manager.build import REACH_GOAL, CorridorContext
+from filterplan.manager.decisions import (
+    Edge,
+    Graph,
+    Hit,
+    Option,
+    Pending,
+    evaluate,
+    posterior_after_report,
 )
-from filterplan.manager.model import PlanGraph, PlanInvariantError
-from filterplan.manager.policies import (
-    Chain,
-    ChoiceView,
-    OptionView,
-    PendingInfo,
-    Policy,
-    expected_costs,
-    get_policy,
-    value_with_information,
-)
-from filterplan.manager.routing import corridor_route
-from filterplan.manager.simulation import Drive, UavSpec, World, drive
+from filterplan.manager.model import PlanGraph
+from filterplan.manager.policies import ChoiceView, OptionView, Policy, get_policy
+from filterplan.manager.repair import Fallback, known_grid, regraft, replan
+from filterplan.manager.routing import place_marks, route_cost
+from filterplan.manager.simulation import Drive, UavSpec, World, drive, flight_time
 
-__all__ = ["Executor", "Execution", "MAX_WAITS_PER_CHOICE"]
+__all__ = ["Executor", "Execution", "MAX_WAITS_PER_PLACE", "HERE"]
 
 Cell = tuple[int, int]
-#: a choice is re-examined at most this many times after waiting for information
-MAX_WAITS_PER_CHOICE = 5
+Label = tuple[str, int]
+#: the rover waits at most this many times in a row at one place
+MAX_WAITS_PER_PLACE = 5
+#: the decision model's name for the rover's cell inside a corridor
+HERE = "@rover"
 
 
 @dataclass
@@ -57,6 +64,7 @@ class Execution:
     choices_made: int = 0
     choices_informed: int = 0
     path_switches: int = 0
+    turn_backs: int = 0
     surveys: int = 0
     decisions: list[dict[str, Any]] = field(default_factory=list)
     #: robot -> list of (time, x, y)
@@ -67,11 +75,22 @@ class Execution:
     graph: PlanGraph | None = None
 
 
-# -- the executor -----------------------------------------------------------------------------
+@dataclass
+class _Leg:
+    """The rover's current route and where along it each crossing of its sequence ends."""
+
+    seq: list[Label]
+    cells: np.ndarray
+    marks: list[int]
+    places: list[str]  # place reached at each mark
+    back: bool = False  # the first crossing turns back inside the corridor under way
+
+
 class Executor:
     """Runs a plan graph over a world: ``run()`` to the end, or ``step()`` one event at a time.
 
-    The plan's invariants are checked after every step (PlanInvariantError on a violation).
+    The plan's invariants are checked after every event (PlanInvariantError on a violation)
+    unless ``check=False``.
     """
 
     def __init__(
@@ -86,52 +105,54 @@ class Executor:
         margin: str | float = "10%",
         sensing_range: float = 2.0,
         uavs: Mapping[str, UavSpec] | None = None,
-        max_sequences: int = 256,
         check: bool = True,
         max_events: int = 200_000,
         max_replans: int = 25,
+        seed: int = 0,
     ) -> None:
-        self.pg = pg
-        self.ctx = ctx
+        if not (math.isfinite(sensing_range) and sensing_range >= 0):
+            raise InputError(f"sensing_range must be >= 0 metres, got {sensing_range!r}")
+        self.pg, self.ctx, self.world = pg, ctx, world
         self.contexts = [ctx]
-        self.world = world
         self.policy = get_policy(policy)
         self.rover = rover
         self.goal = tuple(goal) if goal is not None else tuple(ctx.plan.goal)
         self.margin = margin
-        if not (math.isfinite(sensing_range) and sensing_range >= 0):
-            raise InputError(f"sensing_range must be >= 0 metres, got {sensing_range!r}")
         self.sensing_range = float(sensing_range)
         self.uavs = dict(uavs or {})
-        self.max_sequences = max_sequences
         self.checking = check
-        self.max_events = max_events
-        self.max_replans = max_replans
+        self.max_events, self.max_replans = max_events, max_replans
+        self.rng = np.random.default_rng(seed)
         self.priors = {r.name: r.p_blocked for r in world.regions}
+        self.belief = dict(self.priors)
+        self.sensed: dict[str, bool] = {}  # what the rover saw itself
+        self.reported: dict[str, bool] = {}  # what the surveys reported (True = blocked)
+        self.cut: set[tuple[int, Label]] = set()  # (generation, crossing) found impassable
+        self.fallback = Fallback(world.grid, world.regions, self.goal)
         self.t = 0.0
+        self.cell: Cell = tuple(ctx.plan.start)
+        self.place: str | None = ctx.plan.start_region
+        self.leg: _Leg | None = None
+        self.driven: list[Cell] = [self.cell]  # since the crossing under way began
+        self.anchor = pg.event_of(REACH_GOAL, "start")
+        self.task: str | None = None  # the plan-graph task of the crossing under way
+        self.waits = 0
         self._heap: list[tuple[float, int, int, str, tuple]] = []
         self._seq = 0
-        self.rover_cell: Cell = tuple(ctx.plan.start)
-        self.uav_pos: dict[str, tuple[float, float]] = {
-            n: (float(u.start[0]), float(u.start[1])) for n, u in self.uavs.items()
-        }
-        self.sensed: dict[str, bool] = {}
-        self.surveyed: dict[str, bool] = {}
+        self._token = 0
+        self._moving: tuple[int, Drive] | None = None
+        self._graph: tuple[tuple[int, int], Graph] | None = None
+        self._grid_cache: tuple[frozenset, Any] | None = None
+        #: (cell, option key) found impassable from that cell inside a corridor
+        self._dead_here: set[tuple[Cell, tuple]] = set()
         self.out = Execution(success=False, mission_time=math.nan, distance=0.0)
-        self.out.trajectories = {rover: [(0.0, *map(float, self.rover_cell))]}
-        for n, p in self.uav_pos.items():
-            self.out.trajectories[n] = [(0.0, *p)]
+        self.out.trajectories = {rover: [(0.0, *map(float, self.cell))]}
+        self._uav_init()
         self.done = False
-        self._waiting: tuple[str, int] | None = None
-        self._wait_token = 0
-        self._waits: dict[str, int] = {}
         self._events = 0
         self._started = False
-        self._cut_cache: dict[tuple, set[str]] = {}
-        #: (plan generation, corridor) crossings that failed: never offered again
-        self._failed: set[tuple[int, str]] = set()
 
-    # -- driving the simulation -----------------------------------------------------------
+    # -- the event loop -------------------------------------------------------------------
     def _at(self, time: float, kind: str, *args: Any) -> None:
         self._seq += 1
         # at equal times the UAVs go first: a result due now is known before the rover decides
@@ -141,25 +162,23 @@ class Executor:
     def log(self, kind: str, reason: str, *, at: float | None = None, **extra: Any) -> None:
         """Record a decision (every choice, wait, switch, replan, sensing, survey result)."""
         t = self.t if at is None else at
-        entry = {"time": round(t, 3), "kind": kind, "reason": reason, **extra}
-        self.out.decisions.append(entry)
+        self.out.decisions.append({"time": round(t, 3), "kind": kind, "reason": reason, **extra})
 
     def start(self) -> None:
-        """Emit the mission's start: the rover's and the UAVs' top tasks begin at t = 0."""
+        """Emit the mission's start: the UAVs take off, the rover makes its first decision."""
         if self._started:
             return
         self._started = True
         pg = self.pg
         pg.emit("mission.start", 0.0)
-        for t in pg.related("mission.start", "signal"):
-            pg.emit(t, 0.0)
-            task = pg.task_of(t)
-            robot = pg.node(task)["robot"] if task else None
-            if robot == self.rover:
-                self._at(0.0, "rover_at", t)
-            else:
-                self._at(0.0, "uav_at", robot, t)
+        pg.emit(self.anchor, 0.0)
+        for uav in self.uavs:
+            parent = f"UAV::Surveys({uav})"
+            if parent in pg.g:
+                pg.emit(pg.event_of(parent, "start"), 0.0)
+            self._at(0.0, "uav_next", uav)
         self.log("start", f"mission starts with policy {self.policy.name}", policy=self.policy.name)
+        self._at(0.0, "rover_decide", "mission start")
         self._check()
 
     def step(self) -> bool:
@@ -199,528 +218,611 @@ class Executor:
 
     def _finish(self, success: bool, reason: str) -> None:
         self.done = True
+        self._heap.clear()
         self.out.success = success
         self.out.mission_time = self.t if success else math.nan
-        self.log("goal" if success else "failed", reason, cell=list(self.rover_cell))
-
-    # -- knowledge --------------------------------------------------------------------------
-    def known(self) -> dict[str, bool]:
-        """Region states the policy may use: the rover's own sensing, and the UAV survey
-        results for a policy that uses influences."""
-        out = dict(self.surveyed) if self.policy.uses_influences else {}
-        out.update(self.sensed)
-        return out
-
-    def _known_mask(self) -> np.ndarray:
-        return self.world.mask([n for n, b in self.known().items() if b])
-
-    def _cut_corridors(self) -> set[str]:
-        """Corridors of the current plan cut by the regions known to be blocked."""
-        names = tuple(sorted(n for n, b in self.known().items() if b))
-        key = (self.ctx.generation, names)
-        if key not in self._cut_cache:
-            mask = self.world.mask(list(names))
-            plan, coc = self.ctx.plan, self.ctx.corridor_of_cell
-            touched = set(np.unique(coc[mask]).tolist()) - {-1} if names else set()
-            cut = set()
-            for k in sorted(touched):
-                c = plan.corridors[k]
-                if corridor_route(self.ctx.grid, coc, k, c.median[0], c.median[-1], mask) is None:
-                    cut.add(c.id)
-            self._cut_cache[key] = cut
-        return self._cut_cache[key]
-
-    # -- the rover --------------------------------------------------------------------------
-    def _on_rover_at(self, event: str) -> None:
         pg = self.pg
-        nexts = pg.next_events(event)
-        if len(nexts) != 1:
-            raise PlanInvariantError(f"the rover's flow forks after {event!r}: {nexts}")
-        s = nexts[0]
-        if s == pg.event_of(REACH_GOAL, "success"):
-            pg.emit(s, self.t)
-            self._finish(True, f"goal {list(self.goal)} reached")
-            return
-        if pg.is_choice(s):
-            self._decide(s, event)
-            return
-        self._start_task(pg.task_of(s))
+        goal_event = pg.event_of(REACH_GOAL, "success" if success else "failed")
+        if pg.node(goal_event)["status"] != "emitted":
+            if success:
+                pg.relate(self.anchor, goal_event, "signal")
+            else:
+                for ch in pg.choices():
+                    if pg.node(ch).get("robot") == self.rover:
+                        pg.g.remove_node(ch)
+                pg.remove_pending(self.rover)
+            pg.emit(goal_event, self.t)
+        self.log("goal" if success else "failed", reason, cell=list(self.cell))
 
-    def _on_rover_wake(self, choice: str, token: int) -> None:
-        if self._waiting is None or self._waiting != (choice, token) or choice not in self.pg.g:
-            return
-        self._waiting = None
-        pred = self.pg.related(choice, "precedence", reverse=True)
-        self._decide(choice, pred[0])
+    # -- knowledge ------------------------------------------------------------------------
+    def known_blocked(self) -> set[str]:
+        """Regions the rover knows to be blocked (it saw them, or a survey reported them)."""
+        return {r for r, p in self.belief.items() if p >= 1.0}
 
-    def _chains(self, choice: str) -> dict[str, list[Chain]]:
-        pg = self.pg
-        out: dict[str, list[Chain]] = {o: [] for o in pg.options(choice)}
-        for chain in pg.iter_paths(choice, robot=self.rover):
-            if not chain:
-                continue
-            nodes = [pg.node(t) for t in chain]
-            out.setdefault(pg.event_of(chain[0], "start"), []).append(
-                Chain(
-                    tuple(n.get("corridor", "") for n in nodes),
-                    tuple(float(n.get("cost", 0.0)) for n in nodes),
-                    tuple(float(n.get("min_width", math.inf)) for n in nodes),
-                    tuple(int(n.get("direction", 1)) for n in nodes),
+    def _known_grid(self):
+        key = frozenset(self.known_blocked())
+        if self._grid_cache is None or self._grid_cache[0] != key:
+            self._grid_cache = (key, known_grid(self.world.grid, self.world.regions, key))
+        return self._grid_cache[1]
+
+    def _learn(self, region: str, blocked: bool, how: str, **extra: Any) -> None:
+        if how == "sensed":
+            self.sensed[region] = blocked
+            self.belief[region] = 1.0 if blocked else 0.0
+        elif region not in self.sensed:
+            miss = float(extra.get("miss_rate", 0.0))
+            self.belief[region] = posterior_after_report(self.belief[region], blocked, miss)
+            self.reported[region] = blocked
+
+    def _model(self) -> Graph:
+        """The decision graph of the current corridor plan, without crossings found cut."""
+        gen = self.ctx.generation
+        n_cut = len(self.cut)
+        if self._graph is None or self._graph[0] != (gen, n_cut):
+            plan = self.ctx.plan
+            edges = [
+                Edge(
+                    (x.corridor, x.direction),
+                    x.src,
+                    x.dst,
+                    float(plan.corridor[x.corridor].cost_of(x.direction)),
+                    self.ctx.hits.get((x.corridor, x.direction), ()),
                 )
-            )
+                for x in plan.crossings
+                if (gen, (x.corridor, x.direction)) not in self.cut
+            ]
+            self._graph = ((gen, n_cut), Graph(edges, plan.goal_region))
+        return self._graph[1]
+
+    def _fallback_cost(self, node: str, blocked: frozenset) -> float:
+        plan = self.ctx.plan
+        cell = self.cell if node == HERE else plan.end_region[node].cell
+        return self.fallback.cost(cell, blocked)
+
+    # -- the rover: deciding --------------------------------------------------------------
+    def _on_rover_decide(self, reason: str) -> None:
+        # a decision already made at this time (after the news) started a drive: nothing to do
+        if not self.done and self._moving is None:
+            self._decide(reason)
+
+    def _here_edges(self) -> list[Edge]:
+        """Inside a corridor: the rest of the crossing under way, and the way back (not when
+        the rover is already turning back)."""
+        leg = self.leg
+        assert leg is not None and self.place is None
+        grid = self.world.grid
+        (cid, d), dst = leg.seq[0], leg.places[0]
+        fwd = leg.cells[: leg.marks[0] + 1]
+        # on the map's costs: the rest of the route may enter a region just reported blocked
+        cum = route_cost(grid, fwd)
+        cost = float(cum[-1])
+        reach = max(self.sensing_range, 1.5 * grid.resolution) / grid.resolution
+        hits = []
+        crossing_cost = float(self.ctx.plan.corridor[cid].cost_of(d))
+        for h in self.ctx.hits.get((cid, d), ()):
+            r = self.world.region(h.region)
+            if self.belief.get(h.region, 0.0) <= 0.0 or not r.contains(fwd).any():
+                continue
+            close = np.flatnonzero(r.distance(fwd) <= reach)
+            share = float(cum[close[0]] / cost) if close.size and cost > 0 else 0.0
+            extra = h.blocked_cost - crossing_cost
+            hits.append(Hit(h.region, share, cost + extra if math.isfinite(extra) else math.inf))
+        out = []
+        if (self.cell, ("fwd", cid, d)) not in self._dead_here:
+            out.append(Edge(("fwd", cid, d), HERE, dst, cost, tuple(hits)))
+        back_cells = np.asarray(self.driven[::-1], dtype=np.int64).reshape(-1, 2)
+        if not leg.back and len(back_cells) >= 2:
+            back_cost = float(route_cost(grid, back_cells)[-1])
+            src = self.ctx.plan.corridor[cid].ends(d)[0]
+            if (self.cell, ("back", cid, d)) not in self._dead_here:
+                out.append(Edge(("back", cid, d), HERE, src, back_cost))
         return out
 
-    def view(self, choice: str) -> ChoiceView:
-        """The choice as the policy sees it (expected costs, widths, influences)."""
-        pg = self.pg
-        chains = self._chains(choice)
-        known = self.known()
-        cuts = {r: set(c) for r, c in self.ctx.blocks.items()}
-        # what the rover knows is cut counts as a region of its own, known blocked
-        cuts["__known_cut__"] = self._cut_corridors()
-        known_all = {**known, "__known_cut__": True}
-        exp = expected_costs(chains, cuts, known_all, self.priors, self.ctx.approach)
-        infl = pg.influences(choice) if self.policy.uses_influences else []
-        options = []
-        for o, chs in chains.items():
-            t = pg.task_of(o)
-            d = pg.node(t)
-            ov = OptionView(
-                option=o,
-                task=t,
-                corridor=d["corridor"],
-                direction=d["direction"],
-                nominal_cost=min((c.cost for c in chs), default=math.inf),
-                expected_cost=exp.get(o, math.inf),
-                width=max((c.width for c in chs), default=0.0),
-                sequences=len(chs),
-            )
-            if not math.isfinite(ov.expected_cost):
-                ov.available = False
-            for s, kind, opt in infl:
-                if opt != o:
+    def _pending(self) -> list[Pending]:
+        """Survey results still to come, with when they are expected."""
+        out = []
+        for uav, st in self._uav.items():
+            spec = self.uavs[uav]
+            t, pos = st["free_at"], st["pos"]
+            if st["current"] is not None:
+                task = st["current"]
+                out.append(Pending(self.pg.node(task)["region"], st["free_at"], spec.miss_rate))
+            budget = st["budget"]
+            for task in st["queue"]:
+                region = self.pg.node(task)["region"]
+                if region in self.sensed or region in self.reported:
                     continue
-                st = pg.node(s)["status"]
-                ov.influences.append((s, kind, st))
-                region = pg.node(s)["region"]
-                found_blocked = st == "success" and self.surveyed.get(region)
-                if found_blocked and kind in ("enables", "disables"):
-                    ov.disabled_by.append(s)
-                    ov.available = False
-                elif st in ("pending", "running") and kind == "enables":
-                    ov.held_by.append(s)
-                    ov.available = False
-            options.append(ov)
-        informed_by = sorted({s for s, _, _ in infl if pg.node(s)["status"] == "success"})
-        pending = []
-        for s in sorted({s for s, _, _ in infl if pg.node(s)["status"] in ("pending", "running")}):
-            region = pg.node(s)["region"]
-            if region in known:
-                continue
-            pending.append(
-                PendingInfo(
-                    task=s,
-                    region=region,
-                    ready_at=float(pg.node(s).get("expected_end", pg.node(s)["scheduled_end"])),
-                    expected_cost_with_info=value_with_information(
-                        chains, cuts, known_all, self.priors, region, self.ctx.approach
-                    ),
-                )
-            )
-        return ChoiceView(
-            choice=choice,
-            place=pg.node(choice).get("place", ""),
-            time=self.t,
-            options=options,
+                c = self.world.region(region).centre
+                dt = flight_time(pos, c, self.world.grid.resolution, spec.speed) + spec.survey_time
+                if dt > budget:
+                    continue
+                budget -= dt
+                t, pos = max(t, self.pg.node(task).get("scheduled_start", 0.0)) + dt, c
+                out.append(Pending(region, t, spec.miss_rate))
+        return [p for p in out if p.region not in self.sensed]
+
+    def _options(self, graph: Graph, here: str, here_edges: list[Edge]) -> list[Option]:
+        blocked = frozenset(self.known_blocked())
+        edges = here_edges if here == HERE else graph.out.get(here, [])
+        opts = []
+        for e in edges:
+            if math.isfinite(e.cost_given(blocked)):
+                name = _edge_name(e)
+                opts.append(Option("edge", e, label=name))
+        if self.policy.name == "informed" and self.waits < MAX_WAITS_PER_PLACE:
+            for p in self._pending():
+                if p.ready_at > self.t + 1e-6 and 0.0 < self.belief.get(p.region, 0.0) < 1.0:
+                    opts.append(Option("wait", until=p.ready_at, label=f"wait({p.region})"))
+        return opts
+
+    def _decide(self, reason: str) -> None:
+        graph = self._model()
+        here = self.place if self.place is not None else HERE
+        here_edges = self._here_edges() if here == HERE else []
+        options = self._options(graph, here, here_edges)
+        if not any(o.kind == "edge" for o in options):
+            self._replan(f"{reason}: no crossing of the corridor plan leads on")
+            return
+        pending = self._pending() if self.policy.name == "informed" else []
+        values = evaluate(
+            graph,
+            here,
+            options,
+            belief=self.belief,
             pending=pending,
-            informed_by=informed_by,
+            now=self.t,
+            here_edges=here_edges,
+            fallback=self._fallback_cost,
+            rng=self.rng,
         )
-
-    def _decide(self, choice: str, pred: str) -> None:
-        pg = self.pg
-        view = self.view(choice)
-        if not any(math.isfinite(o.expected_cost) for o in view.options):
-            self._repair(
-                pg.node(choice).get("place", ""),
-                pred,
-                f"every outcome of {choice} crosses a corridor known to be blocked",
-                choice=choice,
-            )
-            return
-        # held outcomes (enables) count only when nothing else is left
-        if not any(o.available for o in view.options):
-            for o in view.options:
-                o.available = math.isfinite(o.expected_cost)
-        if self._waits.get(choice, 0) >= MAX_WAITS_PER_CHOICE:
-            view.pending = []
-        dec = self.policy.choose(view)
-        if dec.option is None:
-            until = max(self.t, float(dec.wait_until or self.t))
-            self._waits[choice] = self._waits.get(choice, 0) + 1
-            self._wait_token += 1
-            self._waiting = (choice, self._wait_token)
-            self.log("wait", dec.reason, choice=choice, until=round(until, 3))
-            if until > self.t:
-                self._at(until, "rover_wake", choice, self._wait_token)
-            # else the result is overdue: the survey's end wakes the rover
-            return
-        for o in view.options:
-            if o.disabled_by:
-                self.log(
-                    "disabled",
-                    f"{o.name} removed from {choice}: {', '.join(o.disabled_by)} found it blocked",
-                    choice=choice,
-                    option=o.option,
+        blocked = frozenset(self.known_blocked())
+        dist, _ = graph.shortest(blocked)
+        views = []
+        for o, v in zip(options, values, strict=True):
+            if o.kind == "wait":
+                nominal = max(0.0, o.until - self.t) + min(
+                    e.cost_given(blocked) + dist.get(e.dst, math.inf)
+                    for e in (here_edges or graph.out.get(here, []))
                 )
-        chosen = next(o for o in view.options if o.option == dec.option)
-        pg.resolve_choice(choice, dec.option, self.t, dec.reason, policy=self.policy.name)
-        self.out.choices_made += 1
-        if dec.informed:
-            self.out.choices_informed += 1
-        self.log(
-            "choice",
-            dec.reason,
-            choice=choice,
-            place=view.place,
-            option=chosen.name,
-            options=[o.name for o in view.options],
-            informed=dec.informed,
-        )
-        self._start_task(chosen.task)
-
-    def _start_task(self, task: str) -> None:
-        d = self.pg.node(task)
-        if d["action"] == "Rover::Return":
-            self.pg.emit(self.pg.event_of(task, "start"), self.t)
-            dr = drive(self.world, d["cells"], self.t, self.sensing_range, self.sensed)
-            self._at(dr.end_time, "rover_moved", task, dr, None)
-            return
-        plan = self.ctx.plan
-        k = self.ctx.index[d["corridor"]]
-        c = plan.corridors[k]
-        target = self._arrival(c, d["direction"])
-        d["target"] = target
-        known = self._known_mask()
-        route = self._planned_route(task, known)
-        if route is None:
-            # the rover may cross its end regions to reach the corridor: a region that took in
-            # a contracted stub can be longer than the corridor's own margin (docs/corridors.md)
-            via = np.concatenate([plan.zones[r] for r in c.ends(d["direction"])])
-            route = corridor_route(
-                self.ctx.grid, self.ctx.corridor_of_cell, k, self.rover_cell, target, known, via=via
+                views.append(OptionView(o.label, "wait", nominal, v, wait_until=o.until))
+                continue
+            e = o.edge
+            nominal = e.cost_given(blocked) + dist.get(e.dst, math.inf)
+            width, count = self._option_facts(e)
+            views.append(OptionView(o.label, "edge", nominal, v, width, count))
+        used = sorted(f"survey({r})" for r in self.reported)
+        view = ChoiceView(here, self.t, views, informed_by=used)
+        dec = self.policy.choose(view)
+        chosen = next(o for o in options if o.label == dec.option)
+        if len(views) > 1:
+            self.out.choices_made += 1
+            self.out.choices_informed += int(dec.informed)
+            self.log(
+                "choice",
+                f"{reason}; {dec.reason}",
+                place=here,
+                option=dec.option,
+                options=[o.name for o in views],
+                informed=dec.informed,
             )
-        self.pg.emit(self.pg.event_of(task, "start"), self.t)
-        d["entry_cell"] = self.rover_cell
-        d["driven"] = [self.rover_cell]
-        if route is None:
-            self.pg.emit(self.pg.event_of(task, "failed"), self.t)
-            self._repair(
-                d["place_from"],
-                self.pg.event_of(task, "failed"),
-                f"{d['label']} is blocked by what the rover knows: not started",
-                task=task,
-            )
+        if chosen.kind == "wait":
+            self.waits += 1
+            self._token += 1
+            self.log("wait", dec.reason, until=round(chosen.until, 3))
+            self._at(chosen.until, "rover_wake", self._token)
             return
-        dr = drive(self.world, route.cells, self.t, self.sensing_range, self.sensed)
-        self._at(dr.end_time, "rover_moved", task, dr, target)
+        self.waits = 0
+        self._take(chosen.edge, graph, blocked)
 
-    def _planned_route(self, task: str, known: np.ndarray):
-        """This crossing's part of one path through every crossing committed after it (up to
-        the next choice): the rover does not have to pass the end regions' median ends."""
-        from filterplan.navigation.paths import GridPath
-
+    def _option_facts(self, e: Edge) -> tuple[float, int]:
+        """Bottleneck width of the option's corridor, and the near-optimal sequences the plan
+        graph keeps open through it (0 when the option leaves the plan graph)."""
+        cid = e.key[1] if e.key[0] in ("fwd", "back") else e.key[0]
+        width = float(self.ctx.plan.corridor[cid].min_width)
+        label = (e.key[1], e.key[2]) if e.key[0] == "fwd" else e.key
+        if e.key[0] == "fwd":
+            return width, int(self.pg.node(self.task).get("sequences", 0)) if self.task else 0
         pg = self.pg
-        seg = pg.node(task).pop("planned", None)
-        if seg is not None and seg[0] == self.rover_cell:
-            arr = np.asarray(seg)
-            if not known[arr[:, 1], arr[:, 0]].any():
-                return GridPath(cells=seg, cost=0.0)
-        chain = [task]
-        e = pg.event_of(task, "success")
-        while True:
-            nxt = pg.next_events(e)
-            if len(nxt) != 1 or pg.node(nxt[0])["role"] != "start":
-                break
-            t = pg.task_of(nxt[0])
-            if t is None or pg.node(t)["action"] != "Corr::Exec":
-                break
-            chain.append(t)
-            e = pg.event_of(t, "success")
-        if len(chain) == 1:
-            return None
-        plan, index = self.ctx.plan, self.ctx.index
-        places = [pg.node(t)["place_to"] for t in chain[:-1]]  # where the path is cut
-        ends = [pg.node(chain[0])["place_from"], pg.node(chain[-1])["place_to"]]
-        via = np.concatenate([plan.zones[q] for q in [*places, *ends]])
-        last = pg.node(chain[-1])
-        route = corridor_route(
-            self.ctx.grid,
-            self.ctx.corridor_of_cell,
-            [index[pg.node(t)["corridor"]] for t in chain],
-            self.rover_cell,
-            self._arrival(plan.corridor[last["corridor"]], last["direction"]),
-            known,
-            via=via,
-        )
-        if route is None:
-            return None
-        cells = np.asarray(route.cells)
-        cuts, lo = [], 0
-        for q in places:
-            qc = np.asarray(plan.end_region[q].cells, dtype=float)
-            dist = np.hypot(
-                cells[lo:, None, 0] - qc[None, :, 0], cells[lo:, None, 1] - qc[None, :, 1]
-            ).min(axis=1)
-            lo += int(np.argmin(dist))
-            cuts.append(lo)
-        bounds = [0, *cuts, len(cells) - 1]
-        parts = [route.cells[bounds[i] : bounds[i + 1] + 1] for i in range(len(chain))]
-        for t, part in zip(chain[1:], parts[1:], strict=True):
-            pg.node(t)["planned"] = [tuple(c) for c in part]
-        return GridPath(cells=[tuple(c) for c in parts[0]], cost=0.0)
+        nxt = pg.next_events(self.anchor)
+        starts = pg.options(nxt[0]) if len(nxt) == 1 and pg.is_choice(nxt[0]) else nxt
+        for o in starts:
+            t = pg.task_of(o)
+            if t is not None and (pg.node(t).get("corridor"), pg.node(t).get("direction")) == label:
+                return width, int(pg.node(t).get("sequences", 0))
+        return width, 0
 
-    def _arrival(self, c: Any, direction: int) -> np.ndarray:
-        """Where a crossing ends: its median's end, or any cell of the zone of the end region it
-        leads to, whichever is cheapest to reach (the goal itself for the goal region)."""
+    def _on_rover_wake(self, token: int) -> None:
+        if token == self._token and not self.done and self._moving is None:
+            self._decide("waited for a survey result")
+
+    # -- the rover: taking an option ------------------------------------------------------
+    def _continuation(self, graph: Graph, start: str, blocked: frozenset) -> list[Label]:
+        _, nxt = graph.shortest(blocked)
+        seq, place, seen = [], start, set()
+        while place != graph.goal and place in nxt and place not in seen:
+            seen.add(place)
+            e = nxt[place]
+            seq.append(e.key)
+            place = e.dst
+        return seq
+
+    def _take(self, e: Edge, graph: Graph, blocked: frozenset) -> None:
+        back = e.key[0] == "back"
+        if e.key[0] in ("fwd", "back"):
+            _, cid, d = e.key
+            first: Label = (cid, -d if back else d)
+        else:
+            first = e.key
+        seq = [first, *self._continuation(graph, e.dst, blocked)]
+        old = self.leg.seq if self.leg is not None else None
+        if old is not None and seq == old and self.leg is not None and not self._stale(self.leg):
+            if self.place is not None:
+                self._start_crossing(first)
+            self._drive_on()
+            return
+        try:
+            route = self.ctx.plan.route(seq, self._known_grid(), start=self.cell)
+        except NoPathError:
+            self._found_cut(seq, e)
+            return
+        cells = np.asarray(route.cells, dtype=np.int64).reshape(-1, 2)
         plan = self.ctx.plan
-        dst = c.ends(direction)[1]
-        if dst == plan.goal_region:
-            return np.asarray([plan.goal], dtype=np.int64)
-        end = np.asarray([c.median[-1] if direction > 0 else c.median[0]], dtype=np.int64)
-        # the first cell of the next junction's zone the rover reaches (the planner's costs
-        # end there too): no detour to the skeleton's node cells
-        return np.concatenate([end, plan.zones[dst]])
+        places = [plan.corridor[c].ends(d)[1] for c, d in seq]
+        marks = place_marks(plan, cells, places)
+        if old is not None and seq != old:
+            self.out.path_switches += 1
+            self.log("switch", f"new route {' '.join(_label(x) for x in seq)}", cost=route.cost)
+        returning = self.leg is not None and self.leg.back and self.place is None
+        self.leg = _Leg(seq, cells, marks, places, back=back or returning)
+        if back:
+            self._turn_back(first)
+        elif self.place is not None:
+            self._start_crossing(first)
+        self._drive_on()
+
+    def _found_cut(self, seq: list[Label], e: Edge) -> None:
+        """No route through ``seq`` on the map as known: blockages cut a crossing that the
+        decision model thought passable (together, or at the rover's cell). Find it, leave it
+        out, decide again; replan when none alone is cut."""
+        from filterplan.manager.routing import crossing_passable
+
+        grid, plan = self._known_grid(), self.ctx.plan
+        for n, x in enumerate(seq):
+            start = self.cell if n == 0 else None
+            if not crossing_passable(plan, grid, x, start=start):
+                if n == 0 and e.key[0] in ("fwd", "back"):
+                    if (self.cell, e.key) in self._dead_here:
+                        break  # neither way on nor back: only a new plan from here helps
+                    self._dead_here.add((self.cell, e.key))
+                    self.log("cut", f"no way on through {_label(x)} from {list(self.cell)}")
+                    self._decide("the way under way turned out cut")
+                    return
+                self.cut.add((self.ctx.generation, x))
+                self.log("cut", f"no way through {_label(x)} any more", crossing=_label(x))
+                self._decide("a crossing turned out cut")
+                return
+        self._replan(f"no route through {' '.join(_label(x) for x in seq)} from {list(self.cell)}")
+
+    def _stale(self, leg: _Leg) -> bool:
+        cells = leg.cells
+        if not len(cells) or tuple(cells[0]) != self.cell:
+            return True
+        blocked = self.world.mask(sorted(self.known_blocked()))
+        return bool(blocked[cells[:, 1], cells[:, 0]].any())
+
+    def _drive_on(self) -> None:
+        leg = self.leg
+        assert leg is not None
+        end = leg.marks[0]
+        dr = drive(self.world, leg.cells[: end + 1], self.t, self.sensing_range, self.sensed)
+        self._token += 1
+        self._moving = (self._token, dr)
+        self._at(dr.end_time, "rover_moved", self._token, False)
+
+    def interrupt(self, why: str) -> None:
+        """Information arrived: cut the drive under way where the rover is now and decide."""
+        if self._moving is None:
+            if not self.done:
+                self._token += 1  # a wait ends
+                self._at(self.t, "rover_decide", why)
+            return
+        token, dr = self._moving
+        i = int(np.searchsorted(dr.times, self.t - 1e-9, side="left"))
+        if i >= len(dr.cells) - 1:
+            return  # it arrives now anyway and decides there
+        cut = Drive(
+            dr.cells[: i + 1],
+            dr.times[: i + 1],
+            float(self.world.step_lengths(dr.cells[: i + 1]).sum()),
+            [],
+            None,
+        )
+        self._token += 1
+        self._moving = (self._token, cut)
+        self.log("interrupt", f"{why}: the rover decides again at {cut.cells[-1].tolist()}")
+        self._at(cut.end_time, "rover_moved", self._token, True)
+
+    def _on_rover_moved(self, token: int, interrupted: bool) -> None:
+        if self._moving is None or self._moving[0] != token:
+            return
+        _, dr = self._moving
+        self._moving = None
+        self._record(dr)
+        leg = self.leg
+        assert leg is not None
+        n = len(dr.cells) - 1
+        leg.cells = leg.cells[n:]
+        leg.marks = [m - n for m in leg.marks]
+        if n > 0:
+            self.place = None
+        arrived = leg.marks[0] == 0
+        news = [f"{name} {'blocked' if b else 'clear'}" for _, name, b in dr.sensed]
+        if arrived:
+            self._arrive()
+            if self.done:
+                return
+        if news or interrupted:
+            why = f"saw {', '.join(news)}" if news else "survey result"
+            self._decide(why)
+        elif arrived:
+            self._at_place()
+        else:  # pragma: no cover - a drive ends at a mark, a sighting or an interruption
+            self._drive_on()
 
     def _record(self, dr: Drive) -> None:
         traj = self.out.trajectories[self.rover]
         for (x, y), t in zip(dr.cells[1:].tolist(), dr.times[1:].tolist(), strict=True):
             traj.append((float(t), float(x), float(y)))
         self.out.distance += dr.distance
-        self.rover_cell = (int(dr.cells[-1, 0]), int(dr.cells[-1, 1]))
+        self.driven.extend(tuple(c) for c in dr.cells[1:].tolist())
+        self.cell = (int(dr.cells[-1, 0]), int(dr.cells[-1, 1]))
         for i, name, blocked in dr.sensed:
             if name in self.sensed:
                 continue
-            self.sensed[name] = blocked
-            cell = dr.cells[i].tolist()
+            self._learn(name, blocked, "sensed")
             self.log(
                 "sensed",
-                f"region {name} {'blocked' if blocked else 'clear'}, seen from {cell}",
+                f"region {name} {'blocked' if blocked else 'clear'}, seen from "
+                f"{dr.cells[i].tolist()}",
                 at=float(dr.times[i]),
                 region=name,
                 blocked=blocked,
-                cell=cell,
+                cell=dr.cells[i].tolist(),
             )
 
-    def _on_rover_moved(self, task: str, dr: Drive, target: np.ndarray | None) -> None:
+    def _arrive(self) -> None:
+        """The crossing under way is done: the rover is in the zone of the place it led to."""
+        leg = self.leg
+        assert leg is not None
         pg = self.pg
-        d = pg.node(task)
-        self._record(dr)
-        if d["action"] == "Rover::Return":
-            pg.emit(pg.event_of(task, "success"), self.t)
-            self._on_rover_at(pg.event_of(task, "success"))
-            return
-        d["driven"].extend(map(tuple, dr.cells[1:].tolist()))
-        if dr.obstructed_by is None:
-            pg.emit(pg.event_of(task, "success"), self.t)
-            self._on_rover_at(pg.event_of(task, "success"))
-            return
-        k = self.ctx.index[d["corridor"]]
-        route = corridor_route(
-            self.ctx.grid, self.ctx.corridor_of_cell, k, self.rover_cell, target, self._known_mask()
-        )
-        if route is not None:
-            self.log(
-                "detour",
-                f"{d['label']}: {dr.obstructed_by} blocked, a way round stays inside the corridor",
-                task=task,
-                region=dr.obstructed_by,
-            )
-            dr2 = drive(self.world, route.cells, self.t, self.sensing_range, self.sensed)
-            self._at(dr2.end_time, "rover_moved", task, dr2, target)
-            return
-        pg.emit(pg.event_of(task, "failed"), self.t)
-        back = list(reversed(d["driven"]))
-        self._repair(
-            d["place_from"],
-            pg.event_of(task, "failed"),
-            f"{d['label']} failed: region {dr.obstructed_by} blocks it",
-            task=task,
-            back=back if len(back) > 1 else None,
-        )
+        if self.task is not None:
+            pg.emit(pg.event_of(self.task, "success"), self.t)
+            self.anchor = pg.event_of(self.task, "success")
+            self.task = None
+        self.place = leg.places[0]
+        self.driven = [self.cell]
+        leg.seq, leg.marks, leg.places = leg.seq[1:], leg.marks[1:], leg.places[1:]
+        leg.back = False
+        if self.place == self.ctx.plan.goal_region:
+            self._finish(True, f"goal {list(self.goal)} reached")
 
-    # -- repair -----------------------------------------------------------------------------
-    def _alternatives(self, place: str) -> list[list[tuple[str, int]]]:
-        """Suffixes from ``place`` of the corridor plan's sequences that avoid known cuts."""
-        cut = self._cut_corridors() | {c for g, c in self._failed if g == self.ctx.generation}
-        plan = self.ctx.plan
-        out: list[list[tuple[str, int]]] = []
-        seen: set[tuple] = set()
-        for seq in self.ctx.sequences:
-            places = [plan.start_region] + [plan.corridor[c].ends(d)[1] for c, d in seq]
-            if place not in places:
-                continue
-            tail = seq[places.index(place) :]
-            if not tail or any(c in cut for c, _ in tail):
-                continue
-            key = tuple(tail)
-            if key not in seen:
-                seen.add(key)
-                out.append(list(tail))
+    def _at_place(self) -> None:
+        """At an end region: decide when there is a choice to make, else drive on."""
+        graph = self._model()
+        blocked = frozenset(self.known_blocked())
+        ways = [e for e in graph.out.get(self.place, []) if math.isfinite(e.cost_given(blocked))]
+        leg = self.leg
+        assert leg is not None
+        pending = self.policy.name == "informed" and bool(self._pending())
+        if len(ways) != 1 or pending or ways[0].key != leg.seq[0] or self._stale(leg):
+            self._decide(f"at {self.place}")
+            return
+        self._start_crossing(leg.seq[0])
+        self._drive_on()
+
+    # -- the plan graph -------------------------------------------------------------------
+    def _start_crossing(self, label: Label) -> None:
+        pg = self.pg
+        nxt = pg.next_events(self.anchor)
+        task = None
+        if len(nxt) == 1 and pg.is_choice(nxt[0]):
+            for o in pg.options(nxt[0]):
+                t = pg.task_of(o)
+                if (
+                    t is not None
+                    and (pg.node(t).get("corridor"), pg.node(t).get("direction")) == label
+                ):
+                    pg.resolve_choice(nxt[0], o, self.t, "the rover took it")
+                    task = t
+                    break
+        elif len(nxt) == 1 and pg.task_of(nxt[0]) is not None:
+            t = pg.task_of(nxt[0])
+            node = pg.node(t)
+            same = (node.get("corridor"), node.get("direction")) == label
+            if same and node["status"] == "pending":
+                task = t
+        if task is None:
+            ok = regraft(
+                pg,
+                self.ctx,
+                self.place or self.ctx.plan.start_region,
+                self.anchor,
+                robot=self.rover,
+                exclude=self._excluded(),
+                first=label,
+                priors=self.priors,
+            )
+            if not ok:
+                raise FilterplanError(f"no plan graph task for {_label(label)}")  # pragma: no cover
+            return self._start_crossing(label)
+        pg.emit(pg.event_of(task, "start"), self.t)
+        self.task = task
+        self.driven = [self.cell]
+
+    def _excluded(self) -> list[Label]:
+        blocked = frozenset(self.known_blocked())
+        gen = self.ctx.generation
+        out = [x for g, x in self.cut if g == gen]
+        for (cid, d), hits in self.ctx.hits.items():
+            if any(h.region in blocked and not math.isfinite(h.blocked_cost) for h in hits):
+                out.append((cid, d))
         return out
 
-    def _clear_rover_plan(self) -> None:
+    def _turn_back(self, label: Label) -> None:
         pg = self.pg
+        self.out.turn_backs += 1
+        if self.task is not None:
+            pg.emit(pg.event_of(self.task, "failed"), self.t)
+            failed = pg.event_of(self.task, "failed")
+            self.task = None
+        else:
+            failed = self.anchor
         for ch in pg.choices():
             if pg.node(ch).get("robot") == self.rover:
                 pg.g.remove_node(ch)
         pg.remove_pending(self.rover)
+        cid, d = label
+        place = self.ctx.plan.corridor[cid].ends(d)[1]
+        ret = pg.unique_id(f"Rover::Return({place})")
+        pg.add_task(
+            ret,
+            "Rover::Return",
+            robot=self.rover,
+            place_to=place,
+            corridor=cid,
+            direction=d,
+            label=f"Return({place})",
+        )
+        pg.relate(REACH_GOAL, ret, "hierarchy")
+        pg.relate(failed, pg.event_of(ret, "start"), "signal")
+        pg.emit(pg.event_of(ret, "start"), self.t)
+        self.anchor = pg.event_of(ret, "start")
+        self.task = ret
+        self.log("turn back", f"turning back inside {cid} to {place}", place=place)
 
-    def _repair(
-        self,
-        place: str,
-        after: str,
-        reason: str,
-        *,
-        task: str | None = None,
-        choice: str | None = None,
-        back: list[Cell] | None = None,
-    ) -> None:
-        pg = self.pg
-        if task is not None:
-            self._failed.add((self.ctx.generation, pg.node(task)["corridor"]))
-        alts = self._alternatives(place) if place else []
-        goal_event = pg.event_of(REACH_GOAL, "success")
-        if alts:
-            self._clear_rover_plan()
-            anchor = after
-            if back is not None:
-                ret = pg.unique_id(f"Rover::Return({place})")
-                pg.add_task(ret, "Rover::Return", robot=self.rover, cells=back, place_to=place)
-                pg.relate(REACH_GOAL, ret, "hierarchy")
-                pg.relate(after, pg.event_of(ret, "start"), "signal")
-                anchor = pg.event_of(ret, "success")
-            graft_sequences(pg, self.ctx, alts, anchor, goal_event, robot=self.rover)
-            attach_influences(pg, self.ctx.blocks, self.priors, robot=self.rover)
-            self.out.path_switches += 1
-            firsts = sorted({"".join(("-" if d < 0 else "") + c) for (c, d), *_ in alts})
-            self.log(
-                "switch",
-                f"{reason}; {len(alts)} alternative(s) left from {place}, starting with "
-                f"{', '.join(firsts)}",
-                place=place,
-                task=task,
-                choice=choice,
-                alternatives=len(alts),
-            )
-            self._check()
-            if back is not None:
-                self._start_task(pg.task_of(pg.next_events(after)[0]))
-            else:
-                self._on_rover_at(anchor)
-            return
-        self._replan(after, reason, task=task, choice=choice)
-
-    def _replan(self, after: str, reason: str, **extra: Any) -> None:
-        from filterplan.corridors.plan import plan_corridors_full
-
-        pg = self.pg
+    # -- replanning -----------------------------------------------------------------------
+    def _replan(self, reason: str) -> None:
         if self.out.replans >= self.max_replans:
-            self._clear_rover_plan()
-            pg.emit(pg.event_of(REACH_GOAL, "failed"), self.t)
             self._finish(False, f"{reason}; gave up after {self.out.replans} replans")
             return
-        known = self._known_mask()
-        grid = self.world.grid.copy(cost=np.where(known, np.inf, self.world.grid.cost))
+        unknown = [r for r in self.world.regions if r.name not in self.known_blocked()]
         try:
-            result = plan_corridors_full(grid, self.rover_cell, self.goal, self.margin)
-            ctx = CorridorContext.from_result(
-                result,
-                grid,
-                [r for r in self.world.regions if r.name not in self.known()],
+            ctx = replan(
+                self._known_grid(),
+                self.cell,
+                self.goal,
+                self.margin,
+                [r for r in unknown if r.name not in self.sensed],
                 generation=len(self.contexts),
-                max_sequences=self.max_sequences,
+                sensing_range=self.sensing_range,
             )
         except (NoPathError, InputError) as exc:
-            self.log("replan", f"{reason}; no corridor plan from {list(self.rover_cell)}: {exc}")
-            self._clear_rover_plan()
-            pg.emit(pg.event_of(REACH_GOAL, "failed"), self.t)
-            self._finish(False, f"goal unreachable from {list(self.rover_cell)}")
+            self.log("replan", f"{reason}; no corridor plan from {list(self.cell)}: {exc}")
+            self._finish(False, f"goal unreachable from {list(self.cell)}")
             return
         self.ctx = ctx
         self.contexts.append(ctx)
-        self._clear_rover_plan()
-        goal_event = pg.event_of(REACH_GOAL, "success")
-        if ctx.sequences == [[]]:
-            pg.relate(after, goal_event, "signal")
-        else:
-            graft_sequences(pg, ctx, ctx.sequences, after, goal_event, robot=self.rover)
-        attach_influences(pg, ctx.blocks, self.priors, robot=self.rover)
         self.out.replans += 1
+        if self.task is not None:
+            pg = self.pg
+            pg.emit(pg.event_of(self.task, "failed"), self.t)
+            self.anchor = pg.event_of(self.task, "failed")
+            self.task = None
+        self.place = ctx.plan.start_region
+        self.leg = None
+        self.driven = [self.cell]
         self.log(
             "replan",
-            f"{reason}; no alternative left: corridors replanned from {list(self.rover_cell)} "
+            f"{reason}: corridors replanned from {list(self.cell)} "
             f"({ctx.plan.num_sequences} sequences, best {ctx.plan.best_cost:.1f} s)",
             generation=ctx.generation,
-            **{k: v for k, v in extra.items() if v is not None},
         )
-        self._check()
-        self._on_rover_at(after)
+        regraft(
+            self.pg, ctx, ctx.plan.start_region, self.anchor, robot=self.rover, priors=self.priors
+        )
+        self._decide("after replanning")
 
-    # -- the UAVs ---------------------------------------------------------------------------
-    def _on_uav_at(self, uav: str, event: str) -> None:
+    # -- the UAVs -------------------------------------------------------------------------
+    def _uav_init(self) -> None:
         pg = self.pg
-        for s in pg.next_events(event):
-            t = pg.task_of(s)
-            if t is None:
+        self._uav: dict[str, dict[str, Any]] = {}
+        for uav, spec in self.uavs.items():
+            queue = sorted(
+                (t for t in pg.tasks(action="UAV::Survey") if pg.node(t)["robot"] == uav),
+                key=lambda t: (pg.node(t)["scheduled_start"], t),
+            )
+            self._uav[uav] = {
+                "pos": (float(spec.start[0]), float(spec.start[1])),
+                "free_at": 0.0,
+                "budget": float(spec.flight_budget),
+                "queue": queue,
+                "current": None,
+            }
+            self.out.trajectories[uav] = [(0.0, float(spec.start[0]), float(spec.start[1]))]
+        for t in pg.tasks(action="UAV::Survey"):
+            if pg.node(t)["robot"] not in self.uavs:
+                raise InputError(f"survey {t} is for {pg.node(t)['robot']!r}, not a UAV here")
+
+    def _on_uav_next(self, uav: str) -> None:
+        pg, st, spec = self.pg, self._uav[uav], self.uavs[uav]
+        while st["queue"]:
+            task = st["queue"].pop(0)
+            region = pg.node(task)["region"]
+            c = self.world.region(region).centre
+            dt = flight_time(st["pos"], c, self.world.grid.resolution, spec.speed)
+            why = None
+            if region in self.sensed or region in self.reported:
+                why = "already known"
+            elif dt + spec.survey_time > st["budget"] + 1e-9:
+                why = f"needs {dt + spec.survey_time:.1f} s of flight, {st['budget']:.1f} s left"
+            if why is not None:
+                pg.emit(pg.event_of(task, "start"), self.t)
+                pg.emit(pg.event_of(task, "failed"), self.t)
+                for nxt in pg.successors(pg.event_of(task, "success")):
+                    pg.relate(pg.event_of(task, "failed"), nxt, "signal")
+                self.log("skip", f"{uav} skips the survey of {region}: {why}", region=region)
                 continue
-            if pg.node(s)["role"] == "start" and pg.node(t)["action"] == "UAV::Survey":
-                self._on_uav_start(uav, t)
-            elif pg.node(s)["role"] == "success" and pg.node(s)["status"] == "pending":
-                pg.emit(s, self.t)  # the UAV's survey list is done
-
-    def _on_uav_start(self, uav: str, task: str) -> None:
-        pg = self.pg
-        d = pg.node(task)
-        if self.t + 1e-9 < d["scheduled_start"]:
-            self._at(d["scheduled_start"], "uav_start", uav, task)
+            begin = max(self.t, float(pg.node(task).get("scheduled_start", 0.0)))
+            if begin > self.t + 1e-9:
+                st["queue"].insert(0, task)
+                self._at(begin, "uav_next", uav)
+                return
+            pg.emit(pg.event_of(task, "start"), self.t)
+            st["budget"] -= dt + spec.survey_time
+            end = self.t + dt + spec.survey_time
+            traj = self.out.trajectories[uav]
+            traj.append((self.t + dt, *c))
+            traj.append((end, *c))
+            st["pos"], st["free_at"], st["current"] = c, end, task
+            pg.node(task)["expected_end"] = end
+            self._at(end, "uav_end", uav, task)
             return
-        spec = self.uavs.get(uav)
-        if spec is None:
-            raise InputError(f"survey {task} is for {uav!r}, which is not a UAV of the mission")
-        pg.emit(pg.event_of(task, "start"), self.t)
-        region = self.world.region(d["region"])
-        (px, py), (cx, cy) = self.uav_pos[uav], region.centre
-        flight = math.hypot(cx - px, cy - py) * self.world.grid.resolution / spec.speed
-        end = self.t + flight + spec.survey_time
-        d["expected_end"] = end
-        traj = self.out.trajectories[uav]
-        traj.append((self.t + flight, cx, cy))
-        traj.append((end, cx, cy))
-        self.uav_pos[uav] = (cx, cy)
-        self._at(end, "uav_end", uav, task)
+        parent = f"UAV::Surveys({uav})"
+        if parent in pg.g and pg.node(pg.event_of(parent, "success"))["status"] != "emitted":
+            pg.emit(pg.event_of(parent, "success"), self.t)
 
     def _on_uav_end(self, uav: str, task: str) -> None:
-        pg = self.pg
-        d = pg.node(task)
-        region = d["region"]
-        blocked = bool(self.world.blocked[region])
-        self.surveyed[region] = blocked
-        d["result"] = "blocked" if blocked else "clear"
+        pg, st, spec = self.pg, self._uav[uav], self.uavs[uav]
+        region = pg.node(task)["region"]
+        st["current"] = None
+        reported = self.world.survey_report(region, spec.miss_rate)
+        pg.node(task)["result"] = "blocked" if reported else "clear"
         pg.emit(pg.event_of(task, "success"), self.t)
         self.out.surveys += 1
+        known_before = region in self.sensed
+        self._learn(region, reported, "survey", miss_rate=spec.miss_rate)
         self.log(
             "survey",
-            f"{uav} surveyed {region}: {d['result']}",
+            f"{uav} surveyed {region}: reported {'blocked' if reported else 'clear'}",
             region=region,
-            blocked=blocked,
+            blocked=reported,
             task=task,
         )
-        if self._waiting is not None:
-            choice, token = self._waiting
-            self._at(self.t, "rover_wake", choice, token)
-        self._on_uav_at(uav, pg.event_of(task, "success"))
+        self._on_uav_next(uav)
+        if not known_before:
+            self.interrupt(f"survey of {region} reported {'blocked' if reported else 'clear'}")
 
-    # -- the timeline -----------------------------------------------------------------------
+    # -- the timeline ---------------------------------------------------------------------
     def _timeline(self) -> list[dict[str, Any]]:
         pg = self.pg
         rows = []
@@ -740,3 +842,16 @@ class Executor:
             )
         rows.sort(key=lambda r: (r["start"], r["task"]))
         return rows
+
+
+def _label(x: Label) -> str:
+    cid, d = x
+    return ("" if d > 0 else "-") + cid
+
+
+def _edge_name(e: Edge) -> str:
+    if e.key[0] == "fwd":
+        return f"on({_label((e.key[1], e.key[2]))})"
+    if e.key[0] == "back":
+        return f"back({_label((e.key[1], e.key[2]))})"
+    return _label(e.key)

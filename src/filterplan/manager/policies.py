@@ -1,26 +1,28 @@
-"""Choice policies and the expected-cost model they share.
+"""Choice policies: how the rover picks among its options at a decision.
 
-At a choice the executor builds a :class:`ChoiceView`: per outcome, the cheapest chain's cost,
-the expected cost given what the rover knows (priors for the rest), the widest chain's
-bottleneck width, the number of sequences still open through it, and the influence relations
-acting on it. A policy turns the view into a :class:`Decision` (an outcome, or a wait).
+At every decision (an end region with several ways on, or new information on the way) the
+executor builds a :class:`ChoiceView`: per option — a crossing to start, turning back, waiting
+for a survey result — its optimistic cost (unknown regions presumed clear), its expected cost
+(:func:`filterplan.manager.decisions.evaluate`), the bottleneck width of its crossing and how
+many near-optimal sequences of the plan graph stay open through it. A policy turns the view
+into a :class:`Decision`.
+
+>>> view = ChoiceView("here", 0.0, [OptionView("c1", "edge", 10.0, 17.0, 2.0, 1),
+...                                   OptionView("c2", "edge", 14.0, 14.0, 1.0, 3)])
+>>> get_policy("informed").choose(view).option, get_policy("cheapest").choose(view).option
+('c2', 'c1')
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-
-import numpy as np
 
 from filterplan.errors import InputError
 
 __all__ = [
-    "Chain",
     "OptionView",
-    "PendingInfo",
     "ChoiceView",
     "Decision",
     "Policy",
@@ -30,215 +32,132 @@ __all__ = [
     "InformedPolicy",
     "POLICIES",
     "get_policy",
-    "expected_costs",
-    "value_with_information",
-    "REPLAN_FACTOR",
-    "MAX_ENUMERATED_REGIONS",
 ]
-
-#: cost of a replan when no chain is left, as a multiple of the cheapest nominal chain
-REPLAN_FACTOR = 1.5
-#: unknown regions whose outcomes are enumerated jointly; the rest take their likelier state
-MAX_ENUMERATED_REGIONS = 8
-
-
-@dataclass(frozen=True)
-class Chain:
-    """One way to the goal from a choice: its tasks' corridors and costs (seconds)."""
-
-    corridors: tuple[str, ...]
-    costs: tuple[float, ...]
-    widths: tuple[float, ...] = ()
-    directions: tuple[int, ...] = ()
-
-    @property
-    def cost(self) -> float:
-        """Nominal cost of the chain, seconds."""
-        return float(sum(self.costs))
-
-    @property
-    def width(self) -> float:
-        """Bottleneck width of the chain, metres."""
-        return float(min(self.widths)) if self.widths else math.inf
 
 
 @dataclass
 class OptionView:
-    """One outcome of a choice as a policy sees it."""
+    """One option as a policy sees it."""
 
-    option: str
-    task: str
-    corridor: str
-    direction: int
-    nominal_cost: float
-    expected_cost: float
-    width: float
-    sequences: int
-    available: bool = True
-    #: pending surveys whose ``enables`` relation holds this outcome back
-    held_by: list[str] = field(default_factory=list)
-    #: finished surveys whose result removed this outcome
-    disabled_by: list[str] = field(default_factory=list)
-    #: (survey task, kind, status) of every influence relation on this outcome
+    name: str  # "c5", "-c5" (a crossing), "back" (turn back), "wait(...)" (a survey result)
+    kind: str  # "edge" or "wait"
+    nominal_cost: float  # seconds to the goal, unknown regions presumed clear
+    expected_cost: float  # seconds to the goal, expected (rollouts)
+    width: float = math.inf  # bottleneck width of the crossing, metres
+    sequences: int = 0  # near-optimal sequences of the plan graph through it (0: none)
+    wait_until: float | None = None
+    #: (survey task, influence kind, its status) acting on this option in the plan graph
     influences: list[tuple[str, str, str]] = field(default_factory=list)
-
-    @property
-    def name(self) -> str:
-        """``c5`` or ``-c5`` (the crossing the outcome begins with)."""
-        sign = "" if self.direction > 0 else "-"
-        return f"{sign}{self.corridor}"
-
-
-@dataclass
-class PendingInfo:
-    """An influencing survey not finished yet: when its result comes, what it is worth."""
-
-    task: str
-    region: str
-    ready_at: float
-    #: expected remaining cost if the choice waits for the result (waiting excluded)
-    expected_cost_with_info: float
 
 
 @dataclass
 class ChoiceView:
-    """What a policy gets at a choice."""
+    """What a policy gets at a decision."""
 
-    choice: str
     place: str
     time: float
     options: list[OptionView]
-    pending: list[PendingInfo] = field(default_factory=list)
-    #: finished surveys whose results the view's expected costs use
+    #: the survey results the expected costs already use
     informed_by: list[str] = field(default_factory=list)
 
-    def available(self) -> list[OptionView]:
-        """Outcomes a policy may take now (all of them when none is available)."""
-        ok = [o for o in self.options if o.available]
-        return ok or list(self.options)
+    def moves(self) -> list[OptionView]:
+        """The options that move the rover (not waits), finite ones first."""
+        ok = [o for o in self.options if o.kind == "edge" and math.isfinite(o.nominal_cost)]
+        return ok or [o for o in self.options if o.kind == "edge"]
 
 
 @dataclass
 class Decision:
-    """A policy's answer: take ``option`` (a start event), or wait until ``wait_until``."""
+    """A policy's answer: the option taken (its name), why, and whether it used information."""
 
-    option: str | None
+    option: str
     reason: str
     wait_until: float | None = None
     informed: bool = False
 
 
 class Policy:
-    """Base class: ``choose`` returns a Decision; ``uses_influences`` lets the executor show
-    the policy the results of finished influencing tasks."""
+    """Base class: ``choose`` returns a Decision."""
 
     name = "base"
-    uses_influences = False
 
     def choose(self, view: ChoiceView) -> Decision:  # pragma: no cover - abstract
-        """Pick an outcome of the choice, or wait."""
+        """Pick an option."""
         raise NotImplementedError
 
     @staticmethod
     def _best(options: Sequence[OptionView], key) -> OptionView:
-        # ties broken by expected cost then by name, so runs are reproducible
+        # ties broken by expected then nominal cost, then by name, so runs are reproducible
         return min(options, key=lambda o: (key(o), o.expected_cost, o.nominal_cost, o.name))
 
 
 class CheapestPolicy(Policy):
-    """The outcome with the lowest expected cost (priors for unknown regions)."""
+    """The cheapest way presuming every unknown region clear (what MoveTo(goal) does, inside
+    the corridor plan)."""
 
     name = "cheapest"
 
     def choose(self, view: ChoiceView) -> Decision:
-        """The cheapest available outcome."""
-        best = self._best(view.available(), lambda o: o.expected_cost)
-        return Decision(
-            best.option,
-            f"cheapest: {best.name} expected {_s(best.expected_cost)} "
-            + _others(view, best, lambda o: _s(o.expected_cost)),
+        """The move with the lowest optimistic cost."""
+        best = self._best(view.moves(), lambda o: o.nominal_cost)
+        why = f"cheapest: {best.name} {_s(best.nominal_cost)} " + _others(
+            view, best, lambda o: _s(o.nominal_cost), moves=True
         )
+        return Decision(best.name, why.strip())
 
 
 class WidestPolicy(Policy):
-    """The outcome whose widest chain has the widest bottleneck (safest corridors)."""
+    """The move through the widest bottleneck (safest corridors)."""
 
     name = "widest"
 
     def choose(self, view: ChoiceView) -> Decision:
-        """The available outcome with the widest bottleneck."""
-        best = self._best(view.available(), lambda o: -o.width)
-        return Decision(
-            best.option,
-            f"widest: {best.name} bottleneck {best.width:.2f} m "
-            + _others(view, best, lambda o: f"{o.width:.2f} m"),
+        """The move with the widest crossing."""
+        best = self._best(view.moves(), lambda o: -o.width)
+        why = f"widest: {best.name} {best.width:.2f} m " + _others(
+            view, best, lambda o: f"{o.width:.2f} m", moves=True
         )
+        return Decision(best.name, why.strip())
 
 
 class RedundantPolicy(Policy):
-    """The outcome that keeps the most near-optimal sequences open (least commitment)."""
+    """The move that keeps the most near-optimal sequences open (least commitment)."""
 
     name = "redundant"
 
     def choose(self, view: ChoiceView) -> Decision:
-        """The available outcome keeping the most sequences open."""
-        best = self._best(view.available(), lambda o: -o.sequences)
-        return Decision(
-            best.option,
-            f"redundant: {best.name} keeps {best.sequences} sequences "
-            + _others(view, best, lambda o: f"{o.sequences}"),
+        """The move keeping the most sequences open."""
+        best = self._best(view.moves(), lambda o: -o.sequences)
+        why = f"redundant: {best.name} keeps {best.sequences} sequences " + _others(
+            view, best, lambda o: str(o.sequences), moves=True
         )
+        return Decision(best.name, why.strip())
 
 
 class InformedPolicy(Policy):
-    """Uses the results of finished influencing tasks; waits for a pending one when the wait
-    costs less than the expected detour of deciding without it."""
+    """The option with the lowest expected time to the goal given everything known and every
+    survey result still to come; waiting for one is an option like the others."""
 
     name = "informed"
-    uses_influences = True
 
     def choose(self, view: ChoiceView) -> Decision:
-        """The cheapest outcome given the survey results, or a wait for a pending one."""
-        options = view.available()
-        best = self._best(options, lambda o: o.expected_cost)
-        blind = best.expected_cost
-        wait = None
-        for p in view.pending:
-            total = max(0.0, p.ready_at - view.time) + p.expected_cost_with_info
-            if total < blind - 1e-6 and (wait is None or total < wait[0]):
-                wait = (total, p)
-        if wait is not None:
-            total, p = wait
-            return Decision(
-                None,
-                f"informed: wait {p.ready_at - view.time:.1f} s for {p.task}: "
-                f"{total:.1f} s expected with its result vs {blind:.1f} s deciding now",
-                wait_until=p.ready_at,
-            )
+        """The option with the lowest expected cost."""
+        best = self._best(view.options, lambda o: o.expected_cost)
         used = list(view.informed_by)
-        held = [o.name for o in view.options if o.held_by and not o.available]
-        gone = [
-            f"{o.name} (disabled by {', '.join(o.disabled_by)})"
-            for o in view.options
-            if o.disabled_by
-        ]
-        why = f"informed: {best.name} expected {best.expected_cost:.1f} s"
+        why = f"informed: {best.name} expected {_s(best.expected_cost)}"
         if used:
             why += f" using {', '.join(used)}"
-        if gone:
-            why += f"; removed {', '.join(gone)}"
-        if held:
-            why += f"; held until surveyed: {', '.join(held)}"
         why += " " + _others(view, best, lambda o: _s(o.expected_cost))
-        return Decision(best.option, why.strip(), informed=bool(used))
+        return Decision(best.name, why.strip(), wait_until=best.wait_until, informed=bool(used))
 
 
 def _s(x: float) -> str:
     return f"{x:.1f} s" if math.isfinite(x) else "blocked"
 
 
-def _others(view: ChoiceView, best: OptionView, fmt) -> str:
-    rest = [f"{o.name} {fmt(o)}" for o in view.options if o.option != best.option]
+def _others(view: ChoiceView, best: OptionView, fmt, *, moves: bool = False) -> str:
+    pool = view.moves() if moves else view.options
+    rest = [f"{o.name} {fmt(o)}" for o in pool if o.name != best.name]
     return f"(others: {', '.join(rest)})" if rest else ""
 
 
@@ -255,114 +174,3 @@ def get_policy(name: str | Policy) -> Policy:
     if cls is None:
         raise InputError(f"unknown policy {name!r}; valid policies: {', '.join(sorted(POLICIES))}")
     return cls()
-
-
-# -- the expected-cost model ----------------------------------------------------------------
-def expected_costs(
-    chains: Mapping[str, Sequence[Chain]],
-    cuts: Mapping[str, set[str]],
-    known: Mapping[str, bool],
-    priors: Mapping[str, float],
-    approach: Mapping[tuple[str, str, int], float] | None = None,
-) -> dict[str, float]:
-    """Expected remaining cost of each option, seconds.
-
-    Regions with a known state are fixed (chains through a known-blocked region are gone);
-    the others are blocked with their prior, independently. In a world where an option has no
-    clear chain, the rover drives its cheapest chain to the first blockage and back (twice that
-    prefix, which ends where the region lies along the blocked corridor: ``approach``, else
-    its entry) and then takes the cheapest clear chain of another option, or pays a replan
-    (REPLAN_FACTOR x the cheapest nominal chain) when none is left.
-    """
-    opts = list(chains)
-    flat: list[tuple[int, Chain]] = [
-        (i, ch) for i, o in enumerate(opts) for ch in chains[o] if not _crosses(ch, cuts, known)
-    ]
-    nominal_all = min((ch.cost for o in opts for ch in chains[o]), default=0.0)
-    replan = REPLAN_FACTOR * nominal_all
-    if not flat:
-        return {o: math.inf for o in opts}
-    owner = np.array([i for i, _ in flat])
-    cost = np.array([ch.cost for _, ch in flat])
-    involved = sorted(
-        r
-        for r, cut in cuts.items()
-        if r not in known and any(set(ch.corridors) & cut for _, ch in flat)
-    )
-    # the most uncertain regions are enumerated; the others take their likelier state
-    involved.sort(key=lambda r: (abs(priors.get(r, 0.5) - 0.5), r))
-    enum = involved[:MAX_ENUMERATED_REGIONS]
-    fixed_blocked = [r for r in involved[MAX_ENUMERATED_REGIONS:] if priors.get(r, 0.5) >= 0.5]
-    prefix = np.full((len(flat), len(enum)), np.inf)
-    gone = np.zeros(len(flat), dtype=bool)
-    for n, (_, ch) in enumerate(flat):
-        acc = np.cumsum((0.0, *ch.costs))
-        for j, r in enumerate(enum):
-            for k, c in enumerate(ch.corridors):
-                if c in cuts.get(r, ()):
-                    d = ch.directions[k] if k < len(ch.directions) else 1
-                    share = approach.get((r, c, d), 0.0) if approach else 0.0
-                    prefix[n, j] = acc[k] + share * ch.costs[k]
-                    break
-        gone[n] = any(c in cuts.get(r, ()) for r in fixed_blocked for c in ch.corridors)
-    combos = np.array(list(itertools.product((False, True), repeat=len(enum))), dtype=bool)
-    combos = combos.reshape(max(1, 2 ** len(enum)), len(enum))
-    p = np.array([priors.get(r, 0.5) for r in enum])
-    prob = np.prod(np.where(combos, p, 1.0 - p), axis=1) if len(enum) else np.ones(1)
-    first = np.where(combos[:, None, :], prefix[None, :, :], np.inf).min(axis=2, initial=np.inf)
-    blocked = np.isfinite(first) | gone[None, :]
-    clear_cost = np.where(blocked, np.inf, cost[None, :])  # combos x chains
-    n_opt = len(opts)
-    best_clear = np.full((len(combos), n_opt), np.inf)
-    cheapest_chain = np.zeros(n_opt, dtype=int)
-    present = np.zeros(n_opt, dtype=bool)
-    for i in range(n_opt):
-        idx = np.flatnonzero(owner == i)
-        if idx.size == 0:
-            continue
-        present[i] = True
-        best_clear[:, i] = clear_cost[:, idx].min(axis=1)
-        cheapest_chain[i] = idx[np.argmin(cost[idx])]
-    out: dict[str, float] = {}
-    for i, o in enumerate(opts):
-        if not present[i]:
-            out[o] = math.inf
-            continue
-        others = np.delete(best_clear, i, axis=1)
-        fallback = others.min(axis=1, initial=np.inf)
-        fallback = np.where(np.isfinite(fallback), fallback, replan)
-        probe = first[:, cheapest_chain[i]]
-        probe = np.where(np.isfinite(probe), probe, 0.0)
-        fail = 2.0 * probe + fallback
-        per = np.where(np.isfinite(best_clear[:, i]), best_clear[:, i], fail)
-        out[o] = float(np.dot(prob, per))
-    return out
-
-
-def _crosses(ch: Chain, cuts: Mapping[str, set[str]], known: Mapping[str, bool]) -> bool:
-    return any(
-        blocked and any(c in cuts.get(r, ()) for c in ch.corridors) for r, blocked in known.items()
-    )
-
-
-def value_with_information(
-    chains: Mapping[str, Sequence[Chain]],
-    cuts: Mapping[str, set[str]],
-    known: Mapping[str, bool],
-    priors: Mapping[str, float],
-    region: str,
-    approach: Mapping[tuple[str, str, int], float] | None = None,
-) -> float:
-    """Expected remaining cost when the state of ``region`` is learnt before choosing."""
-    p = float(priors.get(region, 0.5))
-    nominal_all = min((ch.cost for o in chains for ch in chains[o]), default=0.0)
-    total = 0.0
-    for state, w in ((True, p), (False, 1.0 - p)):
-        if w == 0:
-            continue
-        e = expected_costs(chains, cuts, {**known, region: state}, priors, approach)
-        best = min(e.values(), default=math.inf)
-        if not math.isfinite(best):
-            best = REPLAN_FACTOR * nominal_all
-        total += w * best
-    return total

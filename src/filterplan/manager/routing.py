@@ -1,20 +1,35 @@
-"""Routes inside corridors: the cheapest path that stays in given corridors, and the corridors
-an uncertain region cuts (no way round inside them once its cells are obstacles).
+"""Routes for the rover and what uncertain regions do to them.
+
+- :func:`corridor_route`: the cheapest path staying inside given corridors (and given cells).
+- :func:`crossing_hits`: for every crossing of a plan, the uncertain regions on it: where along
+  it the rover sees each one, and what the crossing costs when it is blocked (a way round inside
+  the corridor, or +inf when the region cuts it).
+- :func:`place_marks`: where a route reaches each end region of its sequence (the first cell of
+  the region's junction zone), so that the rover knows when a crossing is done.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
 from scipy import ndimage
 
-from filterplan.corridors.model import FORWARD, CorridorPlan
+from filterplan.corridors.model import CorridorPlan
+from filterplan.manager.decisions import Hit
 from filterplan.manager.regions import UncertainRegion
 from filterplan.maps.grid import CostGrid
 
-__all__ = ["corridor_route", "region_blocks", "region_approach", "median_partition"]
+__all__ = [
+    "corridor_route",
+    "crossing_hits",
+    "crossing_passable",
+    "region_cuts",
+    "place_marks",
+    "route_cost",
+]
 
 
 def corridor_route(
@@ -80,55 +95,168 @@ def corridor_route(
     return GridPath(cells=[(x + x0, y + y0) for x, y in p.cells], cost=p.cost)
 
 
-def median_partition(plan: CorridorPlan) -> np.ndarray:
-    """(H, W) int: index of the corridor whose median is nearest, -1 outside the region.
+def _anchor(plan: CorridorPlan, place: str, avoid: np.ndarray) -> tuple[int, int]:
+    """The cell a crossing is measured from or to at an end region: its representative cell
+    (the start or goal cell for those), or the nearest cell of its zone outside ``avoid``."""
+    if place == plan.start_region:
+        cell = tuple(plan.start)
+    elif place == plan.goal_region:
+        cell = tuple(plan.goal)
+    else:
+        cell = tuple(plan.end_region[place].cell)
+    if not avoid[cell[1], cell[0]]:
+        return (int(cell[0]), int(cell[1]))
+    z = plan.zones[place]
+    z = z[~avoid[z[:, 1], z[:, 0]]]
+    if not len(z):
+        return (int(cell[0]), int(cell[1]))
+    k = int(np.argmin(np.hypot(z[:, 0] - cell[0], z[:, 1] - cell[1])))
+    return (int(z[k, 0]), int(z[k, 1]))
 
-    Rebuilt from the plan itself so that routes and region effects do not depend on how the
-    planner partitioned its cells.
-    """
-    return plan.corridor_partition()
+
+def _tube_way(grid, tube, a, b, blocked):
+    """Cheapest path from cell ``a`` to cell ``b`` inside ``tube`` (minus ``blocked``): its
+    cost and cells, or (inf, None)."""
+    from filterplan.navigation import extract_path, navigation_function
+
+    ys, xs = np.nonzero(tube)
+    x0, y0 = int(min(xs.min(), a[0], b[0])), int(min(ys.min(), a[1], b[1]))
+    x1 = int(max(xs.max(), a[0], b[0])) + 1
+    y1 = int(max(ys.max(), a[1], b[1])) + 1
+    allowed = tube[y0:y1, x0:x1].copy()
+    allowed[a[1] - y0, a[0] - x0] = allowed[b[1] - y0, b[0] - x0] = True
+    if blocked is not None:
+        allowed &= ~blocked[y0:y1, x0:x1]
+    if not (allowed[a[1] - y0, a[0] - x0] and allowed[b[1] - y0, b[0] - x0]):
+        return math.inf, None
+    sub = CostGrid(np.where(allowed, grid.cost[y0:y1, x0:x1], np.inf), resolution=grid.resolution)
+    la, lb = (a[0] - x0, a[1] - y0), (b[0] - x0, b[1] - y0)
+    nav = navigation_function(sub, la, stop_at=lb)
+    if not np.isfinite(nav[lb[1], lb[0]]):
+        return math.inf, None
+    p = extract_path(sub, nav, lb)
+    cells = np.asarray(p.cells, dtype=np.int64).reshape(-1, 2) + np.array([x0, y0])
+    return float(p.cost), (cells, nav[cells[:, 1] - y0, cells[:, 0] - x0])
 
 
-def region_blocks(
-    grid: Any,
+def crossing_hits(
     plan: CorridorPlan,
-    corridor_of_cell: np.ndarray,
+    grid: CostGrid,
     regions: Iterable[UncertainRegion],
-) -> dict[str, set[str]]:
-    """Region -> corridors it cuts: no path between the corridor's ends stays inside it once
-    the region's cells are obstacles (touching a wide corridor on one side is not cutting it)."""
+    *,
+    sensing_range: float = 2.0,
+    partition: np.ndarray | None = None,
+) -> dict[tuple[str, int], tuple[Hit, ...]]:
+    """(corridor, direction) -> the uncertain regions on that crossing, by where they come
+    into sight.
+
+    A crossing is measured from the representative cell of the end region it leaves to that of
+    the one it reaches, through its tube (the corridor's cells and both end zones): consecutive
+    crossings meet at those cells, so what a region adds to each crossing adds up along a
+    sequence, counted once. A region whose cells meet the tube is on the crossing when blocking
+    it makes that way dearer: ``blocked_cost`` is the crossing's cost plus the difference, or
+    inf when no way through the tube is left (the region cuts it). The rover sees the region
+    from that way at ``sensing_range`` metres (at least the next cell): ``share`` is the part
+    of the crossing driven by then.
+    """
+    specs = list(regions)
+    if not specs:
+        return {}
+    part = plan.corridor_partition() if partition is None else partition
+    zones = plan.zones
+    reach = max(float(sensing_range), 1.5 * grid.resolution) / grid.resolution
+    found: dict[tuple[str, int], list[Hit]] = {}
+    masks = {r.name: r.mask(part.shape) for r in specs}
+    every = np.zeros(part.shape, dtype=bool)
+    for m in masks.values():
+        every |= m
+    for k, c in enumerate(plan.corridors):
+        tube = part == k
+        for q in (c.entry, c.exit):
+            tube[zones[q][:, 1], zones[q][:, 0]] = True
+        meets = [r for r in specs if (masks[r.name] & tube).any()]
+        for d in c.directions if meets else ():
+            src, dst = c.ends(d)
+            # measured between cells no region covers, so that blocking one moves neither end
+            a, b = _anchor(plan, src, every), _anchor(plan, dst, every)
+            base, way = _tube_way(grid, tube, a, b, None)
+            if way is None:
+                continue
+            cells, along = way
+            for r in meets:
+                cost_r, _ = _tube_way(grid, tube, a, b, masks[r.name])
+                extra = cost_r - base
+                if extra <= 1e-9:
+                    continue  # blocking it changes nothing on this crossing
+                seen = np.flatnonzero(r.distance(cells) <= reach)
+                share = float(along[seen[0]] / base) if seen.size and base > 0 else 1.0
+                hit = Hit(r.name, share, float(c.cost_of(d)) + extra)
+                found.setdefault((c.id, d), []).append(hit)
+    return {k: tuple(sorted(v, key=lambda h: (h.share, h.region))) for k, v in found.items()}
+
+
+def crossing_passable(
+    plan: CorridorPlan, grid: CostGrid, crossing: tuple[str, int], *, start: Any = None
+) -> bool:
+    """Whether a crossing's tube still joins its two end regions on ``grid`` (from ``start``,
+    a cell, instead of the end region it leaves)."""
+    cid, d = crossing
+    c = plan.corridor[cid]
+    part = plan.corridor_partition()
+    tube = part == plan.corridors.index(c)
+    zones = plan.zones
+    for q in (c.entry, c.exit):
+        tube[zones[q][:, 1], zones[q][:, 0]] = True
+    src, dst = c.ends(d)
+    free = np.zeros(grid.shape, dtype=bool)
+    a = tuple(start) if start is not None else _anchor(plan, src, free)
+    b = _anchor(plan, dst, ~np.isfinite(grid.cost))
+    cost, _ = _tube_way(grid, tube, (int(a[0]), int(a[1])), b, None)
+    return math.isfinite(cost)
+
+
+def region_cuts(hits: dict[tuple[str, int], tuple[Hit, ...]]) -> dict[str, set[str]]:
+    """Region -> corridors it cuts (no way round inside them when it is blocked)."""
     out: dict[str, set[str]] = {}
-    for r in regions:
-        m = r.mask(corridor_of_cell.shape)
-        touched = np.unique(corridor_of_cell[m])
-        cut: set[str] = set()
-        for k in touched.tolist():
-            if k < 0:
-                continue
-            c = plan.corridors[k]
-            if corridor_route(grid, corridor_of_cell, k, c.median[0], c.median[-1], m) is None:
-                cut.add(c.id)
-        out[r.name] = cut
+    for (cid, _), hs in hits.items():
+        for h in hs:
+            out.setdefault(h.region, set())
+            if not math.isfinite(h.blocked_cost):
+                out[h.region].add(cid)
     return out
 
 
-def region_approach(
-    plan: CorridorPlan, regions: Iterable[UncertainRegion], blocks: dict[str, set[str]]
-) -> dict[tuple[str, str, int], float]:
-    """For each region and corridor it cuts, the share of the crossing (each direction) driven
-    before the region: where along the median it begins (the median point nearest to it)."""
-    out: dict[tuple[str, str, int], float] = {}
-    for r in regions:
-        x0, y0, x1, y1 = r.rect
-        for cid in sorted(blocks.get(r.name, ())):
-            med = np.asarray(plan.corridor[cid].median, dtype=float)
-            n = len(med) - 1
-            if n <= 0:
-                continue
-            dx = np.maximum(np.maximum(x0 - med[:, 0], med[:, 0] - (x1 - 1)), 0)
-            dy = np.maximum(np.maximum(y0 - med[:, 1], med[:, 1] - (y1 - 1)), 0)
-            d = np.hypot(dx, dy)
-            near = np.flatnonzero(d <= d.min() + 1e-9)
-            out[(r.name, cid, FORWARD)] = float(near[0] / n)
-            out[(r.name, cid, -FORWARD)] = float((n - near[-1]) / n)
-    return out
+def place_marks(plan: CorridorPlan, cells: np.ndarray, places: Sequence[str]) -> list[int]:
+    """For each place of a sequence after the first, in order, the index of the first cell of
+    ``cells`` (a route of the sequence) inside that place's zone, after the previous mark; the
+    goal's mark is the route's last cell."""
+    arr = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    w = plan.map.width
+    ids = arr[:, 1] * w + arr[:, 0]
+    zones = plan.zones
+    marks, lo = [], 0
+    for q in places:
+        if q == plan.goal_region:
+            marks.append(len(arr) - 1)
+            lo = len(arr) - 1
+            continue
+        z = zones[q]
+        inside = np.flatnonzero(np.isin(ids[lo:], z[:, 1] * w + z[:, 0]))
+        if inside.size:
+            lo += int(inside[0])
+        else:  # a route always meets the zone; if not, its nearest point stands for it
+            rc = np.asarray(plan.end_region[q].cells, dtype=float)
+            dist = np.hypot(
+                arr[lo:, None, 0] - rc[None, :, 0], arr[lo:, None, 1] - rc[None, :, 1]
+            ).min(axis=1)
+            lo += int(np.argmin(dist))
+        marks.append(lo)
+    return marks
+
+
+def route_cost(grid: CostGrid, cells: Any) -> np.ndarray:
+    """Cumulative cost along a cell chain on ``grid``: element i = cost from cell 0 to cell i."""
+    from filterplan.navigation import step_costs
+
+    arr = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    return np.concatenate([[0.0], np.cumsum(step_costs(grid, arr))]) if len(arr) else np.zeros(1)

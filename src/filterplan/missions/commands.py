@@ -17,15 +17,20 @@ def register(app: typer.Typer) -> None:
     @app.command()
     def mission(
         scenario: Path = typer.Argument(..., help="Scenario YAML (domains/scenarios/*.yaml)"),
-        strategy: str = typer.Option("filter", "--strategy", help="filter or moveto"),
-        seed: int = typer.Option(0, "--seed", help="Draws the world: blocked regions, noise"),
+        strategy: str = typer.Option(
+            "filter", "--strategy", help="filter, moveto, moveto-scout or oracle"
+        ),
+        seed: int = typer.Option(
+            0, "--seed", help="Draws the world: blocked regions, survey misses, noise"
+        ),
         policy: str = typer.Option(
             "informed", "--policy", help="Choice policy: cheapest, widest, redundant, informed"
         ),
         task_planner: str = typer.Option(
             "auto",
             "--task-planner",
-            help="UAV surveys: tamer, greedy, none, or auto (tamer on small plans)",
+            help="UAV surveys (filter): voi (value of information, Fast Downward), greedy, "
+            "none, or auto (= voi)",
         ),
         noise: float = typer.Option(0.0, "--noise", help="Travel-time noise (lognormal sigma)"),
         as_json: bool = typer.Option(False, "--json", help="Print machine-readable JSON"),
@@ -35,15 +40,22 @@ def register(app: typer.Typer) -> None:
             None, "--bt", help="Write the initial plan as BehaviorTree.CPP v4 XML"
         ),
     ) -> None:
-        """Simulate a mission: the plan manager keeping choices open (filter) or MoveTo(goal)."""
+        """Simulate a mission: the plan manager keeping choices open (filter), MoveTo(goal)
+        alone or with scouting UAVs, or the oracle that knows the world."""
         from filterplan.manager.policies import get_policy
         from filterplan.missions.plot import plot_mission
-        from filterplan.missions.run import prepare_mission, run_mission
+        from filterplan.missions.run import STRATEGIES, TASK_PLANNERS, prepare_mission, run_mission
 
-        if strategy not in ("filter", "moveto"):
+        if strategy not in STRATEGIES:
             from filterplan.errors import InputError
 
-            raise InputError(f"unknown strategy {strategy!r}; valid: filter, moveto")
+            raise InputError(f"unknown strategy {strategy!r}; valid: {', '.join(STRATEGIES)}")
+        if task_planner not in TASK_PLANNERS:
+            from filterplan.errors import InputError
+
+            raise InputError(
+                f"unknown task planner {task_planner!r}; valid: {', '.join(TASK_PLANNERS)}"
+            )
         get_policy(policy)  # an unknown name fails before any planning
         prepared = None
         if strategy == "filter" or plot is not None or dot is not None or bt is not None:
@@ -72,7 +84,7 @@ def register(app: typer.Typer) -> None:
 
         con = Console(highlight=False, soft_wrap=True)
         tag = strategy + (f" / {result.policy}" if result.policy else "")
-        world = ", ".join(f"{k} {'blocked' if v else 'clear'}" for k, v in result.blocked.items())
+        world = ", ".join(f"{k} {'blocked' if v else 'clear'}" for k, v in result.world.items())
         con.print(f"[bold]{result.scenario}[/bold] ({tag}, seed {seed}): {world or 'no regions'}")
         if result.success:
             con.print(
@@ -83,8 +95,8 @@ def register(app: typer.Typer) -> None:
             con.print("[red]goal not reached[/red]")
         con.print(
             f"{result.choices_made} choices ({result.choices_informed} informed), "
-            f"{result.path_switches} path switches, {result.replans} replans, "
-            f"{result.surveys} surveys"
+            f"{result.path_switches} path switches, {result.turn_backs} turn-backs, "
+            f"{result.replans} replans, {result.surveys} surveys"
         )
         for d in result.decisions:
             con.print(f"  {d['time']:8.1f} s  {d['kind']:<8} {d['reason']}")

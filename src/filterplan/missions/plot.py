@@ -54,7 +54,7 @@ def plot_mission(
         draw_map(ax, grid)
     import matplotlib.patches as mpatches
 
-    world = items[0].blocked
+    world = items[0].world
     for r in sc.uncertain:
         x0, y0, x1, y1 = r.rect
         blocked = world.get(r.name, False)

@@ -1,12 +1,16 @@
-"""Whole missions on a scenario: the filter strategy against the MoveTo(goal) baseline.
+"""Whole missions: a scenario and a seed in, what happened out, for every strategy.
 
-``filter``: corridor plan -> task plan with UAV surveys (tamer through
-:mod:`filterplan.missions.survey`) -> plan manager -> simulated execution, choices made late.
-``moveto``: the baseline the paper criticises: one optimal path (uncertain cells at their map
-cost), no surveys, driven until a blockage is sensed, then a new optimal path from scratch.
+- ``filter``: corridor plan -> task plan of UAV surveys (which regions, in which order, within
+  the budget) -> plan manager -> simulated execution; the rover keeps its choices open and
+  drives the route of its current best one (:mod:`filterplan.manager.executor`).
+- ``moveto``, ``moveto-scout``, ``oracle``: the baselines of :mod:`filterplan.missions.strategies`.
 
-The seed draws the world (which uncertain regions are blocked, then the travel-time noise), so
-the same seed gives both strategies the same world.
+The seed draws the world (:meth:`filterplan.manager.simulation.World.sample`: blocked regions,
+survey misses, travel-time noise), so the same seed gives every strategy the same world.
+
+>>> r = run_mission("domains/scenarios/crossroads.yaml", "moveto", seed=0)  # doctest: +SKIP
+>>> r.world, round(r.mission_time, 1)  # doctest: +SKIP
+({'north-channel': False}, 98.4)
 """
 
 from __future__ import annotations
@@ -20,15 +24,11 @@ from typing import TYPE_CHECKING, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from filterplan.errors import InputError, NoPathError
-from filterplan.manager.build import (
-    DEFAULT_MAX_SEQUENCES,
-    CorridorContext,
-    ScheduledSurvey,
-    build_plan_graph,
-)
+from filterplan.manager.build import CorridorContext, ScheduledSurvey, build_plan_graph
 from filterplan.manager.regions import UncertainRegion
 
 if TYPE_CHECKING:  # pragma: no cover
+    from filterplan.manager.simulation import World
     from filterplan.missions.scenario import Scenario
 
 __all__ = [
@@ -36,24 +36,24 @@ __all__ = [
     "MissionPlan",
     "prepare_mission",
     "run_mission",
-    "greedy_surveys",
+    "sample_world",
     "STRATEGIES",
     "TASK_PLANNERS",
     "SUMMARY_FIELDS",
-    "AUTO_TAMER_MAX_CROSSINGS",
 ]
 
-STRATEGIES = ("filter", "moveto")
-TASK_PLANNERS = ("auto", "tamer", "greedy", "none")
-#: ``auto`` asks tamer when the corridor plan has at most this many crossings (measured here:
-#: 3 s for the 38 crossings of outdoor, 55 s for the 84 of DFKI), else uses ``greedy``
-AUTO_TAMER_MAX_CROSSINGS = 40
+STRATEGIES = ("filter", "moveto", "moveto-scout", "oracle")
+#: survey planners: ``voi`` (value of information compiled for Fast Downward, the default),
+#: ``greedy`` (every region that cuts a corridor, nearest first), ``none``
+TASK_PLANNERS = ("auto", "voi", "greedy", "none")
 _CACHE: OrderedDict[tuple, MissionPlan] = OrderedDict()
 _CACHE_SIZE = 8
 #: the fields of ``filterplan mission --json``
 SUMMARY_FIELDS = (
+    "scenario",
     "strategy",
     "seed",
+    "world",
     "success",
     "mission_time",
     "distance",
@@ -61,7 +61,9 @@ SUMMARY_FIELDS = (
     "choices_made",
     "choices_informed",
     "path_switches",
+    "turn_backs",
     "surveys",
+    "scheduled_surveys",
     "decisions",
 )
 
@@ -72,7 +74,7 @@ class MissionResult(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     scenario: str
-    strategy: Literal["filter", "moveto"]
+    strategy: Literal["filter", "moveto", "moveto-scout", "oracle"]
     policy: str | None = Field(description="choice policy (filter only)")
     seed: int
     noise: float
@@ -81,10 +83,11 @@ class MissionResult(BaseModel):
     distance: float = Field(description="metres the rover drove")
     replans: int = Field(description="path plans (moveto) or corridor plans (filter) made anew")
     choices_made: int
-    choices_informed: int = Field(description="choices that used a finished survey's result")
-    path_switches: int = Field(description="switches to another corridor sequence, no replan")
+    choices_informed: int = Field(description="choices that used a survey result")
+    path_switches: int = Field(description="changes of the sequence (filter) under way")
+    turn_backs: int = Field(description="crossings abandoned inside the corridor (filter)")
     surveys: int = Field(description="surveys the UAVs completed")
-    blocked: dict[str, bool] = Field(description="the world: which uncertain regions are blocked")
+    world: dict[str, bool] = Field(description="the sampled world: region -> blocked")
     task_planner: str | None = None
     scheduled_surveys: list[dict[str, Any]] = Field(default_factory=list)
     decisions: list[dict[str, Any]]
@@ -125,13 +128,14 @@ def _scenario(scenario: Any) -> Scenario:
 
 def greedy_surveys(scenario: Scenario, ctx: CorridorContext) -> list[ScheduledSurvey]:
     """Survey every region that cuts a corridor of the plan, as early as possible: each region
-    (nearest to the rover first) goes to the UAV that can finish it first, straight flights."""
-    uavs = scenario.uavs
-    if not uavs:
-        return []
+    (nearest to the rover first) goes to the UAV that can finish it first, within budgets."""
+    from filterplan.manager.simulation import flight_time
+
+    uavs = scenario.uav_specs()
     res = float(ctx.grid.resolution)
     pos = {n: (float(u.start[0]), float(u.start[1])) for n, u in uavs.items()}
     free = dict.fromkeys(uavs, 0.0)
+    budget = {n: u.flight_budget for n, u in uavs.items()}
     rx, ry = scenario.rover.start
     todo = [r for r in scenario.uncertain if ctx.blocks.get(r.name)]
     todo.sort(key=lambda r: (math.hypot(r.centre[0] - rx, r.centre[1] - ry), r.name))
@@ -139,28 +143,22 @@ def greedy_surveys(scenario: Scenario, ctx: CorridorContext) -> list[ScheduledSu
     for r in todo:
         best = None
         for n, u in uavs.items():
-            (px, py), (cx, cy) = pos[n], r.centre
-            assert u.speed is not None  # validated for uavs
-            flight = math.hypot(cx - px, cy - py) * res / u.speed
-            end = free[n] + flight + u.survey_time
-            if best is None or end < best[0]:
-                best = (end, n, flight, u.survey_time)
-        end, n, flight, st = best  # type: ignore[misc]
+            dt = flight_time(pos[n], r.centre, res, u.speed) + u.survey_time
+            if dt > budget[n]:
+                continue
+            if best is None or free[n] + dt < best[0]:
+                best = (free[n] + dt, n, dt - u.survey_time, u.survey_time)
+        if best is None:
+            continue
+        end, n, flight, st = best
         out.append(ScheduledSurvey(r.name, n, free[n], end, flight, st))
-        free[n], pos[n] = end, r.centre
+        free[n], pos[n], budget[n] = end, r.centre, budget[n] - flight - st
     return out
 
 
-def prepare_mission(
-    scenario: Any,
-    *,
-    task_planner: str = "auto",
-    max_sequences: int = DEFAULT_MAX_SEQUENCES,
-) -> MissionPlan:
-    """Plan corridors and the UAV surveys of a scenario (NoPathError if the goal is
-    unreachable). ``task_planner``: ``tamer`` (the temporal task plan of
-    :mod:`filterplan.missions.survey`), ``greedy`` (every cutting region, as early as
-    possible), ``none``, or ``auto`` (tamer up to AUTO_TAMER_MAX_CROSSINGS crossings)."""
+def prepare_mission(scenario: Any, *, task_planner: str = "auto") -> MissionPlan:
+    """Plan the rover's corridors and the UAV surveys of a scenario (NoPathError if the goal is
+    unreachable). ``task_planner``: see :data:`TASK_PLANNERS` (``auto`` = ``voi``)."""
     if task_planner not in TASK_PLANNERS:
         raise InputError(
             f"unknown task planner {task_planner!r}; valid: {', '.join(TASK_PLANNERS)}"
@@ -168,35 +166,45 @@ def prepare_mission(
     sc = _scenario(scenario)
     grid = sc.load_grid()
     result = sc.plan()
-    regions = [UncertainRegion.of(r) for r in sc.uncertain]
-    ctx = CorridorContext.from_result(result, grid, regions, max_sequences=max_sequences)
-    notes = []
-    if task_planner == "auto":
-        n = len(result.plan.crossings)
-        task_planner = "tamer" if n <= AUTO_TAMER_MAX_CROSSINGS else "greedy"
-        notes.append(f"task planner auto: {task_planner} ({n} crossings)")
-    mp = MissionPlan(sc, grid, result, ctx, regions, task_planner, notes=notes)
-    if task_planner == "greedy":
+    regions = list(sc.uncertain)
+    ctx = CorridorContext.from_plan(
+        result.plan, grid, regions, sensing_range=float(sc.rover.sensing_range)
+    )
+    chosen = "voi" if task_planner == "auto" else task_planner
+    mp = MissionPlan(sc, grid, result, ctx, regions, chosen)
+    if not sc.uavs or not regions or chosen == "none":
+        return mp
+    if chosen == "greedy":
         mp.surveys = greedy_surveys(sc, ctx)
-    elif task_planner == "tamer" and sc.uavs and any(ctx.blocks.values()):
-        from filterplan.missions.survey import build_survey_problem, solve_survey
+    else:
+        from filterplan.missions.surveys import plan_surveys
 
-        try:
-            tp = solve_survey(build_survey_problem(sc, result))
-        except NoPathError as exc:
-            mp.notes.append(f"no task plan ({exc}): no surveys")
-        else:
-            mp.task_plan = tp
-            for a in tp.actions:
-                if a.kind != "survey" or a.region is None:
-                    continue
-                st = float(sc.robots[a.robot].survey_time)
-                mp.surveys.append(
-                    ScheduledSurvey(
-                        a.region, a.robot, a.start, a.end, max(0.0, a.duration - st), st
-                    )
-                )
+        tp = plan_surveys(sc, ctx)
+        mp.task_plan = tp
+        mp.surveys = list(tp.surveys)
+        mp.notes.extend(tp.notes)
     return mp
+
+
+def _prepared(sc: Scenario, task_planner: str) -> MissionPlan:
+    key = (str(sc.base_dir), sc.model_dump_json(), task_planner)
+    prepared = _CACHE.get(key)
+    if prepared is None:
+        prepared = prepare_mission(sc, task_planner=task_planner)
+        _CACHE[key] = prepared
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    _CACHE.move_to_end(key)
+    return prepared
+
+
+def sample_world(sc: Scenario, seed: int, noise: float = 0.0, grid: Any = None) -> World:
+    """The world of ``seed`` for a scenario (the rover's start and goal never blocked)."""
+    from filterplan.manager.simulation import World
+
+    grid = sc.load_grid() if grid is None else grid
+    protect = [tuple(sc.rover.start), tuple(sc.goal.at)]
+    return World.sample(grid, list(sc.uncertain), seed, noise=noise, protect=protect)
 
 
 def run_mission(
@@ -208,54 +216,53 @@ def run_mission(
     noise: float = 0.0,
     task_planner: str = "auto",
     prepared: MissionPlan | None = None,
+    world: World | None = None,
     check: bool = True,
 ) -> MissionResult:
-    """Simulate one mission; the seed draws the world, the same for both strategies.
+    """Simulate one mission; the seed draws the world, the same for every strategy.
 
-    Without ``prepared`` the scenario's plans are made once and kept for later seeds.
+    Without ``prepared`` the scenario's plans (filter) are made once and kept for later seeds.
+    ``world`` overrides the seed's (the bench passes the one it drew).
     """
     from filterplan.manager.executor import Executor
     from filterplan.manager.policies import get_policy
-    from filterplan.manager.simulation import UavSpec, World
-    from filterplan.missions.strategies import run_moveto
+    from filterplan.missions import strategies
 
     if strategy not in STRATEGIES:
         raise InputError(f"unknown strategy {strategy!r}; valid: {', '.join(STRATEGIES)}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed must be an integer >= 0, got {seed!r}")
     pol = get_policy(policy) if strategy == "filter" else None
-    if prepared is None:
-        if strategy == "moveto":
-            sc = _scenario(scenario)
-            grid = sc.load_grid()
-            regions = [UncertainRegion.of(r) for r in sc.uncertain]
-        else:
-            sc = _scenario(scenario)
-            key = (str(sc.base_dir), sc.model_dump_json(), task_planner)
-            prepared = _CACHE.get(key)
-            if prepared is None:
-                prepared = prepare_mission(sc, task_planner=task_planner)
-                _CACHE[key] = prepared
-                while len(_CACHE) > _CACHE_SIZE:
-                    _CACHE.popitem(last=False)
-            _CACHE.move_to_end(key)
-    if prepared is not None:
-        sc, grid, regions = prepared.scenario, prepared.grid, prepared.regions
-    rover = sc.rover_name
-    start, goal = tuple(sc.rover.start), tuple(sc.goal.at)
-    world = World.sample(grid, regions, seed, noise=noise, protect=[start, goal])
+    sc = prepared.scenario if prepared is not None else _scenario(scenario)
+    if strategy == "filter" and prepared is None:
+        prepared = _prepared(sc, task_planner)
+    grid = prepared.grid if prepared is not None else sc.load_grid()
+    if world is None:
+        world = sample_world(sc, seed, noise, grid)
+    rover, start, goal = sc.rover_name, tuple(sc.rover.start), tuple(sc.goal.at)
     sensing = float(sc.rover.sensing_range)
+    scheduled: list[dict[str, Any]] = []
+    planner_used = None
     if strategy == "moveto":
-        ex = run_moveto(world, start, goal, sensing_range=sensing, rover=rover)
-        task_planner_used = None
-        scheduled: list[dict[str, Any]] = []
+        ex = strategies.run_moveto(world, start, goal, sensing_range=sensing, rover=rover)
+    elif strategy == "moveto-scout":
+        uavs = sc.uav_specs()
+        ex = strategies.run_moveto_scout(
+            world, start, goal, uavs, sensing_range=sensing, rover=rover
+        )
+    elif strategy == "oracle":
+        try:
+            ex = strategies.run_oracle(world, start, goal, rover=rover)
+        except NoPathError:
+            from filterplan.manager.executor import Execution
+
+            ex = Execution(success=False, mission_time=math.nan, distance=0.0)
+            ex.trajectories = {rover: [(0.0, float(start[0]), float(start[1]))]}
     else:
         assert prepared is not None and pol is not None
-        pg = build_plan_graph(prepared.ctx, surveys=prepared.surveys, regions=regions, rover=rover)
-        uavs = {
-            n: UavSpec(tuple(u.start), float(u.speed), float(u.survey_time))
-            for n, u in sc.uavs.items()
-        }
+        pg = build_plan_graph(
+            prepared.ctx, surveys=prepared.surveys, regions=prepared.regions, rover=rover
+        )
         executor = Executor(
             pg,
             prepared.ctx,
@@ -265,13 +272,14 @@ def run_mission(
             goal=goal,
             margin=sc.margin,
             sensing_range=sensing,
-            uavs=uavs,
+            uavs=sc.uav_specs(),
             check=check,
+            seed=seed,
         )
         ex = executor.run()
         for note in prepared.notes:
             ex.decisions.insert(0, {"time": 0.0, "kind": "note", "reason": note})
-        task_planner_used = prepared.task_planner
+        planner_used = prepared.task_planner
         scheduled = [
             {"region": s.region, "uav": s.uav, "start": s.start, "end": s.end}
             for s in prepared.surveys
@@ -281,7 +289,7 @@ def run_mission(
         strategy=strategy,  # type: ignore[arg-type]
         policy=None if pol is None else pol.name,
         seed=seed,
-        noise=float(noise),
+        noise=float(world.noise),
         success=ex.success,
         mission_time=ex.mission_time if ex.success and math.isfinite(ex.mission_time) else None,
         distance=ex.distance,
@@ -289,9 +297,10 @@ def run_mission(
         choices_made=ex.choices_made,
         choices_informed=ex.choices_informed,
         path_switches=ex.path_switches,
+        turn_backs=ex.turn_backs,
         surveys=ex.surveys,
-        blocked=dict(world.blocked),
-        task_planner=task_planner_used,
+        world=dict(world.blocked),
+        task_planner=planner_used,
         scheduled_surveys=scheduled,
         decisions=ex.decisions,
         trajectories={r: [(p[1], p[2]) for p in tr] for r, tr in ex.trajectories.items()},

@@ -105,6 +105,17 @@ class Robot(_Model):
     sensing_range: float = Field(
         default=DEFAULT_SENSING_RANGE, ge=0, description="rover only: metres it sees ahead"
     )
+    flight_budget: float | None = Field(
+        default=None,
+        gt=0,
+        description="uav only: seconds of flight and survey in all (default unlimited)",
+    )
+    miss_rate: float = Field(
+        default=0.0,
+        ge=0,
+        le=1,
+        description="uav only: chance that a survey of a blocked region reports it free",
+    )
 
     @field_validator("start", mode="before")
     @classmethod
@@ -119,11 +130,17 @@ class Robot(_Model):
                 raise ValueError("a uav needs speed (m/s)")
             if "sensing_range" in given:
                 raise ValueError("sensing_range applies to rovers only")
+            if self.flight_budget is not None and not math.isfinite(self.flight_budget):
+                raise ValueError(
+                    "flight_budget must be a finite number of seconds (leave it "
+                    "out for an unlimited budget)"
+                )
         else:
             if "speed" in given:
                 raise ValueError("speed applies to uavs only (a rover's speed is the terrain's)")
-            if "survey_time" in given:
-                raise ValueError("survey_time applies to uavs only")
+            for name in ("survey_time", "flight_budget", "miss_rate"):
+                if name in given:
+                    raise ValueError(f"{name} applies to uavs only")
         return self
 
 
@@ -335,6 +352,19 @@ class Scenario(_Model):
     def uavs(self) -> dict[str, Robot]:
         """The UAVs by name, in file order."""
         return {n: r for n, r in self.robots.items() if r.kind == "uav"}
+
+    def uav_specs(self) -> dict[str, Any]:
+        """The UAVs as the simulator and the planners see them (``UavSpec`` by name)."""
+        from filterplan.manager.simulation import UavSpec
+
+        out = {}
+        for n, r in self.uavs.items():
+            assert r.speed is not None  # validated for uavs
+            budget = math.inf if r.flight_budget is None else float(r.flight_budget)
+            out[n] = UavSpec(
+                tuple(r.start), float(r.speed), float(r.survey_time), budget, float(r.miss_rate)
+            )
+        return out
 
     @cached_property
     def region(self) -> dict[str, UncertainRegion]:

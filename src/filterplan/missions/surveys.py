@@ -1,0 +1,376 @@
+"""The task planner decides what the UAVs look at: value of information compiled for a planner.
+
+No installable engine plans over probabilistic observations, so the decision is compiled:
+
+1. **Value of each survey.** For every uncertain region and for a few arrival times t, the
+   decision model (:mod:`filterplan.manager.decisions`, rollouts over the corridor plan's open
+   alternatives, p_blocked, what each alternative costs, the UAV's miss rate) gives the expected
+   mission time without the survey and with its result known at t. Their difference is the
+   survey's value if it arrives by t; it falls with t (a late result is worth less).
+2. **Goals with utilities.** Each region gets soft goals ``known(r, k)`` — "its result arrives by
+   the k-th time" — whose utilities add up to the value at that time (graded, so arriving
+   earlier is worth more).
+3. **The budget as a resource.** UAV time is cut in levels of ``step`` seconds; a survey from
+   one site to another moves the UAV's clock by the flight and survey time (rounded up) and can
+   only end within its flight budget (and before the rover's nominal mission ends).
+4. **A real engine.** Soft goals are compiled away (Keyder & Geffner 2009): after an ``end``
+   action each unmet goal can be *forgone* at a cost equal to its utility, so a cost-optimal
+   plan maximises the utility collected. unified-planning's ``fast-downward-opt`` (A* with an
+   admissible heuristic) solves the classical problem with action costs; which regions are
+   surveyed, by which UAV and in which order is its answer. UP's oversubscription meta-engine
+   over Fast Downward solves the same goals without the compilation (one call per goal subset:
+   small problems only; ``engine="oversubscription"``).
+
+Utilities are additive (the value of two surveys is taken as the sum of their values alone), a
+documented approximation; everything else is the planner's.
+
+>>> from filterplan.missions import load_scenario  # doctest: +SKIP
+>>> from filterplan.missions.run import prepare_mission  # doctest: +SKIP
+>>> mp = prepare_mission("domains/scenarios/crossroads.yaml")  # doctest: +SKIP
+>>> [s.region for s in mp.surveys], mp.task_plan.engine  # doctest: +SKIP
+(['north-channel'], 'fast-downward-opt')
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from filterplan.errors import InputError
+from filterplan.manager.build import CorridorContext, ScheduledSurvey
+from filterplan.manager.decisions import Edge, Graph, Option, Pending, evaluate
+from filterplan.manager.simulation import UavSpec, flight_time
+
+if TYPE_CHECKING:  # pragma: no cover
+    from filterplan.missions.scenario import Scenario
+
+__all__ = [
+    "SurveyPlan",
+    "survey_values",
+    "survey_problem",
+    "plan_surveys",
+    "ENGINES",
+    "LEVELS",
+    "VALUE_POINTS",
+    "UTILITY_SCALE",
+]
+
+#: survey planners: the compiled problem for Fast Downward (optimal), or UP's meta-engine
+ENGINES = ("fast-downward-opt", "oversubscription")
+#: UAV clock levels over the horizon (the rover's nominal mission time or the budget)
+LEVELS = 40
+#: arrival times at which a survey's value is measured (its soft goals)
+VALUE_POINTS = 4
+#: plan cost units per second of expected mission time (integer costs for Fast Downward)
+UTILITY_SCALE = 100
+#: values below this (seconds) are not worth a goal
+MIN_VALUE = 0.05
+_SEED = 20240
+
+
+@dataclass
+class SurveyPlan:
+    """What the task planner decided: the surveys, the values they were chosen by, and how."""
+
+    surveys: list[ScheduledSurvey]
+    #: region -> [(arrival time s, value s)], the soft goals' basis
+    values: dict[str, list[tuple[float, float]]]
+    engine: str
+    #: seconds of expected mission time the chosen surveys are worth (the planner's utility)
+    utility: float
+    step: float
+    notes: list[str] = field(default_factory=list)
+    problem: Any = None
+
+
+def _graph(ctx: CorridorContext) -> Graph:
+    plan = ctx.plan
+    edges = [
+        Edge(
+            (x.corridor, x.direction),
+            x.src,
+            x.dst,
+            float(plan.corridor[x.corridor].cost_of(x.direction)),
+            ctx.hits.get((x.corridor, x.direction), ()),
+        )
+        for x in plan.crossings
+    ]
+    return Graph(edges, plan.goal_region)
+
+
+def _best(graph: Graph, start: str, belief: dict, pending: list[Pending], fallback) -> float:
+    opts = [Option("edge", e) for e in graph.out.get(start, [])]
+    opts += [Option("wait", until=p.ready_at) for p in pending]
+    if not opts:
+        return math.inf
+    vals = evaluate(
+        graph,
+        start,
+        opts,
+        belief=belief,
+        pending=pending,
+        fallback=fallback,
+        rng=np.random.default_rng(_SEED),  # the same worlds for every call
+    )
+    return min(vals)
+
+
+def survey_values(
+    sc: Scenario,
+    ctx: CorridorContext,
+    times: dict[str, Sequence[float]] | Sequence[float],
+    miss_rate: float = 0.0,
+) -> tuple[float, dict[str, list[tuple[float, float]]]]:
+    """Expected mission time without surveys, and per region the value (seconds saved) of its
+    result arriving at each of ``times`` (the same for every region, or per region)."""
+    from filterplan.manager.repair import Fallback
+
+    graph = _graph(ctx)
+    plan = ctx.plan
+    fb = Fallback(ctx.grid, list(sc.uncertain), tuple(sc.goal.at))
+
+    def fallback(node: str, blocked: frozenset) -> float:
+        return fb.cost(plan.end_region[node].cell, blocked)
+
+    belief = {r.name: r.p_blocked for r in sc.uncertain}
+    base = _best(graph, plan.start_region, belief, [], fallback)
+    out: dict[str, list[tuple[float, float]]] = {}
+    for r in sc.uncertain:
+        ts = times.get(r.name, ()) if isinstance(times, dict) else times
+        if not 0.0 < r.p_blocked < 1.0 or r.name not in graph.regions:
+            out[r.name] = [(float(t), 0.0) for t in ts]
+            continue
+        vals = []
+        for t in ts:
+            q = _best(
+                graph, plan.start_region, belief, [Pending(r.name, float(t), miss_rate)], fallback
+            )
+            vals.append((float(t), max(0.0, base - q)))
+        out[r.name] = vals
+    return base, out
+
+
+@dataclass
+class _Goal:
+    region: str
+    level: int  # the result must arrive by this level
+    utility: int  # plan cost units
+
+
+def _goals(values: dict[str, list[tuple[float, float]]], step: float) -> list[_Goal]:
+    """Graded soft goals: arriving by the k-th time earns the value at that time in all."""
+    goals = []
+    for region, pts in values.items():
+        running, mono = math.inf, []
+        for t, v in pts:  # values can only fall with time
+            running = min(running, v)
+            mono.append((t, running))
+        for k, (t, v) in enumerate(mono):
+            nxt = mono[k + 1][1] if k + 1 < len(mono) else 0.0
+            u = int(round((v - nxt) * UTILITY_SCALE))
+            if v >= MIN_VALUE and u > 0:
+                goals.append(_Goal(region, int(math.ceil(t / step - 1e-9)), u))
+    return goals
+
+
+def survey_problem(
+    uavs: dict[str, UavSpec],
+    sites: dict[str, tuple[float, float]],
+    goals: list[_Goal],
+    *,
+    step: float,
+    horizon: float,
+    resolution: float,
+    soft: str = "compiled",
+) -> tuple[Any, dict[str, tuple]]:
+    """The classical problem (unified-planning): UAV clocks as levels, surveys as actions that
+    move a UAV and its clock, goals ``known(r, k)``. ``soft``: ``compiled`` (forgo actions with
+    the utilities as costs, one plan of minimum cost) or ``oversubscription`` (an
+    ``Oversubscription`` quality metric for UP's meta-engine). Returns the problem and, per
+    survey action name, (uav, region, start level, end level)."""
+    from unified_planning.shortcuts import (
+        BoolType,
+        Fluent,
+        InstantaneousAction,
+        Not,
+        Oversubscription,
+        Problem,
+    )
+
+    levels = int(math.floor(horizon / step + 1e-9))
+    pb = Problem("surveys")
+    names: dict[str, tuple] = {}
+    at = {
+        (u, s): pb.add_fluent(Fluent(_id("at", u, s), BoolType()), default_initial_value=False)
+        for u in uavs
+        for s in [f"base_{u}", *sites]
+    }
+    clock = {
+        (u, k): pb.add_fluent(Fluent(_id("clock", u, k), BoolType()), default_initial_value=False)
+        for u in uavs
+        for k in range(levels + 1)
+    }
+    surveyed = {
+        r: pb.add_fluent(Fluent(_id("surveyed", r), BoolType()), default_initial_value=False)
+        for r in sites
+    }
+    known = {
+        (g.region, g.level): pb.add_fluent(
+            Fluent(_id("known", g.region, g.level), BoolType()), default_initial_value=False
+        )
+        for g in goals
+    }
+    ended = pb.add_fluent(Fluent("ended", BoolType()), default_initial_value=False)
+    costs: dict[Any, int] = {}
+    for u, spec in uavs.items():
+        pb.set_initial_value(at[(u, f"base_{u}")], True)
+        pb.set_initial_value(clock[(u, 0)], True)
+        cap = (
+            levels
+            if not math.isfinite(spec.flight_budget)
+            else min(levels, int(math.floor(spec.flight_budget / step + 1e-9)))
+        )
+        origins = {f"base_{u}": (float(spec.start[0]), float(spec.start[1])), **sites}
+        for a, pa in origins.items():
+            for b, pb_pos in sites.items():
+                if a == b:
+                    continue
+                dur = flight_time(pa, pb_pos, resolution, spec.speed) + spec.survey_time
+                n = max(1, int(math.ceil(dur / step - 1e-9)))
+                for k in range(0, cap - n + 1):
+                    act = InstantaneousAction(_id("survey", u, a, b, k))
+                    act.add_precondition(at[(u, a)])
+                    act.add_precondition(clock[(u, k)])
+                    act.add_precondition(Not(surveyed[b]))
+                    act.add_precondition(Not(ended))
+                    act.add_effect(at[(u, a)], False)
+                    act.add_effect(at[(u, b)], True)
+                    act.add_effect(clock[(u, k)], False)
+                    act.add_effect(clock[(u, k + n)], True)
+                    act.add_effect(surveyed[b], True)
+                    for g in goals:
+                        if g.region == b and k + n <= g.level:
+                            act.add_effect(known[(g.region, g.level)], True)
+                    pb.add_action(act)
+                    costs[act] = n  # a little time: among equal utilities, the earliest
+                    names[act.name] = (u, b, k, k + n)
+    if soft == "compiled":
+        end = InstantaneousAction("end")
+        end.add_effect(ended, True)
+        pb.add_action(end)
+        costs[end] = 0
+        for g in goals:
+            forgo = InstantaneousAction(_id("forgo", g.region, g.level))
+            forgo.add_precondition(ended)
+            forgo.add_effect(known[(g.region, g.level)], True)
+            pb.add_action(forgo)
+            # utilities dwarf the clock costs: the planner trades time only between equals
+            costs[forgo] = g.utility * (levels + 1) * max(1, len(uavs))
+            pb.add_goal(known[(g.region, g.level)])
+        from unified_planning.model.metrics import MinimizeActionCosts
+
+        pb.add_quality_metric(MinimizeActionCosts(costs))
+    else:
+        pb.add_quality_metric(
+            Oversubscription({known[(g.region, g.level)]: g.utility for g in goals})
+        )
+    return pb, names
+
+
+def _id(*parts: Any) -> str:
+    return "_".join(str(p).replace("-", "_") for p in parts)
+
+
+def plan_surveys(
+    sc: Scenario,
+    ctx: CorridorContext,
+    *,
+    engine: str = "fast-downward-opt",
+    levels: int = LEVELS,
+    timeout: float = 60.0,
+) -> SurveyPlan:
+    """Which regions the UAVs survey, in which order: see the module's docstring."""
+    if engine not in ENGINES:
+        raise InputError(f"unknown survey planner {engine!r}; valid: {', '.join(ENGINES)}")
+    uavs = sc.uav_specs()
+    regions = [r for r in sc.uncertain if 0.0 < r.p_blocked < 1.0]
+    if not uavs or not regions:
+        return SurveyPlan([], {}, engine, 0.0, 0.0, ["no UAV or no uncertain region"])
+    nominal = float(ctx.plan.best_cost)
+    horizon = min(nominal, max(u.flight_budget for u in uavs.values()))
+    step = horizon / levels
+    miss = float(np.mean([u.miss_rate for u in uavs.values()]))
+    times = {}
+    for r in regions:
+        # the earliest a result can come, then later and later (a value falls with time)
+        t0 = min(
+            flight_time(u.start, r.centre, ctx.grid.resolution, u.speed) + u.survey_time
+            for u in uavs.values()
+        )
+        if t0 >= horizon:
+            continue
+        later = [t0 + (horizon - t0) / 2**k for k in range(VALUE_POINTS - 1, 0, -1)]
+        times[r.name] = [t0, *later]
+    base, values = survey_values(sc, ctx, times, miss)
+    goals = _goals(values, step)
+    notes = [f"survey values at {VALUE_POINTS} arrival times; expected {base:.1f} s without"]
+    if not goals:
+        notes.append("no survey is worth anything here: none planned")
+        return SurveyPlan([], values, engine, 0.0, step, notes)
+    sites = {r.name: r.centre for r in regions if any(g.region == r.name for g in goals)}
+    problem, names = survey_problem(
+        uavs,
+        sites,
+        goals,
+        step=step,
+        horizon=horizon,
+        resolution=ctx.grid.resolution,
+        soft="compiled" if engine == "fast-downward-opt" else "oversubscription",
+    )
+    actions = _solve(problem, engine, timeout)
+    chosen = [names[a] for a in actions if a in names]
+    surveys, utility = _schedule(chosen, uavs, sites, ctx.grid.resolution, goals, step)
+    notes.append(f"{engine}: {len(surveys)} of {len(sites)} valued surveys, worth {utility:.1f} s")
+    return SurveyPlan(surveys, values, engine, utility, step, notes, problem)
+
+
+def _solve(problem: Any, engine: str, timeout: float) -> list[str]:
+    from unified_planning.engines import PlanGenerationResultStatus as S
+    from unified_planning.shortcuts import OneshotPlanner, get_environment
+
+    env = get_environment()
+    env.credits_stream = None
+    name = (
+        "fast-downward-opt" if engine == "fast-downward-opt" else "oversubscription[fast-downward]"
+    )
+    try:
+        with OneshotPlanner(name=name) as planner:
+            res = planner.solve(problem, timeout=timeout)
+    except Exception as exc:  # the engine is missing or refuses the problem
+        raise InputError(f"survey planner {name} cannot run here: {exc}") from None
+    ok = (S.SOLVED_OPTIMALLY, S.SOLVED_SATISFICING)
+    if res.status not in ok or res.plan is None:
+        raise InputError(f"survey planner {name} found no plan ({res.status.name})")
+    return [ai.action.name for ai in res.plan.actions]
+
+
+def _schedule(chosen, uavs, sites, resolution, goals, step) -> tuple[list[ScheduledSurvey], float]:
+    """The planner's surveys with real times (each as soon as the previous one of its UAV ends)
+    and the utility they collect."""
+    out = []
+    pos = {u: (float(s.start[0]), float(s.start[1])) for u, s in uavs.items()}
+    free = dict.fromkeys(uavs, 0.0)
+    got = 0.0
+    for u, region, _, k_end in chosen:
+        spec = uavs[u]
+        fly = flight_time(pos[u], sites[region], resolution, spec.speed)
+        start = free[u]
+        end = start + fly + spec.survey_time
+        out.append(ScheduledSurvey(region, u, start, end, fly, spec.survey_time))
+        free[u], pos[u] = end, sites[region]
+        got += sum(g.utility for g in goals if g.region == region and k_end <= g.level)
+    return out, got / UTILITY_SCALE
