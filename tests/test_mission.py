@@ -54,8 +54,8 @@ def test_every_strategy_reaches_the_goal(path, prepared, request):
     if _needs_shared(path):
         request.getfixturevalue("shared_data")
     mp = prepared(path)
-    goal = tuple(float(v) for v in mp.scenario.goal.at)
-    rover = mp.scenario.rover_name
+    goal = tuple(float(v) for v in mp.mission.goal)
+    rover = mp.mission.rover
     for seed in SEEDS:
         runs = {st: run_mission(None, st, seed, prepared=mp) for st in STRATEGIES}
         assert all(r.success for r in runs.values()), {k: r.decisions[-1] for k, r in runs.items()}

@@ -15,6 +15,7 @@ _EXPORTS = {
     "Robot": "filterplan.missions.scenario",
     "Goal": "filterplan.missions.scenario",
     "UncertainRegion": "filterplan.manager.regions",
+    "Mission": "filterplan.missions.run",
     "MissionResult": "filterplan.missions.run",
     "MissionPlan": "filterplan.missions.run",
     "prepare_mission": "filterplan.missions.run",
@@ -44,6 +45,7 @@ _EXPORTS = {
 }
 
 __all__ = [
+    "Mission",
     "MissionPlan",
     "MissionResult",
     "plot_mission",
@@ -79,7 +81,13 @@ if TYPE_CHECKING:  # pragma: no cover
     from filterplan.manager.regions import UncertainRegion
     from filterplan.missions.contingency import Branch, ContingencyPlan, contingency_plan
     from filterplan.missions.plot import plot_mission
-    from filterplan.missions.run import MissionPlan, MissionResult, prepare_mission, run_mission
+    from filterplan.missions.run import (
+        Mission,
+        MissionPlan,
+        MissionResult,
+        prepare_mission,
+        run_mission,
+    )
     from filterplan.missions.scenario import (
         Goal,
         Robot,

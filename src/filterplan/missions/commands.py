@@ -69,7 +69,7 @@ def register(app: typer.Typer) -> None:
                 prepared.ctx,
                 surveys=prepared.surveys,
                 regions=prepared.regions,
-                rover=prepared.scenario.rover_name,
+                rover=prepared.mission.rover,
             )
             if dot is not None:
                 dot.write_text(to_dot(pg))

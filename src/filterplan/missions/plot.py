@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from filterplan.errors import InputError
-from filterplan.missions.run import MissionPlan, MissionResult, _scenario
+from filterplan.missions.run import Mission, MissionPlan, MissionResult
 
 __all__ = ["plot_mission"]
 
@@ -31,13 +31,12 @@ def plot_mission(
         raise InputError("nothing to plot: no mission result")
     plt = _plt()
     if prepared is None:
-        sc = _scenario(scenario) if scenario is not None else None
-        if sc is None:
+        if scenario is None:
             raise InputError("plot_mission needs the scenario or the prepared mission")
-        grid = sc.load_grid()
-        plan_result = None
+        m = Mission.of(scenario)
+        grid, plan_result = m.grid, None
     else:
-        sc, grid, plan_result = prepared.scenario, prepared.grid, prepared.result
+        m, grid, plan_result = prepared.mission, prepared.grid, prepared.result
     aspect = grid.height / max(grid.width, 1)
     map_h = max(3.0, min(9.0, 11 * aspect))
     gantt_h = 1.2 + 0.9 * sum(len(r.times) for r in items)
@@ -55,7 +54,7 @@ def plot_mission(
     import matplotlib.patches as mpatches
 
     world = items[0].world
-    for r in sc.uncertain:
+    for r in m.regions:
         x0, y0, x1, y1 = r.rect
         blocked = world.get(r.name, False)
         ax.add_patch(
@@ -84,7 +83,7 @@ def plot_mission(
             if len(cells) < 2:
                 continue
             xs, ys = zip(*cells, strict=True)
-            kind = sc.robots[robot].kind if robot in sc.robots else "rover"
+            kind = "uav" if robot in m.uavs else "rover"
             colour = ("tab:red", "tab:purple", "tab:orange", "tab:brown")[n % 4]
             ax.plot(
                 xs,
@@ -101,7 +100,7 @@ def plot_mission(
                 ax.plot(*d["cell"], "x", color="k", ms=7)
     ax.legend(loc="lower right", fontsize=7)
     ax.set_title(
-        f"{sc.name}: seed {items[0].seed}, "
+        f"{m.name}: seed {items[0].seed}, "
         + "; ".join(
             f"{r.strategy}{'/' + r.policy if r.policy else ''} "
             + (f"{r.mission_time:.1f} s" if r.mission_time is not None else "failed")

@@ -32,6 +32,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from filterplan.missions.scenario import Scenario
 
 __all__ = [
+    "Mission",
     "MissionResult",
     "MissionPlan",
     "prepare_mission",
@@ -102,10 +103,59 @@ class MissionResult(BaseModel):
 
 
 @dataclass
-class MissionPlan:
-    """What a scenario's missions share whatever the seed: grid, corridor plan, surveys."""
+class Mission:
+    """What a mission is, however it was made (a scenario file, or sampled by a family): the
+    map (uncertain cells in its unknown mask), the rover's start and goal, the uncertain
+    regions, the UAVs, the corridor margin and the rover's sensing range."""
 
-    scenario: Any
+    name: str
+    grid: Any
+    start: tuple[int, int]
+    goal: tuple[int, int]
+    regions: list[UncertainRegion]
+    uavs: dict[str, Any]
+    margin: str | float = "10%"
+    sensing_range: float = 2.0
+    rover: str = "rover"
+
+    @classmethod
+    def of(cls, scenario: Any) -> Mission:
+        """From a Mission, a Scenario or a scenario file."""
+        if isinstance(scenario, Mission):
+            return scenario
+        sc = _scenario(scenario)
+        return cls(
+            sc.name,
+            sc.load_grid(),
+            tuple(sc.rover.start),
+            tuple(sc.goal.at),
+            list(sc.uncertain),
+            sc.uav_specs(),
+            sc.margin,
+            float(sc.rover.sensing_range),
+            sc.rover_name,
+        )
+
+    def plan(self) -> Any:
+        """The rover's corridor plan (``plan_corridors_full``)."""
+        from filterplan.corridors.plan import plan_corridors_full
+
+        return plan_corridors_full(self.grid, self.start, self.goal, self.margin)
+
+    def world(self, seed: int, noise: float = 0.0) -> World:
+        """The world of ``seed`` (the rover's start and goal never blocked)."""
+        from filterplan.manager.simulation import World
+
+        return World.sample(
+            self.grid, self.regions, seed, noise=noise, protect=[self.start, self.goal]
+        )
+
+
+@dataclass
+class MissionPlan:
+    """What a mission's runs share whatever the seed: grid, corridor plan, surveys."""
+
+    mission: Mission
     grid: Any
     result: Any
     ctx: CorridorContext
@@ -114,6 +164,7 @@ class MissionPlan:
     surveys: list[ScheduledSurvey] = field(default_factory=list)
     task_plan: Any = None
     notes: list[str] = field(default_factory=list)
+    scenario: Any = None  # the Scenario it came from, if any
 
 
 def _scenario(scenario: Any) -> Scenario:
@@ -126,18 +177,18 @@ def _scenario(scenario: Any) -> Scenario:
     raise InputError(f"scenario must be a Scenario or a YAML path, got {type(scenario).__name__}")
 
 
-def greedy_surveys(scenario: Scenario, ctx: CorridorContext) -> list[ScheduledSurvey]:
+def greedy_surveys(mission: Mission, ctx: CorridorContext) -> list[ScheduledSurvey]:
     """Survey every region that cuts a corridor of the plan, as early as possible: each region
     (nearest to the rover first) goes to the UAV that can finish it first, within budgets."""
     from filterplan.manager.simulation import flight_time
 
-    uavs = scenario.uav_specs()
+    uavs = mission.uavs
     res = float(ctx.grid.resolution)
     pos = {n: (float(u.start[0]), float(u.start[1])) for n, u in uavs.items()}
     free = dict.fromkeys(uavs, 0.0)
     budget = {n: u.flight_budget for n, u in uavs.items()}
-    rx, ry = scenario.rover.start
-    todo = [r for r in scenario.uncertain if ctx.blocks.get(r.name)]
+    rx, ry = mission.start
+    todo = [r for r in mission.regions if ctx.blocks.get(r.name)]
     todo.sort(key=lambda r: (math.hypot(r.centre[0] - rx, r.centre[1] - ry), r.name))
     out = []
     for r in todo:
@@ -156,41 +207,39 @@ def greedy_surveys(scenario: Scenario, ctx: CorridorContext) -> list[ScheduledSu
     return out
 
 
-def prepare_mission(scenario: Any, *, task_planner: str = "auto") -> MissionPlan:
-    """Plan the rover's corridors and the UAV surveys of a scenario (NoPathError if the goal is
-    unreachable). ``task_planner``: see :data:`TASK_PLANNERS` (``auto`` = ``voi``)."""
+def prepare_mission(scenario: Any, *, task_planner: str = "auto", plan: Any = None) -> MissionPlan:
+    """Plan the rover's corridors and the UAV surveys of a mission (a Mission, a Scenario or a
+    scenario file; NoPathError if the goal is unreachable). ``task_planner``: see
+    :data:`TASK_PLANNERS` (``auto`` = ``voi``); ``plan``: a ``PlanningResult`` made already."""
     if task_planner not in TASK_PLANNERS:
         raise InputError(
             f"unknown task planner {task_planner!r}; valid: {', '.join(TASK_PLANNERS)}"
         )
-    sc = _scenario(scenario)
-    grid = sc.load_grid()
-    result = sc.plan()
-    regions = list(sc.uncertain)
-    ctx = CorridorContext.from_plan(
-        result.plan, grid, regions, sensing_range=float(sc.rover.sensing_range)
-    )
+    sc = None if isinstance(scenario, Mission) else _scenario(scenario)
+    m = Mission.of(scenario if sc is None else sc)
+    result = m.plan() if plan is None else plan
+    ctx = CorridorContext.from_plan(result.plan, m.grid, m.regions, sensing_range=m.sensing_range)
     chosen = "voi" if task_planner == "auto" else task_planner
-    mp = MissionPlan(sc, grid, result, ctx, regions, chosen)
-    if not sc.uavs or not regions or chosen == "none":
+    mp = MissionPlan(m, m.grid, result, ctx, m.regions, chosen, scenario=sc)
+    if not m.uavs or not m.regions or chosen == "none":
         return mp
     if chosen == "greedy":
-        mp.surveys = greedy_surveys(sc, ctx)
+        mp.surveys = greedy_surveys(m, ctx)
     else:
         from filterplan.missions.surveys import plan_surveys
 
-        tp = plan_surveys(sc, ctx)
+        tp = plan_surveys(m, ctx)
         mp.task_plan = tp
         mp.surveys = list(tp.surveys)
         mp.notes.extend(tp.notes)
     return mp
 
 
-def _prepared(sc: Scenario, task_planner: str) -> MissionPlan:
-    key = (str(sc.base_dir), sc.model_dump_json(), task_planner)
+def _prepared(m: Mission, key: Any, task_planner: str) -> MissionPlan:
+    key = (key, task_planner)
     prepared = _CACHE.get(key)
     if prepared is None:
-        prepared = prepare_mission(sc, task_planner=task_planner)
+        prepared = prepare_mission(m, task_planner=task_planner)
         _CACHE[key] = prepared
         while len(_CACHE) > _CACHE_SIZE:
             _CACHE.popitem(last=False)
@@ -198,13 +247,9 @@ def _prepared(sc: Scenario, task_planner: str) -> MissionPlan:
     return prepared
 
 
-def sample_world(sc: Scenario, seed: int, noise: float = 0.0, grid: Any = None) -> World:
-    """The world of ``seed`` for a scenario (the rover's start and goal never blocked)."""
-    from filterplan.manager.simulation import World
-
-    grid = sc.load_grid() if grid is None else grid
-    protect = [tuple(sc.rover.start), tuple(sc.goal.at)]
-    return World.sample(grid, list(sc.uncertain), seed, noise=noise, protect=protect)
+def sample_world(sc: Any, seed: int, noise: float = 0.0) -> World:
+    """The world of ``seed`` for a scenario or mission (start and goal never blocked)."""
+    return Mission.of(sc).world(seed, noise)
 
 
 def run_mission(
@@ -233,22 +278,29 @@ def run_mission(
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed must be an integer >= 0, got {seed!r}")
     pol = get_policy(policy) if strategy == "filter" else None
-    sc = prepared.scenario if prepared is not None else _scenario(scenario)
+    if prepared is not None:
+        m = prepared.mission
+    elif isinstance(scenario, Mission):
+        m = scenario
+    else:
+        sc = _scenario(scenario)
+        m = Mission.of(sc)
     if strategy == "filter" and prepared is None:
-        prepared = _prepared(sc, task_planner)
-    grid = prepared.grid if prepared is not None else sc.load_grid()
+        if isinstance(scenario, Mission):
+            prepared = prepare_mission(m, task_planner=task_planner)
+        else:
+            prepared = _prepared(m, (str(sc.base_dir), sc.model_dump_json()), task_planner)
     if world is None:
-        world = sample_world(sc, seed, noise, grid)
-    rover, start, goal = sc.rover_name, tuple(sc.rover.start), tuple(sc.goal.at)
-    sensing = float(sc.rover.sensing_range)
+        world = m.world(seed, noise)
+    rover, start, goal = m.rover, m.start, m.goal
+    sensing = m.sensing_range
     scheduled: list[dict[str, Any]] = []
     planner_used = None
     if strategy == "moveto":
         ex = strategies.run_moveto(world, start, goal, sensing_range=sensing, rover=rover)
     elif strategy == "moveto-scout":
-        uavs = sc.uav_specs()
         ex = strategies.run_moveto_scout(
-            world, start, goal, uavs, sensing_range=sensing, rover=rover
+            world, start, goal, m.uavs, sensing_range=sensing, rover=rover
         )
     elif strategy == "oracle":
         try:
@@ -270,9 +322,9 @@ def run_mission(
             policy=pol,
             rover=rover,
             goal=goal,
-            margin=sc.margin,
+            margin=m.margin,
             sensing_range=sensing,
-            uavs=sc.uav_specs(),
+            uavs=m.uavs,
             check=check,
             seed=seed,
         )
@@ -285,7 +337,7 @@ def run_mission(
             for s in prepared.surveys
         ]
     return MissionResult(
-        scenario=sc.name,
+        scenario=m.name,
         strategy=strategy,  # type: ignore[arg-type]
         policy=None if pol is None else pol.name,
         seed=seed,

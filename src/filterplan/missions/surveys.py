@@ -46,7 +46,7 @@ from filterplan.manager.decisions import Edge, Graph, Option, Pending, evaluate
 from filterplan.manager.simulation import UavSpec, flight_time
 
 if TYPE_CHECKING:  # pragma: no cover
-    from filterplan.missions.scenario import Scenario
+    from filterplan.missions.run import Mission
 
 __all__ = [
     "SurveyPlan",
@@ -120,7 +120,7 @@ def _best(graph: Graph, start: str, belief: dict, pending: list[Pending], fallba
 
 
 def survey_values(
-    sc: Scenario,
+    sc: Mission,
     ctx: CorridorContext,
     times: dict[str, Sequence[float]] | Sequence[float],
     miss_rate: float = 0.0,
@@ -131,15 +131,15 @@ def survey_values(
 
     graph = _graph(ctx)
     plan = ctx.plan
-    fb = Fallback(ctx.grid, list(sc.uncertain), tuple(sc.goal.at))
+    fb = Fallback(ctx.grid, list(sc.regions), tuple(sc.goal))
 
     def fallback(node: str, blocked: frozenset) -> float:
         return fb.cost(plan.end_region[node].cell, blocked)
 
-    belief = {r.name: r.p_blocked for r in sc.uncertain}
+    belief = {r.name: r.p_blocked for r in sc.regions}
     base = _best(graph, plan.start_region, belief, [], fallback)
     out: dict[str, list[tuple[float, float]]] = {}
-    for r in sc.uncertain:
+    for r in sc.regions:
         ts = times.get(r.name, ()) if isinstance(times, dict) else times
         if not 0.0 < r.p_blocked < 1.0 or r.name not in graph.regions:
             out[r.name] = [(float(t), 0.0) for t in ts]
@@ -286,7 +286,7 @@ def _id(*parts: Any) -> str:
 
 
 def plan_surveys(
-    sc: Scenario,
+    sc: Mission,
     ctx: CorridorContext,
     *,
     engine: str = "fast-downward-opt",
@@ -296,8 +296,8 @@ def plan_surveys(
     """Which regions the UAVs survey, in which order: see the module's docstring."""
     if engine not in ENGINES:
         raise InputError(f"unknown survey planner {engine!r}; valid: {', '.join(ENGINES)}")
-    uavs = sc.uav_specs()
-    regions = [r for r in sc.uncertain if 0.0 < r.p_blocked < 1.0]
+    uavs = sc.uavs
+    regions = [r for r in sc.regions if 0.0 < r.p_blocked < 1.0]
     if not uavs or not regions:
         return SurveyPlan([], {}, engine, 0.0, 0.0, ["no UAV or no uncertain region"])
     nominal = float(ctx.plan.best_cost)
