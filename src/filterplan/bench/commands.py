@@ -22,6 +22,12 @@ def bench(
     workers: int | None = typer.Option(
         None, "--workers", help="Workers of the local Dask cluster (default 2)"
     ),
+    family: Path | None = typer.Option(
+        None,
+        "--family",
+        help="missions: a family spec YAML (domains/scenarios/families/default.yaml); "
+        "--seeds then counts worlds",
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print machine-readable JSON on stdout"),
 ) -> None:
     """Planner-comparison experiments on Dask: tidy CSV, markdown summary and figures."""
@@ -35,6 +41,7 @@ def bench(
         scheduler=scheduler,
         workers=workers,
         progress=None if not as_json else False,
+        family=family,
     )
     files = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
     if as_json:

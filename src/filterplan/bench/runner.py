@@ -190,6 +190,7 @@ def run_experiment(
     workers: int | None = None,
     processes: bool = True,
     progress: bool | None = None,
+    family: Any = None,
 ) -> Any:
     """Run experiment ``name`` on Dask; write its CSV, summary and figures into ``out_dir``.
 
@@ -198,14 +199,23 @@ def run_experiment(
     existing Dask cluster, whose workers must have filterplan installed; otherwise a
     LocalCluster of ``workers`` (default 2) single-threaded workers, processes unless
     ``processes=False`` (ignored by experiments whose tasks cannot share a process).
-    ``progress``: show a progress bar (default: when stderr is a tty). Returns the tidy
-    results as a pandas DataFrame.
+    ``progress``: show a progress bar (default: when stderr is a tty). ``family``: a mission
+    family spec (YAML) for the ``missions`` experiment: its sampled worlds instead of the
+    shipped scenarios (``seeds`` then counts worlds). Returns the tidy results as a pandas
+    DataFrame.
     """
     import pandas as pd
 
     from filterplan.bench.experiments import get_experiment
 
-    exp = get_experiment(name)
+    if family is not None:
+        if name != "missions":
+            raise InputError("--family goes with the missions experiment only")
+        from filterplan.bench.family import FamilyMissions
+
+        exp = FamilyMissions(family)
+    else:
+        exp = get_experiment(name)
     if seeds is None:
         seeds = exp.default_seeds[0 if quick else 1]
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
@@ -262,7 +272,10 @@ def run_experiment(
         text += (
             "\n## Not run\n\n"
             + "\n".join(
-                f"- {r['map']} {r['query']} {r['method']}: {r['detail']}" for _, r in bad.iterrows()
+                "- "
+                + " ".join(str(r[k]) for k in ("map", "query", "method", "world") if k in r)
+                + f": {r.get('detail', '')}"
+                for _, r in bad.iterrows()
             )
             + "\n"
         )

@@ -58,11 +58,18 @@ _MAX_STEPS = 400
 @dataclass(frozen=True)
 class Hit:
     """An uncertain region on a crossing: where it comes into sight (share of the crossing's
-    cost driven) and what the crossing costs when it is blocked (inf: the region cuts it)."""
+    cost driven), what the crossing costs when it is known blocked before the rover sets off
+    (inf: the region cuts it), and when the rover finds out only where it sees it (it drove
+    straight on until then; ``late_cost`` defaults to ``blocked_cost``)."""
 
     region: str
     share: float
     blocked_cost: float
+    late_cost: float = -1.0
+
+    def cost_if_seen(self) -> float:
+        """The crossing's cost when the blockage is found where it comes into sight."""
+        return self.blocked_cost if self.late_cost < 0 else max(self.late_cost, self.blocked_cost)
 
 
 @dataclass(frozen=True)
@@ -257,13 +264,13 @@ def _rollout(graph, here, here_edges, opt, world, known, now, fallback, penalty)
                 continue
             if world.blocked.get(h.region, False):
                 blocked.add(h.region)
+                seen = h.share * e.cost
+                told = [tr - t for tr, r, rep in reports if r == h.region and rep]
+                early = bool(told) and 0.0 <= told[0] < seen
                 if not math.isfinite(h.blocked_cost):
-                    seen = h.share * e.cost
-                    told = [tr - t for tr, r, rep in reports if r == h.region and rep]
-                    if told and 0.0 <= told[0] < seen:
-                        seen = told[0]
-                    return 2.0 * seen, e.src  # there and back
-                c = max(c, h.blocked_cost)
+                    return 2.0 * (told[0] if early else seen), e.src  # there and back
+                # found out in time to take the best way round, or only where it shows
+                c = max(c, h.blocked_cost if early else h.cost_if_seen())
         return c, e.dst
 
     if opt.kind == "wait":

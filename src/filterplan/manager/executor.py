@@ -122,7 +122,6 @@ class Executor:
         self.uavs = dict(uavs or {})
         self.checking = check
         self.max_events, self.max_replans = max_events, max_replans
-        self.rng = np.random.default_rng(seed)
         self.priors = {r.name: r.p_blocked for r in world.regions}
         self.belief = dict(self.priors)
         self.sensed: dict[str, bool] = {}  # what the rover saw itself
@@ -143,8 +142,11 @@ class Executor:
         self._moving: tuple[int, Drive] | None = None
         self._graph: tuple[tuple[int, int], Graph] | None = None
         self._grid_cache: tuple[frozenset, Any] | None = None
-        #: (cell, option key) found impassable from that cell inside a corridor
-        self._dead_here: set[tuple[Cell, tuple]] = set()
+        self._routes: dict[tuple, Any] = {}
+        self._checked: frozenset = frozenset()
+        self.arrived_by: str | None = None  # the corridor the rover reached its place by
+        self._passed: set[tuple[str, float]] = {(ctx.plan.start_region, 0.0)}
+        self.seed = seed
         self.out = Execution(success=False, mission_time=math.nan, distance=0.0)
         self.out.trajectories = {rover: [(0.0, *map(float, self.cell))]}
         self._uav_init()
@@ -306,16 +308,17 @@ class Executor:
             close = np.flatnonzero(r.distance(fwd) <= reach)
             share = float(cum[close[0]] / cost) if close.size and cost > 0 else 0.0
             extra = h.blocked_cost - crossing_cost
-            hits.append(Hit(h.region, share, cost + extra if math.isfinite(extra) else math.inf))
-        out = []
-        if (self.cell, ("fwd", cid, d)) not in self._dead_here:
-            out.append(Edge(("fwd", cid, d), HERE, dst, cost, tuple(hits)))
+            if not math.isfinite(extra):
+                hits.append(Hit(h.region, share, math.inf))
+                continue
+            late = h.cost_if_seen() - crossing_cost
+            hits.append(Hit(h.region, share, cost + extra, cost + late))
+        out = [Edge(("fwd", cid, d), HERE, dst, cost, tuple(hits))]
         back_cells = np.asarray(self.driven[::-1], dtype=np.int64).reshape(-1, 2)
         if not leg.back and len(back_cells) >= 2:
             back_cost = float(route_cost(grid, back_cells)[-1])
             src = self.ctx.plan.corridor[cid].ends(d)[0]
-            if (self.cell, ("back", cid, d)) not in self._dead_here:
-                out.append(Edge(("back", cid, d), HERE, src, back_cost))
+            out.append(Edge(("back", cid, d), HERE, src, back_cost))
         return out
 
     def _pending(self) -> list[Pending]:
@@ -342,13 +345,20 @@ class Executor:
         return [p for p in out if p.region not in self.sensed]
 
     def _options(self, graph: Graph, here: str, here_edges: list[Edge]) -> list[Option]:
+        """The moves open now, and the waits for survey results still to come. At an end
+        region, not back into the corridor just crossed nor to a place passed at this very
+        instant (zero-length crossings), unless nothing else is left."""
         blocked = frozenset(self.known_blocked())
         edges = here_edges if here == HERE else graph.out.get(here, [])
-        opts = []
-        for e in edges:
-            if math.isfinite(e.cost_given(blocked)):
-                name = _edge_name(e)
-                opts.append(Option("edge", e, label=name))
+        edges = [e for e in edges if math.isfinite(e.cost_given(blocked))]
+        if here != HERE:
+            fresh = [
+                e
+                for e in edges
+                if e.key[0] != self.arrived_by and (e.dst, self.t) not in self._passed
+            ]
+            edges = fresh or edges
+        opts = [Option("edge", e, label=_edge_name(e)) for e in edges]
         if self.policy.name == "informed" and self.waits < MAX_WAITS_PER_PLACE:
             for p in self._pending():
                 if p.ready_at > self.t + 1e-6 and 0.0 < self.belief.get(p.region, 0.0) < 1.0:
@@ -356,12 +366,30 @@ class Executor:
         return opts
 
     def _decide(self, reason: str) -> None:
+        """Value every option and take the policy's pick.
+
+        The rollouts run on the crossing graph, whose costs are the plan's; each option's value
+        is then carried over to its real route (``CorridorPlan.route`` from the rover's cell on
+        the map as known): value = route cost + what the rollouts expect the unknown regions to
+        add. So known blockages count exactly, and nothing uncertain means the route's cost.
+        """
         graph = self._model()
         here = self.place if self.place is not None else HERE
         here_edges = self._here_edges() if here == HERE else []
         options = self._options(graph, here, here_edges)
+        blocked = frozenset(self.known_blocked())
+        routes = {id(o): self._route_of(o.edge, graph, blocked) for o in options if o.edge}
+        graph = self._model()  # without the crossings found cut on the way
+        options = [o for o in options if o.kind == "wait" or routes[id(o)][1] is not None]
         if not any(o.kind == "edge" for o in options):
             self._replan(f"{reason}: no crossing of the corridor plan leads on")
+            return
+        best_route = min(routes[id(o)][1].cost for o in options if o.kind == "edge")
+        if self._off_optimal(best_route, blocked):
+            self._replan(
+                f"{reason}: the plan's best way on ({best_route:.1f} s) is no longer "
+                "near-optimal on the map as known"
+            )
             return
         pending = self._pending() if self.policy.name == "informed" else []
         values = evaluate(
@@ -373,23 +401,31 @@ class Executor:
             now=self.t,
             here_edges=here_edges,
             fallback=self._fallback_cost,
-            rng=self.rng,
+            # the same sampled worlds at every decision: values do not jitter between them
+            rng=np.random.default_rng(self.seed),
         )
-        blocked = frozenset(self.known_blocked())
         dist, _ = graph.shortest(blocked)
-        views = []
+        views, shift = [], math.inf
+        for o, v in zip(options, values, strict=True):
+            if o.kind == "edge":
+                e, route = o.edge, routes[id(o)][1]
+                model = e.cost_given(blocked) + dist.get(e.dst, math.inf)
+                corr = route.cost - model if math.isfinite(model) else 0.0
+                if route.cost <= best_route + 1e-9:
+                    shift = corr
+                width, count = self._option_facts(e)
+                # among equals: fewer crossings, and carrying on before turning back
+                tie = 1e-6 * len(routes[id(o)][0]) + (1e-4 if e.key[0] == "back" else 0.0)
+                views.append(
+                    OptionView(o.label, "edge", route.cost + tie, v + corr + tie, width, count)
+                )
         for o, v in zip(options, values, strict=True):
             if o.kind == "wait":
-                nominal = max(0.0, o.until - self.t) + min(
-                    e.cost_given(blocked) + dist.get(e.dst, math.inf)
-                    for e in (here_edges or graph.out.get(here, []))
-                )
-                views.append(OptionView(o.label, "wait", nominal, v, wait_until=o.until))
-                continue
-            e = o.edge
-            nominal = e.cost_given(blocked) + dist.get(e.dst, math.inf)
-            width, count = self._option_facts(e)
-            views.append(OptionView(o.label, "edge", nominal, v, width, count))
+                corr = 0.0 if not math.isfinite(shift) else shift
+                nominal = max(0.0, o.until - self.t) + best_route
+                views.append(OptionView(o.label, "wait", nominal, v + corr, wait_until=o.until))
+        order = {o.label: k for k, o in enumerate(options)}
+        views.sort(key=lambda ov: order[ov.name])
         used = sorted(f"survey({r})" for r in self.reported)
         view = ChoiceView(here, self.t, views, informed_by=used)
         dec = self.policy.choose(view)
@@ -412,7 +448,86 @@ class Executor:
             self._at(chosen.until, "rover_wake", self._token)
             return
         self.waits = 0
-        self._take(chosen.edge, graph, blocked)
+        seq, route = routes[id(chosen)]
+        self._take(chosen.edge, seq, route)
+
+    def _off_optimal(self, best_route: float, blocked: frozenset) -> bool:
+        """Whether the known blockages left the plan without a near-optimal way on: its best
+        route costs more than the margin above the map's optimum from here (once per set of
+        known blockages; a new plan is near-optimal again by construction)."""
+        if not blocked or blocked == self._checked:
+            return False
+        self._checked = blocked
+        plan = self.ctx.plan
+        share = plan.margin_s / plan.optimal_cost if plan.optimal_cost > 0 else 0.0
+        optimum = self.fallback.cost(self.cell, blocked)
+        return math.isfinite(optimum) and best_route > optimum * (1.0 + share) + 1e-6
+
+    def _route_of(self, e: Edge, graph: Graph, blocked: frozenset):
+        """The sequence an option stands for (its crossing, then the cheapest way on) and its
+        route from the rover's cell on the map as known (None when there is none)."""
+        back = e.key[0] == "back"
+        if e.key[0] in ("fwd", "back"):
+            _, cid, d = e.key
+            first: Label = (cid, -d if back else d)
+        else:
+            first = e.key
+        from filterplan.manager.routing import crossing_passable
+
+        grid = self._known_grid()
+        for _ in range(len(self.ctx.plan.crossings) + 1):
+            seq = [first, *self._continuation(self._model(), e.dst, blocked, first[0])]
+            key = (tuple(seq), self.cell, blocked, self.ctx.generation)
+            if key not in self._routes:
+                try:
+                    self._routes[key] = self._route(seq, grid, back)
+                except NoPathError:
+                    self._routes[key] = None
+                while len(self._routes) > 256:
+                    self._routes.pop(next(iter(self._routes)))
+            if self._routes[key] is not None:
+                return seq, self._routes[key]
+            # blockages together cut a crossing each alone leaves open: find it, leave it out
+            cut = next(
+                (
+                    n
+                    for n, x in enumerate(seq)
+                    if not crossing_passable(self.ctx.plan, grid, x, start=None if n else self.cell)
+                ),
+                None,
+            )
+            if cut is None or cut == 0:
+                return seq, None
+            self.cut.add((self.ctx.generation, seq[cut]))
+            self.log(
+                "cut", f"no way through {_label(seq[cut])} any more", crossing=_label(seq[cut])
+            )
+        return seq, None  # pragma: no cover - each round leaves a crossing out
+
+    def _route(self, seq: list[Label], grid: Any, back: bool) -> Any:
+        """The route of ``seq`` from the rover's cell. Turning back means driving back the way
+        it came to where the crossing began, then the route of the rest from there (a route
+        through the whole sequence's corridors could simply carry on)."""
+        from filterplan.navigation.paths import GridPath
+
+        plan = self.ctx.plan
+        cid, d = seq[-1]
+        if plan.corridor[cid].ends(d)[1] != plan.goal_region:
+            raise NoPathError("the sequence does not reach the goal")  # no way on from there
+        if not back:
+            return plan.route(seq, grid, start=self.cell)
+        cells = np.asarray(self.driven[::-1], dtype=np.int64).reshape(-1, 2)
+        # back to where the rover left the zone of the end region it came from
+        cid, d = seq[0]
+        zone = plan.zones[plan.corridor[cid].ends(d)[1]]
+        w = plan.map.width
+        inside = np.flatnonzero(np.isin(cells[:, 1] * w + cells[:, 0], zone[:, 1] * w + zone[:, 0]))
+        cells = cells[: int(inside[0]) + 1] if inside.size else cells
+        cost = float(route_cost(grid, cells)[-1])
+        rest = plan.route(seq[1:], grid, start=tuple(cells[-1])) if seq[1:] else None
+        tail = [] if rest is None else [tuple(c) for c in rest.cells[1:]]
+        extra = 0.0 if rest is None else rest.cost
+        return GridPath(cells=[tuple(c) for c in cells.tolist()] + tail, cost=cost + extra)
 
     def _option_facts(self, e: Edge) -> tuple[float, int]:
         """Bottleneck width of the option's corridor, and the near-optimal sequences the plan
@@ -436,34 +551,37 @@ class Executor:
             self._decide("waited for a survey result")
 
     # -- the rover: taking an option ------------------------------------------------------
-    def _continuation(self, graph: Graph, start: str, blocked: frozenset) -> list[Label]:
-        _, nxt = graph.shortest(blocked)
+    def _continuation(
+        self, graph: Graph, start: str, blocked: frozenset, came_by: str | None = None
+    ) -> list[Label]:
+        """The cheapest way on from ``start``, not back into the corridor just crossed (a
+        well-formed sequence), visiting no place twice."""
+        dist, nxt = graph.shortest(blocked)
         seq, place, seen = [], start, set()
-        while place != graph.goal and place in nxt and place not in seen:
+        while place != graph.goal and place not in seen:
             seen.add(place)
-            e = nxt[place]
+            ways = [
+                e
+                for e in graph.out.get(place, [])
+                if e.key[0] != came_by
+                and e.dst not in seen
+                and math.isfinite(e.cost_given(blocked) + dist.get(e.dst, math.inf))
+            ]
+            if not ways:
+                break
+            e = min(ways, key=lambda e: (e.cost_given(blocked) + dist[e.dst], e.key))
             seq.append(e.key)
-            place = e.dst
+            came_by, place = e.key[0], e.dst
         return seq
 
-    def _take(self, e: Edge, graph: Graph, blocked: frozenset) -> None:
+    def _take(self, e: Edge, seq: list[Label], route: Any) -> None:
         back = e.key[0] == "back"
-        if e.key[0] in ("fwd", "back"):
-            _, cid, d = e.key
-            first: Label = (cid, -d if back else d)
-        else:
-            first = e.key
-        seq = [first, *self._continuation(graph, e.dst, blocked)]
+        first = seq[0]
         old = self.leg.seq if self.leg is not None else None
         if old is not None and seq == old and self.leg is not None and not self._stale(self.leg):
             if self.place is not None:
                 self._start_crossing(first)
             self._drive_on()
-            return
-        try:
-            route = self.ctx.plan.route(seq, self._known_grid(), start=self.cell)
-        except NoPathError:
-            self._found_cut(seq, e)
             return
         cells = np.asarray(route.cells, dtype=np.int64).reshape(-1, 2)
         plan = self.ctx.plan
@@ -479,29 +597,6 @@ class Executor:
         elif self.place is not None:
             self._start_crossing(first)
         self._drive_on()
-
-    def _found_cut(self, seq: list[Label], e: Edge) -> None:
-        """No route through ``seq`` on the map as known: blockages cut a crossing that the
-        decision model thought passable (together, or at the rover's cell). Find it, leave it
-        out, decide again; replan when none alone is cut."""
-        from filterplan.manager.routing import crossing_passable
-
-        grid, plan = self._known_grid(), self.ctx.plan
-        for n, x in enumerate(seq):
-            start = self.cell if n == 0 else None
-            if not crossing_passable(plan, grid, x, start=start):
-                if n == 0 and e.key[0] in ("fwd", "back"):
-                    if (self.cell, e.key) in self._dead_here:
-                        break  # neither way on nor back: only a new plan from here helps
-                    self._dead_here.add((self.cell, e.key))
-                    self.log("cut", f"no way on through {_label(x)} from {list(self.cell)}")
-                    self._decide("the way under way turned out cut")
-                    return
-                self.cut.add((self.ctx.generation, x))
-                self.log("cut", f"no way through {_label(x)} any more", crossing=_label(x))
-                self._decide("a crossing turned out cut")
-                return
-        self._replan(f"no route through {' '.join(_label(x) for x in seq)} from {list(self.cell)}")
 
     def _stale(self, leg: _Leg) -> bool:
         cells = leg.cells
@@ -600,6 +695,8 @@ class Executor:
             self.anchor = pg.event_of(self.task, "success")
             self.task = None
         self.place = leg.places[0]
+        self.arrived_by = leg.seq[0][0]
+        self._passed = {(q, t) for q, t in self._passed if t >= self.t} | {(self.place, self.t)}
         self.driven = [self.cell]
         leg.seq, leg.marks, leg.places = leg.seq[1:], leg.marks[1:], leg.places[1:]
         leg.back = False
@@ -609,12 +706,17 @@ class Executor:
     def _at_place(self) -> None:
         """At an end region: decide when there is a choice to make, else drive on."""
         graph = self._model()
-        blocked = frozenset(self.known_blocked())
-        ways = [e for e in graph.out.get(self.place, []) if math.isfinite(e.cost_given(blocked))]
+        ways = [o.edge for o in self._options(graph, self.place, []) if o.kind == "edge"]
         leg = self.leg
         assert leg is not None
         pending = self.policy.name == "informed" and bool(self._pending())
-        if len(ways) != 1 or pending or ways[0].key != leg.seq[0] or self._stale(leg):
+        if (
+            not leg.seq
+            or len(ways) != 1
+            or pending
+            or ways[0].key != leg.seq[0]
+            or self._stale(leg)
+        ):
             self._decide(f"at {self.place}")
             return
         self._start_crossing(leg.seq[0])
@@ -729,6 +831,8 @@ class Executor:
             self.anchor = pg.event_of(self.task, "failed")
             self.task = None
         self.place = ctx.plan.start_region
+        self.arrived_by = None
+        self._passed = {(self.place, self.t)}
         self.leg = None
         self.driven = [self.cell]
         self.log(

@@ -190,7 +190,15 @@ def crossing_hits(
                     continue  # blocking it changes nothing on this crossing
                 seen = np.flatnonzero(r.distance(cells) <= reach)
                 share = float(along[seen[0]] / base) if seen.size and base > 0 else 1.0
-                hit = Hit(r.name, share, float(c.cost_of(d)) + extra)
+                late = math.inf
+                if math.isfinite(cost_r) and seen.size:
+                    # the rover drove the free way until it saw the region, then goes round
+                    at = (int(cells[seen[0], 0]), int(cells[seen[0], 1]))
+                    rest, _ = _tube_way(grid, tube, at, b, masks[r.name])
+                    late = float(along[seen[0]]) + rest
+                late_extra = max(extra, late - base) if math.isfinite(late) else extra
+                cost = float(c.cost_of(d))
+                hit = Hit(r.name, share, cost + extra, cost + late_extra)
                 found.setdefault((c.id, d), []).append(hit)
     return {k: tuple(sorted(v, key=lambda h: (h.share, h.region))) for k, v in found.items()}
 

@@ -256,7 +256,7 @@ def _query(grid: Any, rng: np.random.Generator, min_distance: float):
 def _patches(spec: FamilySpec, plan: Any, route: np.ndarray, rng, start, goal, shape):
     from scipy import ndimage
 
-    region = plan.region_mask
+    region = plan.region_mask()
     half_width = ndimage.distance_transform_edt(region)
     inside = np.argwhere(region)
     n = int(rng.integers(spec.patches.count[0], spec.patches.count[1] + 1))
