@@ -1,263 +1,56 @@
-"""Discrete-event execution of a plan graph over a simulated world, with repair.
+"""Discrete-event execution of a plan graph over a simulated world.
 
-The world holds the truth: which uncertain regions are blocked (their cells are obstacles) and,
-optionally, a per-cell multiplicative noise on travel times. The rover drives cell paths and
-senses a region when it comes within its sensing range; the UAVs fly straight to the regions
-they survey. At a choice the policy picks the outcome (or waits); a blocked corridor is first
-worked around inside the corridor, then by switching to another sequence of the corridor plan
-from the place the rover came from, and only when none is left by replanning corridors.
+The rover always drives **the route of its current best choice**: one grid path
+(``CorridorPlan.route``) from where it is through the rest of the corridor sequence it chose, on
+the map as it knows it. It decides again at every end region with several ways on and as soon
+as information arrives — a region seen from the route, a UAV survey result — even in the middle
+of a crossing: the drive under way is cut where the rover is when the result comes, and the
+options there include turning back. Options are valued by the decision model
+(:mod:`filterplan.manager.decisions`) and picked by the policy (:mod:`filterplan.manager.policies`).
+
+The plan graph follows execution: choices are resolved when the rover takes an outcome, a
+crossing task starts and succeeds as the rover drives it, a turn-back fails the crossing and
+runs a ``Rover::Return``; whenever the rover leaves the plan graph's continuations they are
+regrafted from where it is (:mod:`filterplan.manager.repair`), and when no crossing of the
+corridor plan leads on, corridors are planned again. UAV surveys run in the order of the task
+plan within each UAV's flight budget; a survey of a region already known is skipped.
 """
 
 from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
 
 from filterplan.errors import FilterplanError, InputError, NoPathError
-from filterplan.manager.build import (
-    REACH_GOAL,
-    CorridorContext,
-    RegionSpec,
-    attach_influences,
-    graft_sequences,
+from filterplan.manager.build import REACH_GOAL, CorridorContext
+from filterplan.manager.decisions import (
+    Edge,
+    Graph,
+    Hit,
+    Option,
+    Pending,
+    evaluate,
+    posterior_after_report,
 )
-from filterplan.manager.model import PlanGraph, PlanInvariantError
-from filterplan.manager.policies import (
-    Chain,
-    ChoiceView,
-    OptionView,
-    PendingInfo,
-    Policy,
-    expected_costs,
-    get_policy,
-    value_with_information,
-)
-from filterplan.maps.grid import CostGrid
+from filterplan.manager.model import PlanGraph
+from filterplan.manager.policies import ChoiceView, OptionView, Policy, get_policy
+from filterplan.manager.repair import Fallback, known_grid, regraft, replan
+from filterplan.manager.routing import place_marks, route_cost
+from filterplan.manager.simulation import Drive, UavSpec, World, drive, flight_time
 
-__all__ = [
-    "World",
-    "Drive",
-    "UavSpec",
-    "drive",
-    "corridor_route",
-    "Executor",
-    "Execution",
-    "run_moveto",
-    "MAX_WAITS_PER_CHOICE",
-]
+__all__ = ["Executor", "Execution", "MAX_WAITS_PER_PLACE", "HERE"]
 
 Cell = tuple[int, int]
-#: a choice is re-examined at most this many times after waiting for information
-MAX_WAITS_PER_CHOICE = 5
-
-
-# -- the world --------------------------------------------------------------------------------
-@dataclass
-class World:
-    """The truth the executor simulates: blocked regions and travel-time noise."""
-
-    grid: CostGrid
-    regions: list[RegionSpec]
-    blocked: dict[str, bool]
-    noise: float = 0.0
-    factor: np.ndarray | None = None
-    seed: int | None = None
-
-    @classmethod
-    def sample(
-        cls,
-        grid: CostGrid,
-        regions: Sequence[Any],
-        seed: int = 0,
-        *,
-        noise: float = 0.0,
-        protect: Sequence[Cell] = (),
-    ) -> World:
-        """Draw each region blocked with its p_blocked (``default_rng(seed)``, in order), then
-        the noise field ``exp(noise * N(0, 1))`` per cell. Regions holding a ``protect`` cell
-        (the rover's start and goal) stay clear."""
-        if not (isinstance(noise, int | float) and math.isfinite(noise) and noise >= 0):
-            raise InputError(f"noise must be a number >= 0, got {noise!r}")
-        specs = [RegionSpec.of(r) for r in regions]
-        rng = np.random.default_rng(seed)
-        blocked = {}
-        for r in specs:
-            draw = bool(rng.random() < r.p_blocked)
-            x0, y0, x1, y1 = r.rect
-            held = any(x0 <= x < x1 and y0 <= y < y1 for x, y in protect)
-            blocked[r.name] = draw and not held
-        factor = None
-        if noise > 0:
-            # mean-one lognormal: the map's costs stay the expected travel times
-            factor = np.exp(noise * rng.standard_normal(grid.shape) - 0.5 * noise**2)
-        return cls(grid, specs, blocked, float(noise), factor, seed)
-
-    def region(self, name: str) -> RegionSpec:
-        """The uncertain region called ``name``."""
-        for r in self.regions:
-            if r.name == name:
-                return r
-        raise KeyError(name)
-
-    def mask(self, names: Sequence[str]) -> np.ndarray:
-        """The cells of the named regions."""
-        m = np.zeros(self.grid.shape, dtype=bool)
-        for n in names:
-            m |= self.region(n).mask(self.grid.shape)
-        return m
-
-    @property
-    def blocked_mask(self) -> np.ndarray:
-        """The cells of every blocked region."""
-        return self.mask([n for n, b in self.blocked.items() if b])
-
-    def step_times(self, cells: np.ndarray) -> np.ndarray:
-        """True seconds of each step of a cell chain (map cost x noise)."""
-        from filterplan.navigation import step_costs
-
-        base = step_costs(self.grid, cells)
-        if self.factor is None or len(cells) < 2:
-            return base
-        f = self.factor[cells[:, 1], cells[:, 0]]
-        return base * 0.5 * (f[:-1] + f[1:])
-
-    def step_lengths(self, cells: np.ndarray) -> np.ndarray:
-        """Metres of each step of a cell chain."""
-        if len(cells) < 2:
-            return np.zeros(0)
-        d = np.abs(np.diff(cells, axis=0)).sum(axis=1)
-        return np.where(d == 2, math.sqrt(2.0), 1.0) * self.grid.resolution
-
-
-@dataclass
-class Drive:
-    """The part of a cell path the rover drove, with times and what it sensed on the way."""
-
-    cells: np.ndarray
-    times: np.ndarray
-    distance: float
-    #: (index of the cell it was sensed from, region, blocked)
-    sensed: list[tuple[int, str, bool]]
-    obstructed_by: str | None
-
-    @property
-    def end_time(self) -> float:
-        """When the drive ended, seconds."""
-        return float(self.times[-1])
-
-
-def drive(
-    world: World, cells: Any, t0: float, sensing_range: float, known: Mapping[str, bool] = {}
-) -> Drive:
-    """Drive along ``cells`` from time ``t0`` until the end or until a blocked region the rest
-    of the path enters comes within sensing range (the rover stops where it saw it)."""
-    arr = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
-    res = world.grid.resolution
-    reach = max(float(sensing_range), 1.5 * res)  # it always sees the next cell
-    seen: list[tuple[int, str, bool]] = []
-    for r in world.regions:
-        x0, y0, x1, y1 = r.rect
-        dx = np.maximum(np.maximum(x0 - arr[:, 0], arr[:, 0] - (x1 - 1)), 0)
-        dy = np.maximum(np.maximum(y0 - arr[:, 1], arr[:, 1] - (y1 - 1)), 0)
-        close = np.flatnonzero(np.hypot(dx, dy) * res <= reach)
-        if close.size:
-            seen.append((int(close[0]), r.name, bool(world.blocked[r.name])))
-    seen.sort()
-    stop, by = len(arr) - 1, None
-    for i, name, blocked in seen:
-        if i > stop:
-            break
-        if not blocked:
-            continue
-        x0, y0, x1, y1 = world.region(name).rect
-        rest = arr[i:]
-        inside = (rest[:, 0] >= x0) & (rest[:, 0] < x1) & (rest[:, 1] >= y0) & (rest[:, 1] < y1)
-        if inside.any():
-            stop, by = i, name
-            break
-    sensed = [s for s in seen if s[0] <= stop and s[1] not in known]
-    part = arr[: stop + 1]
-    dt = world.step_times(part)
-    times = t0 + np.concatenate([[0.0], np.cumsum(dt)])
-    return Drive(part, times, float(world.step_lengths(part).sum()), sensed, by)
-
-
-def corridor_route(
-    grid: CostGrid,
-    corridor_of_cell: np.ndarray,
-    k: int | Sequence[int],
-    a: Any,
-    b: Any,
-    blocked: np.ndarray | None = None,
-    *,
-    pad: int = 2,
-    reach: int = 3,
-    via: Any = (),
-):
-    """The best path from ``a`` to ``b`` (a cell, or a list of cells: the cheapest to reach)
-    staying in corridor(s) ``k`` (their cells, ``pad`` more, ``reach`` cells round the ends,
-    and the ``via`` cells with ``pad`` more), avoiding ``blocked``; None when there is none."""
-    from filterplan.navigation import extract_path, navigation_function
-    from filterplan.navigation.paths import GridPath
-
-    a = (int(a[0]), int(a[1]))
-    many = len(b) > 0 and not isinstance(b[0], int | np.integer)
-    # targets and via cells come by the thousand (junction zones): handled as arrays
-    targets = np.asarray(b if many else [b], dtype=np.int64).reshape(-1, 2)
-    ks = [k] if isinstance(k, int | np.integer) else list(k)
-    part = np.isin(corridor_of_cell, ks)
-    if len(via):
-        v = np.asarray(via, dtype=np.int64).reshape(-1, 2)
-        part[v[:, 1], v[:, 0]] = True
-    ys, xs = np.nonzero(part)
-    m = pad + reach + 1
-    h, w = grid.shape
-    px = np.concatenate([xs, [a[0]], targets[:, 0]])
-    py = np.concatenate([ys, [a[1]], targets[:, 1]])
-    x0, x1 = max(0, int(px.min()) - m), min(w, int(px.max()) + m + 1)
-    y0, y1 = max(0, int(py.min()) - m), min(h, int(py.max()) + m + 1)
-    own = ndimage.binary_dilation(part[y0:y1, x0:x1], iterations=pad) if pad else part[y0:y1, x0:x1]
-    ends = np.zeros_like(own)
-    pts = np.concatenate([[a], targets]) - np.array([x0, y0])
-    ends[pts[:, 1], pts[:, 0]] = True  # every point is inside the window by construction
-    r = np.arange(-reach, reach + 1)
-    disc = r[:, None] ** 2 + r[None, :] ** 2 <= reach * reach
-    own |= ndimage.binary_dilation(ends, structure=disc)
-    allowed = own & np.isfinite(grid.cost[y0:y1, x0:x1])
-    if blocked is not None:
-        allowed &= ~blocked[y0:y1, x0:x1]
-    la = (a[0] - x0, a[1] - y0)
-    local = targets - np.array([x0, y0])
-    local = local[allowed[local[:, 1], local[:, 0]]]
-    if not allowed[la[1], la[0]] or not len(local):
-        return None
-    if ((local[:, 0] == la[0]) & (local[:, 1] == la[1])).any():
-        return GridPath(cells=[a], cost=0.0)
-    sub = CostGrid(np.where(allowed, grid.cost[y0:y1, x0:x1], np.inf), resolution=grid.resolution)
-    stop = tuple(local[0].tolist()) if len(local) == 1 else None
-    nav = navigation_function(sub, la, stop_at=stop)
-    # the cheapest target, ties broken by (x, y)
-    k0 = int(np.lexsort((local[:, 1], local[:, 0], nav[local[:, 1], local[:, 0]]))[0])
-    best = (int(local[k0, 0]), int(local[k0, 1]))
-    if not np.isfinite(nav[best[1], best[0]]):
-        return None
-    p = extract_path(sub, nav, best)
-    return GridPath(cells=[(x + x0, y + y0) for x, y in p.cells], cost=p.cost)
-
-
-@dataclass(frozen=True)
-class UavSpec:
-    """A UAV: start cell, flight speed (m/s), seconds over a region."""
-
-    start: Cell
-    speed: float
-    survey_time: float = 5.0
+Label = tuple[str, int]
+#: the rover waits at most this many times in a row at one place
+MAX_WAITS_PER_PLACE = 5
+#: the decision model's name for the rover's cell inside a corridor
+HERE = "@rover"
 
 
 @dataclass
@@ -271,6 +64,7 @@ class Execution:
     choices_made: int = 0
     choices_informed: int = 0
     path_switches: int = 0
+    turn_backs: int = 0
     surveys: int = 0
     decisions: list[dict[str, Any]] = field(default_factory=list)
     #: robot -> list of (time, x, y)
@@ -281,11 +75,22 @@ class Execution:
     graph: PlanGraph | None = None
 
 
-# -- the executor -----------------------------------------------------------------------------
+@dataclass
+class _Leg:
+    """The rover's current route and where along it each crossing of its sequence ends."""
+
+    seq: list[Label]
+    cells: np.ndarray
+    marks: list[int]
+    places: list[str]  # place reached at each mark
+    back: bool = False  # the first crossing turns back inside the corridor under way
+
+
 class Executor:
     """Runs a plan graph over a world: ``run()`` to the end, or ``step()`` one event at a time.
 
-    The plan's invariants are checked after every step (PlanInvariantError on a violation).
+    The plan's invariants are checked after every event (PlanInvariantError on a violation)
+    unless ``check=False``.
     """
 
     def __init__(
@@ -300,52 +105,56 @@ class Executor:
         margin: str | float = "10%",
         sensing_range: float = 2.0,
         uavs: Mapping[str, UavSpec] | None = None,
-        max_sequences: int = 256,
         check: bool = True,
         max_events: int = 200_000,
         max_replans: int = 25,
+        seed: int = 0,
     ) -> None:
-        self.pg = pg
-        self.ctx = ctx
+        if not (math.isfinite(sensing_range) and sensing_range >= 0):
+            raise InputError(f"sensing_range must be >= 0 metres, got {sensing_range!r}")
+        self.pg, self.ctx, self.world = pg, ctx, world
         self.contexts = [ctx]
-        self.world = world
         self.policy = get_policy(policy)
         self.rover = rover
         self.goal = tuple(goal) if goal is not None else tuple(ctx.plan.goal)
         self.margin = margin
-        if not (math.isfinite(sensing_range) and sensing_range >= 0):
-            raise InputError(f"sensing_range must be >= 0 metres, got {sensing_range!r}")
         self.sensing_range = float(sensing_range)
         self.uavs = dict(uavs or {})
-        self.max_sequences = max_sequences
         self.checking = check
-        self.max_events = max_events
-        self.max_replans = max_replans
+        self.max_events, self.max_replans = max_events, max_replans
         self.priors = {r.name: r.p_blocked for r in world.regions}
+        self.belief = dict(self.priors)
+        self.sensed: dict[str, bool] = {}  # what the rover saw itself
+        self.reported: dict[str, bool] = {}  # what the surveys reported (True = blocked)
+        self.cut: set[tuple[int, Label]] = set()  # (generation, crossing) found impassable
+        self.fallback = Fallback(world.grid, world.regions, self.goal)
         self.t = 0.0
+        self.cell: Cell = tuple(ctx.plan.start)
+        self.place: str | None = ctx.plan.start_region
+        self.leg: _Leg | None = None
+        self.driven: list[Cell] = [self.cell]  # since the crossing under way began
+        self.anchor = pg.event_of(REACH_GOAL, "start")
+        self.task: str | None = None  # the plan-graph task of the crossing under way
+        self.waits = 0
         self._heap: list[tuple[float, int, int, str, tuple]] = []
         self._seq = 0
-        self.rover_cell: Cell = tuple(ctx.plan.start)
-        self.uav_pos: dict[str, tuple[float, float]] = {
-            n: (float(u.start[0]), float(u.start[1])) for n, u in self.uavs.items()
-        }
-        self.sensed: dict[str, bool] = {}
-        self.surveyed: dict[str, bool] = {}
+        self._token = 0
+        self._moving: tuple[int, Drive] | None = None
+        self._graph: tuple[tuple[int, int], Graph] | None = None
+        self._grid_cache: tuple[frozenset, Any] | None = None
+        self._routes: dict[tuple, Any] = {}
+        self._checked: frozenset = frozenset()
+        self.arrived_by: str | None = None  # the corridor the rover reached its place by
+        self._passed: set[tuple[str, float]] = {(ctx.plan.start_region, 0.0)}
+        self.seed = seed
         self.out = Execution(success=False, mission_time=math.nan, distance=0.0)
-        self.out.trajectories = {rover: [(0.0, *map(float, self.rover_cell))]}
-        for n, p in self.uav_pos.items():
-            self.out.trajectories[n] = [(0.0, *p)]
+        self.out.trajectories = {rover: [(0.0, *map(float, self.cell))]}
+        self._uav_init()
         self.done = False
-        self._waiting: tuple[str, int] | None = None
-        self._wait_token = 0
-        self._waits: dict[str, int] = {}
         self._events = 0
         self._started = False
-        self._cut_cache: dict[tuple, set[str]] = {}
-        #: (plan generation, corridor) crossings that failed: never offered again
-        self._failed: set[tuple[int, str]] = set()
 
-    # -- driving the simulation -----------------------------------------------------------
+    # -- the event loop -------------------------------------------------------------------
     def _at(self, time: float, kind: str, *args: Any) -> None:
         self._seq += 1
         # at equal times the UAVs go first: a result due now is known before the rover decides
@@ -355,25 +164,23 @@ class Executor:
     def log(self, kind: str, reason: str, *, at: float | None = None, **extra: Any) -> None:
         """Record a decision (every choice, wait, switch, replan, sensing, survey result)."""
         t = self.t if at is None else at
-        entry = {"time": round(t, 3), "kind": kind, "reason": reason, **extra}
-        self.out.decisions.append(entry)
+        self.out.decisions.append({"time": round(t, 3), "kind": kind, "reason": reason, **extra})
 
     def start(self) -> None:
-        """Emit the mission's start: the rover's and the UAVs' top tasks begin at t = 0."""
+        """Emit the mission's start: the UAVs take off, the rover makes its first decision."""
         if self._started:
             return
         self._started = True
         pg = self.pg
         pg.emit("mission.start", 0.0)
-        for t in pg.related("mission.start", "signal"):
-            pg.emit(t, 0.0)
-            task = pg.task_of(t)
-            robot = pg.node(task)["robot"] if task else None
-            if robot == self.rover:
-                self._at(0.0, "rover_at", t)
-            else:
-                self._at(0.0, "uav_at", robot, t)
+        pg.emit(self.anchor, 0.0)
+        for uav in self.uavs:
+            parent = f"UAV::Surveys({uav})"
+            if parent in pg.g:
+                pg.emit(pg.event_of(parent, "start"), 0.0)
+            self._at(0.0, "uav_next", uav)
         self.log("start", f"mission starts with policy {self.policy.name}", policy=self.policy.name)
+        self._at(0.0, "rover_decide", "mission start")
         self._check()
 
     def step(self) -> bool:
@@ -413,528 +220,713 @@ class Executor:
 
     def _finish(self, success: bool, reason: str) -> None:
         self.done = True
+        self._heap.clear()
         self.out.success = success
         self.out.mission_time = self.t if success else math.nan
-        self.log("goal" if success else "failed", reason, cell=list(self.rover_cell))
-
-    # -- knowledge --------------------------------------------------------------------------
-    def known(self) -> dict[str, bool]:
-        """Region states the policy may use: the rover's own sensing, and the UAV survey
-        results for a policy that uses influences."""
-        out = dict(self.surveyed) if self.policy.uses_influences else {}
-        out.update(self.sensed)
-        return out
-
-    def _known_mask(self) -> np.ndarray:
-        return self.world.mask([n for n, b in self.known().items() if b])
-
-    def _cut_corridors(self) -> set[str]:
-        """Corridors of the current plan cut by the regions known to be blocked."""
-        names = tuple(sorted(n for n, b in self.known().items() if b))
-        key = (self.ctx.generation, names)
-        if key not in self._cut_cache:
-            mask = self.world.mask(list(names))
-            plan, coc = self.ctx.plan, self.ctx.corridor_of_cell
-            touched = set(np.unique(coc[mask]).tolist()) - {-1} if names else set()
-            cut = set()
-            for k in sorted(touched):
-                c = plan.corridors[k]
-                if corridor_route(self.ctx.grid, coc, k, c.median[0], c.median[-1], mask) is None:
-                    cut.add(c.id)
-            self._cut_cache[key] = cut
-        return self._cut_cache[key]
-
-    # -- the rover --------------------------------------------------------------------------
-    def _on_rover_at(self, event: str) -> None:
         pg = self.pg
-        nexts = pg.next_events(event)
-        if len(nexts) != 1:
-            raise PlanInvariantError(f"the rover's flow forks after {event!r}: {nexts}")
-        s = nexts[0]
-        if s == pg.event_of(REACH_GOAL, "success"):
-            pg.emit(s, self.t)
-            self._finish(True, f"goal {list(self.goal)} reached")
-            return
-        if pg.is_choice(s):
-            self._decide(s, event)
-            return
-        self._start_task(pg.task_of(s))
+        goal_event = pg.event_of(REACH_GOAL, "success" if success else "failed")
+        if pg.node(goal_event)["status"] != "emitted":
+            if success:
+                pg.relate(self.anchor, goal_event, "signal")
+            else:
+                for ch in pg.choices():
+                    if pg.node(ch).get("robot") == self.rover:
+                        pg.g.remove_node(ch)
+                pg.remove_pending(self.rover)
+            pg.emit(goal_event, self.t)
+        self.log("goal" if success else "failed", reason, cell=list(self.cell))
 
-    def _on_rover_wake(self, choice: str, token: int) -> None:
-        if self._waiting is None or self._waiting != (choice, token) or choice not in self.pg.g:
-            return
-        self._waiting = None
-        pred = self.pg.related(choice, "precedence", reverse=True)
-        self._decide(choice, pred[0])
+    # -- knowledge ------------------------------------------------------------------------
+    def known_blocked(self) -> set[str]:
+        """Regions the rover knows to be blocked (it saw them, or a survey reported them)."""
+        return {r for r, p in self.belief.items() if p >= 1.0}
 
-    def _chains(self, choice: str) -> dict[str, list[Chain]]:
-        pg = self.pg
-        out: dict[str, list[Chain]] = {o: [] for o in pg.options(choice)}
-        for chain in pg.iter_paths(choice, robot=self.rover):
-            if not chain:
-                continue
-            nodes = [pg.node(t) for t in chain]
-            out.setdefault(pg.event_of(chain[0], "start"), []).append(
-                Chain(
-                    tuple(n.get("corridor", "") for n in nodes),
-                    tuple(float(n.get("cost", 0.0)) for n in nodes),
-                    tuple(float(n.get("min_width", math.inf)) for n in nodes),
-                    tuple(int(n.get("direction", 1)) for n in nodes),
+    def _known_grid(self):
+        key = frozenset(self.known_blocked())
+        if self._grid_cache is None or self._grid_cache[0] != key:
+            self._grid_cache = (key, known_grid(self.world.grid, self.world.regions, key))
+        return self._grid_cache[1]
+
+    def _learn(self, region: str, blocked: bool, how: str, **extra: Any) -> None:
+        if how == "sensed":
+            self.sensed[region] = blocked
+            self.belief[region] = 1.0 if blocked else 0.0
+        elif region not in self.sensed:
+            miss = float(extra.get("miss_rate", 0.0))
+            self.belief[region] = posterior_after_report(self.belief[region], blocked, miss)
+            self.reported[region] = blocked
+
+    def _model(self) -> Graph:
+        """The decision graph of the current corridor plan, without crossings found cut."""
+        gen = self.ctx.generation
+        n_cut = len(self.cut)
+        if self._graph is None or self._graph[0] != (gen, n_cut):
+            plan = self.ctx.plan
+            edges = [
+                Edge(
+                    (x.corridor, x.direction),
+                    x.src,
+                    x.dst,
+                    float(plan.corridor[x.corridor].cost_of(x.direction)),
+                    self.ctx.hits.get((x.corridor, x.direction), ()),
                 )
-            )
-        return out
+                for x in plan.crossings
+                if (gen, (x.corridor, x.direction)) not in self.cut
+            ]
+            self._graph = ((gen, n_cut), Graph(edges, plan.goal_region))
+        return self._graph[1]
 
-    def view(self, choice: str) -> ChoiceView:
-        """The choice as the policy sees it (expected costs, widths, influences)."""
-        pg = self.pg
-        chains = self._chains(choice)
-        known = self.known()
-        cuts = {r: set(c) for r, c in self.ctx.blocks.items()}
-        # what the rover knows is cut counts as a region of its own, known blocked
-        cuts["__known_cut__"] = self._cut_corridors()
-        known_all = {**known, "__known_cut__": True}
-        exp = expected_costs(chains, cuts, known_all, self.priors, self.ctx.approach)
-        infl = pg.influences(choice) if self.policy.uses_influences else []
-        options = []
-        for o, chs in chains.items():
-            t = pg.task_of(o)
-            d = pg.node(t)
-            ov = OptionView(
-                option=o,
-                task=t,
-                corridor=d["corridor"],
-                direction=d["direction"],
-                nominal_cost=min((c.cost for c in chs), default=math.inf),
-                expected_cost=exp.get(o, math.inf),
-                width=max((c.width for c in chs), default=0.0),
-                sequences=len(chs),
-            )
-            if not math.isfinite(ov.expected_cost):
-                ov.available = False
-            for s, kind, opt in infl:
-                if opt != o:
-                    continue
-                st = pg.node(s)["status"]
-                ov.influences.append((s, kind, st))
-                region = pg.node(s)["region"]
-                found_blocked = st == "success" and self.surveyed.get(region)
-                if found_blocked and kind in ("enables", "disables"):
-                    ov.disabled_by.append(s)
-                    ov.available = False
-                elif st in ("pending", "running") and kind == "enables":
-                    ov.held_by.append(s)
-                    ov.available = False
-            options.append(ov)
-        informed_by = sorted({s for s, _, _ in infl if pg.node(s)["status"] == "success"})
-        pending = []
-        for s in sorted({s for s, _, _ in infl if pg.node(s)["status"] in ("pending", "running")}):
-            region = pg.node(s)["region"]
-            if region in known:
-                continue
-            pending.append(
-                PendingInfo(
-                    task=s,
-                    region=region,
-                    ready_at=float(pg.node(s).get("expected_end", pg.node(s)["scheduled_end"])),
-                    expected_cost_with_info=value_with_information(
-                        chains, cuts, known_all, self.priors, region, self.ctx.approach
-                    ),
-                )
-            )
-        return ChoiceView(
-            choice=choice,
-            place=pg.node(choice).get("place", ""),
-            time=self.t,
-            options=options,
-            pending=pending,
-            informed_by=informed_by,
-        )
-
-    def _decide(self, choice: str, pred: str) -> None:
-        pg = self.pg
-        view = self.view(choice)
-        if not any(math.isfinite(o.expected_cost) for o in view.options):
-            self._repair(
-                pg.node(choice).get("place", ""),
-                pred,
-                f"every outcome of {choice} crosses a corridor known to be blocked",
-                choice=choice,
-            )
-            return
-        # held outcomes (enables) count only when nothing else is left
-        if not any(o.available for o in view.options):
-            for o in view.options:
-                o.available = math.isfinite(o.expected_cost)
-        if self._waits.get(choice, 0) >= MAX_WAITS_PER_CHOICE:
-            view.pending = []
-        dec = self.policy.choose(view)
-        if dec.option is None:
-            until = max(self.t, float(dec.wait_until or self.t))
-            self._waits[choice] = self._waits.get(choice, 0) + 1
-            self._wait_token += 1
-            self._waiting = (choice, self._wait_token)
-            self.log("wait", dec.reason, choice=choice, until=round(until, 3))
-            if until > self.t:
-                self._at(until, "rover_wake", choice, self._wait_token)
-            # else the result is overdue: the survey's end wakes the rover
-            return
-        for o in view.options:
-            if o.disabled_by:
-                self.log(
-                    "disabled",
-                    f"{o.name} removed from {choice}: {', '.join(o.disabled_by)} found it blocked",
-                    choice=choice,
-                    option=o.option,
-                )
-        chosen = next(o for o in view.options if o.option == dec.option)
-        pg.resolve_choice(choice, dec.option, self.t, dec.reason, policy=self.policy.name)
-        self.out.choices_made += 1
-        if dec.informed:
-            self.out.choices_informed += 1
-        self.log(
-            "choice",
-            dec.reason,
-            choice=choice,
-            place=view.place,
-            option=chosen.name,
-            options=[o.name for o in view.options],
-            informed=dec.informed,
-        )
-        self._start_task(chosen.task)
-
-    def _start_task(self, task: str) -> None:
-        d = self.pg.node(task)
-        if d["action"] == "Rover::Return":
-            self.pg.emit(self.pg.event_of(task, "start"), self.t)
-            dr = drive(self.world, d["cells"], self.t, self.sensing_range, self.sensed)
-            self._at(dr.end_time, "rover_moved", task, dr, None)
-            return
+    def _fallback_cost(self, node: str, blocked: frozenset) -> float:
         plan = self.ctx.plan
-        k = self.ctx.index[d["corridor"]]
-        c = plan.corridors[k]
-        target = self._arrival(c, d["direction"])
-        d["target"] = target
-        known = self._known_mask()
-        route = self._planned_route(task, known)
-        if route is None:
-            # the rover may cross its end regions to reach the corridor: a region that took in
-            # a contracted stub can be longer than the corridor's own margin (docs/corridors.md)
-            via = np.concatenate([plan.zones[r] for r in c.ends(d["direction"])])
-            route = corridor_route(
-                self.ctx.grid, self.ctx.corridor_of_cell, k, self.rover_cell, target, known, via=via
-            )
-        self.pg.emit(self.pg.event_of(task, "start"), self.t)
-        d["entry_cell"] = self.rover_cell
-        d["driven"] = [self.rover_cell]
-        if route is None:
-            self.pg.emit(self.pg.event_of(task, "failed"), self.t)
-            self._repair(
-                d["place_from"],
-                self.pg.event_of(task, "failed"),
-                f"{d['label']} is blocked by what the rover knows: not started",
-                task=task,
+        cell = self.cell if node == HERE else plan.end_region[node].cell
+        return self.fallback.cost(cell, blocked)
+
+    # -- the rover: deciding --------------------------------------------------------------
+    def _on_rover_decide(self, reason: str) -> None:
+        # a decision already made at this time (after the news) started a drive: nothing to do
+        if not self.done and self._moving is None:
+            self._decide(reason)
+
+    def _here_edges(self) -> list[Edge]:
+        """Inside a corridor: the rest of the crossing under way, and the way back (not when
+        the rover is already turning back)."""
+        leg = self.leg
+        assert leg is not None and self.place is None
+        grid = self.world.grid
+        (cid, d), dst = leg.seq[0], leg.places[0]
+        fwd = leg.cells[: leg.marks[0] + 1]
+        # on the map's costs: the rest of the route may enter a region just reported blocked
+        cum = route_cost(grid, fwd)
+        cost = float(cum[-1])
+        reach = max(self.sensing_range, 1.5 * grid.resolution) / grid.resolution
+        hits = []
+        crossing_cost = float(self.ctx.plan.corridor[cid].cost_of(d))
+        for h in self.ctx.hits.get((cid, d), ()):
+            r = self.world.region(h.region)
+            if self.belief.get(h.region, 0.0) <= 0.0 or not r.contains(fwd).any():
+                continue
+            close = np.flatnonzero(r.distance(fwd) <= reach)
+            share = float(cum[close[0]] / cost) if close.size and cost > 0 else 0.0
+            extra = h.blocked_cost - crossing_cost
+            if not math.isfinite(extra):
+                hits.append(Hit(h.region, share, math.inf))
+                continue
+            late = h.cost_if_seen() - crossing_cost
+            hits.append(Hit(h.region, share, cost + extra, cost + late))
+        out = [Edge(("fwd", cid, d), HERE, dst, cost, tuple(hits))]
+        back_cells = np.asarray(self.driven[::-1], dtype=np.int64).reshape(-1, 2)
+        if not leg.back and len(back_cells) >= 2:
+            back_cost = float(route_cost(grid, back_cells)[-1])
+            src = self.ctx.plan.corridor[cid].ends(d)[0]
+            out.append(Edge(("back", cid, d), HERE, src, back_cost))
+        return out
+
+    def _pending(self) -> list[Pending]:
+        """Survey results still to come, with when they are expected."""
+        out = []
+        for uav, st in self._uav.items():
+            spec = self.uavs[uav]
+            t, pos = st["free_at"], st["pos"]
+            if st["current"] is not None:
+                task = st["current"]
+                out.append(Pending(self.pg.node(task)["region"], st["free_at"], spec.miss_rate))
+            budget = st["budget"]
+            for task in st["queue"]:
+                region = self.pg.node(task)["region"]
+                if region in self.sensed or region in self.reported:
+                    continue
+                c = self.world.region(region).centre
+                dt = flight_time(pos, c, self.world.grid.resolution, spec.speed) + spec.survey_time
+                if dt > budget:
+                    continue
+                budget -= dt
+                t, pos = max(t, self.pg.node(task).get("scheduled_start", 0.0)) + dt, c
+                out.append(Pending(region, t, spec.miss_rate))
+        return [p for p in out if p.region not in self.sensed]
+
+    def _options(self, graph: Graph, here: str, here_edges: list[Edge]) -> list[Option]:
+        """The moves open now, and the waits for survey results still to come. At an end
+        region, not back into the corridor just crossed nor to a place passed at this very
+        instant (zero-length crossings), unless nothing else is left."""
+        blocked = frozenset(self.known_blocked())
+        edges = here_edges if here == HERE else graph.out.get(here, [])
+        edges = [e for e in edges if math.isfinite(e.cost_given(blocked))]
+        if here != HERE:
+            fresh = [
+                e
+                for e in edges
+                if e.key[0] != self.arrived_by and (e.dst, self.t) not in self._passed
+            ]
+            edges = fresh or edges
+        opts = [Option("edge", e, label=_edge_name(e)) for e in edges]
+        if self.policy.name == "informed" and self.waits < MAX_WAITS_PER_PLACE:
+            for p in self._pending():
+                if p.ready_at > self.t + 1e-6 and 0.0 < self.belief.get(p.region, 0.0) < 1.0:
+                    opts.append(Option("wait", until=p.ready_at, label=f"wait({p.region})"))
+        return opts
+
+    def _decide(self, reason: str) -> None:
+        """Value every option and take the policy's pick.
+
+        The rollouts run on the crossing graph, whose costs are the plan's; each option's value
+        is then carried over to its real route (``CorridorPlan.route`` from the rover's cell on
+        the map as known): value = route cost + what the rollouts expect the unknown regions to
+        add. So known blockages count exactly, and nothing uncertain means the route's cost.
+        """
+        graph = self._model()
+        here = self.place if self.place is not None else HERE
+        here_edges = self._here_edges() if here == HERE else []
+        options = self._options(graph, here, here_edges)
+        blocked = frozenset(self.known_blocked())
+        routes = {id(o): self._route_of(o.edge, graph, blocked) for o in options if o.edge}
+        graph = self._model()  # without the crossings found cut on the way
+        options = [o for o in options if o.kind == "wait" or routes[id(o)][1] is not None]
+        if not any(o.kind == "edge" for o in options):
+            self._replan(f"{reason}: no crossing of the corridor plan leads on")
+            return
+        best_route = min(routes[id(o)][1].cost for o in options if o.kind == "edge")
+        if self._off_optimal(best_route, blocked):
+            self._replan(
+                f"{reason}: the plan's best way on ({best_route:.1f} s) is no longer "
+                "near-optimal on the map as known"
             )
             return
-        dr = drive(self.world, route.cells, self.t, self.sensing_range, self.sensed)
-        self._at(dr.end_time, "rover_moved", task, dr, target)
+        pending = self._pending() if self.policy.name == "informed" else []
+        values = evaluate(
+            graph,
+            here,
+            options,
+            belief=self.belief,
+            pending=pending,
+            now=self.t,
+            here_edges=here_edges,
+            fallback=self._fallback_cost,
+            # the same sampled worlds at every decision: values do not jitter between them
+            rng=np.random.default_rng(self.seed),
+        )
+        dist, _ = graph.shortest(blocked)
+        views, shift = [], math.inf
+        for o, v in zip(options, values, strict=True):
+            if o.kind == "edge":
+                e, route = o.edge, routes[id(o)][1]
+                model = e.cost_given(blocked) + dist.get(e.dst, math.inf)
+                corr = route.cost - model if math.isfinite(model) else 0.0
+                if route.cost <= best_route + 1e-9:
+                    shift = corr
+                width, count = self._option_facts(e)
+                # among equals: fewer crossings, and carrying on before turning back
+                tie = 1e-6 * len(routes[id(o)][0]) + (1e-4 if e.key[0] == "back" else 0.0)
+                views.append(
+                    OptionView(o.label, "edge", route.cost + tie, v + corr + tie, width, count)
+                )
+        for o, v in zip(options, values, strict=True):
+            if o.kind == "wait":
+                corr = 0.0 if not math.isfinite(shift) else shift
+                nominal = max(0.0, o.until - self.t) + best_route
+                views.append(OptionView(o.label, "wait", nominal, v + corr, wait_until=o.until))
+        order = {o.label: k for k, o in enumerate(options)}
+        views.sort(key=lambda ov: order[ov.name])
+        used = sorted(f"survey({r})" for r in self.reported)
+        view = ChoiceView(here, self.t, views, informed_by=used)
+        dec = self.policy.choose(view)
+        chosen = next(o for o in options if o.label == dec.option)
+        if len(views) > 1:
+            self.out.choices_made += 1
+            self.out.choices_informed += int(dec.informed)
+            self.log(
+                "choice",
+                f"{reason}; {dec.reason}",
+                place=here,
+                option=dec.option,
+                options=[o.name for o in views],
+                informed=dec.informed,
+            )
+        if chosen.kind == "wait":
+            self.waits += 1
+            self._token += 1
+            self.log("wait", dec.reason, until=round(chosen.until, 3))
+            self._at(chosen.until, "rover_wake", self._token)
+            return
+        self.waits = 0
+        seq, route = routes[id(chosen)]
+        self._take(chosen.edge, seq, route)
 
-    def _planned_route(self, task: str, known: np.ndarray):
-        """This crossing's part of one path through every crossing committed after it (up to
-        the next choice): the rover does not have to pass the end regions' median ends."""
+    def _off_optimal(self, best_route: float, blocked: frozenset) -> bool:
+        """Whether the known blockages left the plan without a near-optimal way on: its best
+        route costs more than the margin above the map's optimum from here (once per set of
+        known blockages; a new plan is near-optimal again by construction)."""
+        if not blocked or blocked == self._checked:
+            return False
+        self._checked = blocked
+        plan = self.ctx.plan
+        share = plan.margin_s / plan.optimal_cost if plan.optimal_cost > 0 else 0.0
+        optimum = self.fallback.cost(self.cell, blocked)
+        return math.isfinite(optimum) and best_route > optimum * (1.0 + share) + 1e-6
+
+    def _route_of(self, e: Edge, graph: Graph, blocked: frozenset):
+        """The sequence an option stands for (its crossing, then the cheapest way on) and its
+        route from the rover's cell on the map as known (None when there is none)."""
+        back = e.key[0] == "back"
+        if e.key[0] in ("fwd", "back"):
+            _, cid, d = e.key
+            first: Label = (cid, -d if back else d)
+        else:
+            first = e.key
+        from filterplan.manager.routing import crossing_passable
+
+        grid = self._known_grid()
+        for _ in range(len(self.ctx.plan.crossings) + 1):
+            seq = [first, *self._continuation(self._model(), e.dst, blocked, first[0])]
+            key = (tuple(seq), self.cell, blocked, self.ctx.generation)
+            if key not in self._routes:
+                try:
+                    self._routes[key] = self._route(seq, grid, back)
+                except NoPathError:
+                    self._routes[key] = None
+                while len(self._routes) > 256:
+                    self._routes.pop(next(iter(self._routes)))
+            if self._routes[key] is not None:
+                return seq, self._routes[key]
+            # blockages together cut a crossing each alone leaves open: find it, leave it out
+            cut = next(
+                (
+                    n
+                    for n, x in enumerate(seq)
+                    if not crossing_passable(self.ctx.plan, grid, x, start=None if n else self.cell)
+                ),
+                None,
+            )
+            if cut is None or cut == 0:
+                return seq, None
+            self.cut.add((self.ctx.generation, seq[cut]))
+            self.log(
+                "cut", f"no way through {_label(seq[cut])} any more", crossing=_label(seq[cut])
+            )
+        return seq, None  # pragma: no cover - each round leaves a crossing out
+
+    def _route(self, seq: list[Label], grid: Any, back: bool) -> Any:
+        """The route of ``seq`` from the rover's cell. Turning back means driving back the way
+        it came to where the crossing began, then the route of the rest from there (a route
+        through the whole sequence's corridors could simply carry on)."""
         from filterplan.navigation.paths import GridPath
 
-        pg = self.pg
-        seg = pg.node(task).pop("planned", None)
-        if seg is not None and seg[0] == self.rover_cell:
-            arr = np.asarray(seg)
-            if not known[arr[:, 1], arr[:, 0]].any():
-                return GridPath(cells=seg, cost=0.0)
-        chain = [task]
-        e = pg.event_of(task, "success")
-        while True:
-            nxt = pg.next_events(e)
-            if len(nxt) != 1 or pg.node(nxt[0])["role"] != "start":
-                break
-            t = pg.task_of(nxt[0])
-            if t is None or pg.node(t)["action"] != "Corr::Exec":
-                break
-            chain.append(t)
-            e = pg.event_of(t, "success")
-        if len(chain) == 1:
-            return None
-        plan, index = self.ctx.plan, self.ctx.index
-        places = [pg.node(t)["place_to"] for t in chain[:-1]]  # where the path is cut
-        ends = [pg.node(chain[0])["place_from"], pg.node(chain[-1])["place_to"]]
-        via = np.concatenate([plan.zones[q] for q in [*places, *ends]])
-        last = pg.node(chain[-1])
-        route = corridor_route(
-            self.ctx.grid,
-            self.ctx.corridor_of_cell,
-            [index[pg.node(t)["corridor"]] for t in chain],
-            self.rover_cell,
-            self._arrival(plan.corridor[last["corridor"]], last["direction"]),
-            known,
-            via=via,
-        )
-        if route is None:
-            return None
-        cells = np.asarray(route.cells)
-        cuts, lo = [], 0
-        for q in places:
-            qc = np.asarray(plan.end_region[q].cells, dtype=float)
-            dist = np.hypot(
-                cells[lo:, None, 0] - qc[None, :, 0], cells[lo:, None, 1] - qc[None, :, 1]
-            ).min(axis=1)
-            lo += int(np.argmin(dist))
-            cuts.append(lo)
-        bounds = [0, *cuts, len(cells) - 1]
-        parts = [route.cells[bounds[i] : bounds[i + 1] + 1] for i in range(len(chain))]
-        for t, part in zip(chain[1:], parts[1:], strict=True):
-            pg.node(t)["planned"] = [tuple(c) for c in part]
-        return GridPath(cells=[tuple(c) for c in parts[0]], cost=0.0)
-
-    def _arrival(self, c: Any, direction: int) -> np.ndarray:
-        """Where a crossing ends: its median's end, or any cell of the zone of the end region it
-        leads to, whichever is cheapest to reach (the goal itself for the goal region)."""
         plan = self.ctx.plan
-        dst = c.ends(direction)[1]
-        if dst == plan.goal_region:
-            return np.asarray([plan.goal], dtype=np.int64)
-        end = np.asarray([c.median[-1] if direction > 0 else c.median[0]], dtype=np.int64)
-        # the first cell of the next junction's zone the rover reaches (the planner's costs
-        # end there too): no detour to the skeleton's node cells
-        return np.concatenate([end, plan.zones[dst]])
+        cid, d = seq[-1]
+        if plan.corridor[cid].ends(d)[1] != plan.goal_region:
+            raise NoPathError("the sequence does not reach the goal")  # no way on from there
+        if not back:
+            return plan.route(seq, grid, start=self.cell)
+        cells = np.asarray(self.driven[::-1], dtype=np.int64).reshape(-1, 2)
+        # back to where the rover left the zone of the end region it came from
+        cid, d = seq[0]
+        zone = plan.zones[plan.corridor[cid].ends(d)[1]]
+        w = plan.map.width
+        inside = np.flatnonzero(np.isin(cells[:, 1] * w + cells[:, 0], zone[:, 1] * w + zone[:, 0]))
+        cells = cells[: int(inside[0]) + 1] if inside.size else cells
+        cost = float(route_cost(grid, cells)[-1])
+        rest = plan.route(seq[1:], grid, start=tuple(cells[-1])) if seq[1:] else None
+        tail = [] if rest is None else [tuple(c) for c in rest.cells[1:]]
+        extra = 0.0 if rest is None else rest.cost
+        return GridPath(cells=[tuple(c) for c in cells.tolist()] + tail, cost=cost + extra)
+
+    def _option_facts(self, e: Edge) -> tuple[float, int]:
+        """Bottleneck width of the option's corridor, and the near-optimal sequences the plan
+        graph keeps open through it (0 when the option leaves the plan graph)."""
+        cid = e.key[1] if e.key[0] in ("fwd", "back") else e.key[0]
+        width = float(self.ctx.plan.corridor[cid].min_width)
+        label = (e.key[1], e.key[2]) if e.key[0] == "fwd" else e.key
+        if e.key[0] == "fwd":
+            return width, int(self.pg.node(self.task).get("sequences", 0)) if self.task else 0
+        pg = self.pg
+        nxt = pg.next_events(self.anchor)
+        starts = pg.options(nxt[0]) if len(nxt) == 1 and pg.is_choice(nxt[0]) else nxt
+        for o in starts:
+            t = pg.task_of(o)
+            if t is not None and (pg.node(t).get("corridor"), pg.node(t).get("direction")) == label:
+                return width, int(pg.node(t).get("sequences", 0))
+        return width, 0
+
+    def _on_rover_wake(self, token: int) -> None:
+        if token == self._token and not self.done and self._moving is None:
+            self._decide("waited for a survey result")
+
+    # -- the rover: taking an option ------------------------------------------------------
+    def _continuation(
+        self, graph: Graph, start: str, blocked: frozenset, came_by: str | None = None
+    ) -> list[Label]:
+        """The cheapest way on from ``start``, not back into the corridor just crossed (a
+        well-formed sequence), visiting no place twice."""
+        dist, nxt = graph.shortest(blocked)
+        seq, place, seen = [], start, set()
+        while place != graph.goal and place not in seen:
+            seen.add(place)
+            ways = [
+                e
+                for e in graph.out.get(place, [])
+                if e.key[0] != came_by
+                and e.dst not in seen
+                and math.isfinite(e.cost_given(blocked) + dist.get(e.dst, math.inf))
+            ]
+            if not ways:
+                break
+            e = min(ways, key=lambda e: (e.cost_given(blocked) + dist[e.dst], e.key))
+            seq.append(e.key)
+            came_by, place = e.key[0], e.dst
+        return seq
+
+    def _take(self, e: Edge, seq: list[Label], route: Any) -> None:
+        back = e.key[0] == "back"
+        first = seq[0]
+        old = self.leg.seq if self.leg is not None else None
+        if old is not None and seq == old and self.leg is not None and not self._stale(self.leg):
+            if self.place is not None:
+                self._start_crossing(first)
+            self._drive_on()
+            return
+        cells = np.asarray(route.cells, dtype=np.int64).reshape(-1, 2)
+        plan = self.ctx.plan
+        places = [plan.corridor[c].ends(d)[1] for c, d in seq]
+        marks = place_marks(plan, cells, places)
+        if old is not None and seq != old:
+            self.out.path_switches += 1
+            self.log("switch", f"new route {' '.join(_label(x) for x in seq)}", cost=route.cost)
+        returning = self.leg is not None and self.leg.back and self.place is None
+        self.leg = _Leg(seq, cells, marks, places, back=back or returning)
+        if back:
+            self._turn_back(first)
+        elif self.place is not None:
+            self._start_crossing(first)
+        self._drive_on()
+
+    def _stale(self, leg: _Leg) -> bool:
+        cells = leg.cells
+        if not len(cells) or tuple(cells[0]) != self.cell:
+            return True
+        blocked = self.world.mask(sorted(self.known_blocked()))
+        return bool(blocked[cells[:, 1], cells[:, 0]].any())
+
+    def _drive_on(self) -> None:
+        leg = self.leg
+        assert leg is not None
+        end = leg.marks[0]
+        dr = drive(self.world, leg.cells[: end + 1], self.t, self.sensing_range, self.sensed)
+        self._token += 1
+        self._moving = (self._token, dr)
+        self._at(dr.end_time, "rover_moved", self._token, False)
+
+    def interrupt(self, why: str) -> None:
+        """Information arrived: cut the drive under way where the rover is now and decide."""
+        if self._moving is None:
+            if not self.done:
+                self._token += 1  # a wait ends
+                self._at(self.t, "rover_decide", why)
+            return
+        token, dr = self._moving
+        i = int(np.searchsorted(dr.times, self.t - 1e-9, side="left"))
+        if i >= len(dr.cells) - 1:
+            return  # it arrives now anyway and decides there
+        cut = Drive(
+            dr.cells[: i + 1],
+            dr.times[: i + 1],
+            float(self.world.step_lengths(dr.cells[: i + 1]).sum()),
+            [],
+            None,
+        )
+        self._token += 1
+        self._moving = (self._token, cut)
+        self.log("interrupt", f"{why}: the rover decides again at {cut.cells[-1].tolist()}")
+        self._at(cut.end_time, "rover_moved", self._token, True)
+
+    def _on_rover_moved(self, token: int, interrupted: bool) -> None:
+        if self._moving is None or self._moving[0] != token:
+            return
+        _, dr = self._moving
+        self._moving = None
+        self._record(dr)
+        leg = self.leg
+        assert leg is not None
+        n = len(dr.cells) - 1
+        leg.cells = leg.cells[n:]
+        leg.marks = [m - n for m in leg.marks]
+        if n > 0:
+            self.place = None
+        arrived = leg.marks[0] == 0
+        news = [f"{name} {'blocked' if b else 'clear'}" for _, name, b in dr.sensed]
+        if arrived:
+            self._arrive()
+            if self.done:
+                return
+        if news or interrupted:
+            why = f"saw {', '.join(news)}" if news else "survey result"
+            self._decide(why)
+        elif arrived:
+            self._at_place()
+        else:  # pragma: no cover - a drive ends at a mark, a sighting or an interruption
+            self._drive_on()
 
     def _record(self, dr: Drive) -> None:
         traj = self.out.trajectories[self.rover]
         for (x, y), t in zip(dr.cells[1:].tolist(), dr.times[1:].tolist(), strict=True):
             traj.append((float(t), float(x), float(y)))
         self.out.distance += dr.distance
-        self.rover_cell = (int(dr.cells[-1, 0]), int(dr.cells[-1, 1]))
+        self.driven.extend(tuple(c) for c in dr.cells[1:].tolist())
+        self.cell = (int(dr.cells[-1, 0]), int(dr.cells[-1, 1]))
         for i, name, blocked in dr.sensed:
             if name in self.sensed:
                 continue
-            self.sensed[name] = blocked
-            cell = dr.cells[i].tolist()
+            self._learn(name, blocked, "sensed")
             self.log(
                 "sensed",
-                f"region {name} {'blocked' if blocked else 'clear'}, seen from {cell}",
+                f"region {name} {'blocked' if blocked else 'clear'}, seen from "
+                f"{dr.cells[i].tolist()}",
                 at=float(dr.times[i]),
                 region=name,
                 blocked=blocked,
-                cell=cell,
+                cell=dr.cells[i].tolist(),
             )
 
-    def _on_rover_moved(self, task: str, dr: Drive, target: np.ndarray | None) -> None:
+    def _arrive(self) -> None:
+        """The crossing under way is done: the rover is in the zone of the place it led to."""
+        leg = self.leg
+        assert leg is not None
         pg = self.pg
-        d = pg.node(task)
-        self._record(dr)
-        if d["action"] == "Rover::Return":
-            pg.emit(pg.event_of(task, "success"), self.t)
-            self._on_rover_at(pg.event_of(task, "success"))
-            return
-        d["driven"].extend(map(tuple, dr.cells[1:].tolist()))
-        if dr.obstructed_by is None:
-            pg.emit(pg.event_of(task, "success"), self.t)
-            self._on_rover_at(pg.event_of(task, "success"))
-            return
-        k = self.ctx.index[d["corridor"]]
-        route = corridor_route(
-            self.ctx.grid, self.ctx.corridor_of_cell, k, self.rover_cell, target, self._known_mask()
-        )
-        if route is not None:
-            self.log(
-                "detour",
-                f"{d['label']}: {dr.obstructed_by} blocked, a way round stays inside the corridor",
-                task=task,
-                region=dr.obstructed_by,
-            )
-            dr2 = drive(self.world, route.cells, self.t, self.sensing_range, self.sensed)
-            self._at(dr2.end_time, "rover_moved", task, dr2, target)
-            return
-        pg.emit(pg.event_of(task, "failed"), self.t)
-        back = list(reversed(d["driven"]))
-        self._repair(
-            d["place_from"],
-            pg.event_of(task, "failed"),
-            f"{d['label']} failed: region {dr.obstructed_by} blocks it",
-            task=task,
-            back=back if len(back) > 1 else None,
-        )
+        if self.task is not None:
+            pg.emit(pg.event_of(self.task, "success"), self.t)
+            self.anchor = pg.event_of(self.task, "success")
+            self.task = None
+        self.place = leg.places[0]
+        self.arrived_by = leg.seq[0][0]
+        self._passed = {(q, t) for q, t in self._passed if t >= self.t} | {(self.place, self.t)}
+        self.driven = [self.cell]
+        leg.seq, leg.marks, leg.places = leg.seq[1:], leg.marks[1:], leg.places[1:]
+        leg.back = False
+        if self.place == self.ctx.plan.goal_region:
+            self._finish(True, f"goal {list(self.goal)} reached")
 
-    # -- repair -----------------------------------------------------------------------------
-    def _alternatives(self, place: str) -> list[list[tuple[str, int]]]:
-        """Suffixes from ``place`` of the corridor plan's sequences that avoid known cuts."""
-        cut = self._cut_corridors() | {c for g, c in self._failed if g == self.ctx.generation}
-        plan = self.ctx.plan
-        out: list[list[tuple[str, int]]] = []
-        seen: set[tuple] = set()
-        for seq in self.ctx.sequences:
-            places = [plan.start_region] + [plan.corridor[c].ends(d)[1] for c, d in seq]
-            if place not in places:
-                continue
-            tail = seq[places.index(place) :]
-            if not tail or any(c in cut for c, _ in tail):
-                continue
-            key = tuple(tail)
-            if key not in seen:
-                seen.add(key)
-                out.append(list(tail))
+    def _at_place(self) -> None:
+        """At an end region: decide when there is a choice to make, else drive on."""
+        graph = self._model()
+        ways = [o.edge for o in self._options(graph, self.place, []) if o.kind == "edge"]
+        leg = self.leg
+        assert leg is not None
+        pending = self.policy.name == "informed" and bool(self._pending())
+        if (
+            not leg.seq
+            or len(ways) != 1
+            or pending
+            or ways[0].key != leg.seq[0]
+            or self._stale(leg)
+        ):
+            self._decide(f"at {self.place}")
+            return
+        self._start_crossing(leg.seq[0])
+        self._drive_on()
+
+    # -- the plan graph -------------------------------------------------------------------
+    def _start_crossing(self, label: Label) -> None:
+        pg = self.pg
+        nxt = pg.next_events(self.anchor)
+        task = None
+        if len(nxt) == 1 and pg.is_choice(nxt[0]):
+            for o in pg.options(nxt[0]):
+                t = pg.task_of(o)
+                if (
+                    t is not None
+                    and (pg.node(t).get("corridor"), pg.node(t).get("direction")) == label
+                ):
+                    pg.resolve_choice(nxt[0], o, self.t, "the rover took it")
+                    task = t
+                    break
+        elif len(nxt) == 1 and pg.task_of(nxt[0]) is not None:
+            t = pg.task_of(nxt[0])
+            node = pg.node(t)
+            same = (node.get("corridor"), node.get("direction")) == label
+            if same and node["status"] == "pending":
+                task = t
+        if task is None:
+            ok = regraft(
+                pg,
+                self.ctx,
+                self.place or self.ctx.plan.start_region,
+                self.anchor,
+                robot=self.rover,
+                exclude=self._excluded(),
+                first=label,
+                priors=self.priors,
+            )
+            if not ok:
+                raise FilterplanError(f"no plan graph task for {_label(label)}")  # pragma: no cover
+            return self._start_crossing(label)
+        pg.emit(pg.event_of(task, "start"), self.t)
+        self.task = task
+        self.driven = [self.cell]
+
+    def _excluded(self) -> list[Label]:
+        blocked = frozenset(self.known_blocked())
+        gen = self.ctx.generation
+        out = [x for g, x in self.cut if g == gen]
+        for (cid, d), hits in self.ctx.hits.items():
+            if any(h.region in blocked and not math.isfinite(h.blocked_cost) for h in hits):
+                out.append((cid, d))
         return out
 
-    def _clear_rover_plan(self) -> None:
+    def _turn_back(self, label: Label) -> None:
         pg = self.pg
+        self.out.turn_backs += 1
+        if self.task is not None:
+            pg.emit(pg.event_of(self.task, "failed"), self.t)
+            failed = pg.event_of(self.task, "failed")
+            self.task = None
+        else:
+            failed = self.anchor
         for ch in pg.choices():
             if pg.node(ch).get("robot") == self.rover:
                 pg.g.remove_node(ch)
         pg.remove_pending(self.rover)
+        cid, d = label
+        place = self.ctx.plan.corridor[cid].ends(d)[1]
+        ret = pg.unique_id(f"Rover::Return({place})")
+        pg.add_task(
+            ret,
+            "Rover::Return",
+            robot=self.rover,
+            place_to=place,
+            corridor=cid,
+            direction=d,
+            label=f"Return({place})",
+        )
+        pg.relate(REACH_GOAL, ret, "hierarchy")
+        pg.relate(failed, pg.event_of(ret, "start"), "signal")
+        pg.emit(pg.event_of(ret, "start"), self.t)
+        self.anchor = pg.event_of(ret, "start")
+        self.task = ret
+        self.log("turn back", f"turning back inside {cid} to {place}", place=place)
 
-    def _repair(
-        self,
-        place: str,
-        after: str,
-        reason: str,
-        *,
-        task: str | None = None,
-        choice: str | None = None,
-        back: list[Cell] | None = None,
-    ) -> None:
-        pg = self.pg
-        if task is not None:
-            self._failed.add((self.ctx.generation, pg.node(task)["corridor"]))
-        alts = self._alternatives(place) if place else []
-        goal_event = pg.event_of(REACH_GOAL, "success")
-        if alts:
-            self._clear_rover_plan()
-            anchor = after
-            if back is not None:
-                ret = pg.unique_id(f"Rover::Return({place})")
-                pg.add_task(ret, "Rover::Return", robot=self.rover, cells=back, place_to=place)
-                pg.relate(REACH_GOAL, ret, "hierarchy")
-                pg.relate(after, pg.event_of(ret, "start"), "signal")
-                anchor = pg.event_of(ret, "success")
-            graft_sequences(pg, self.ctx, alts, anchor, goal_event, robot=self.rover)
-            attach_influences(pg, self.ctx.blocks, self.priors, robot=self.rover)
-            self.out.path_switches += 1
-            firsts = sorted({"".join(("-" if d < 0 else "") + c) for (c, d), *_ in alts})
-            self.log(
-                "switch",
-                f"{reason}; {len(alts)} alternative(s) left from {place}, starting with "
-                f"{', '.join(firsts)}",
-                place=place,
-                task=task,
-                choice=choice,
-                alternatives=len(alts),
-            )
-            self._check()
-            if back is not None:
-                self._start_task(pg.task_of(pg.next_events(after)[0]))
-            else:
-                self._on_rover_at(anchor)
-            return
-        self._replan(after, reason, task=task, choice=choice)
-
-    def _replan(self, after: str, reason: str, **extra: Any) -> None:
-        from filterplan.corridors.plan import plan_corridors_full
-
-        pg = self.pg
+    # -- replanning -----------------------------------------------------------------------
+    def _replan(self, reason: str) -> None:
         if self.out.replans >= self.max_replans:
-            self._clear_rover_plan()
-            pg.emit(pg.event_of(REACH_GOAL, "failed"), self.t)
             self._finish(False, f"{reason}; gave up after {self.out.replans} replans")
             return
-        known = self._known_mask()
-        grid = self.world.grid.copy(cost=np.where(known, np.inf, self.world.grid.cost))
+        unknown = [r for r in self.world.regions if r.name not in self.known_blocked()]
         try:
-            result = plan_corridors_full(grid, self.rover_cell, self.goal, self.margin)
-            ctx = CorridorContext.from_result(
-                result,
-                grid,
-                [r for r in self.world.regions if r.name not in self.known()],
+            ctx = replan(
+                self._known_grid(),
+                self.cell,
+                self.goal,
+                self.margin,
+                [r for r in unknown if r.name not in self.sensed],
                 generation=len(self.contexts),
-                max_sequences=self.max_sequences,
+                sensing_range=self.sensing_range,
             )
         except (NoPathError, InputError) as exc:
-            self.log("replan", f"{reason}; no corridor plan from {list(self.rover_cell)}: {exc}")
-            self._clear_rover_plan()
-            pg.emit(pg.event_of(REACH_GOAL, "failed"), self.t)
-            self._finish(False, f"goal unreachable from {list(self.rover_cell)}")
+            self.log("replan", f"{reason}; no corridor plan from {list(self.cell)}: {exc}")
+            self._finish(False, f"goal unreachable from {list(self.cell)}")
             return
         self.ctx = ctx
         self.contexts.append(ctx)
-        self._clear_rover_plan()
-        goal_event = pg.event_of(REACH_GOAL, "success")
-        if ctx.sequences == [[]]:
-            pg.relate(after, goal_event, "signal")
-        else:
-            graft_sequences(pg, ctx, ctx.sequences, after, goal_event, robot=self.rover)
-        attach_influences(pg, ctx.blocks, self.priors, robot=self.rover)
         self.out.replans += 1
+        if self.task is not None:
+            pg = self.pg
+            pg.emit(pg.event_of(self.task, "failed"), self.t)
+            self.anchor = pg.event_of(self.task, "failed")
+            self.task = None
+        self.place = ctx.plan.start_region
+        self.arrived_by = None
+        self._passed = {(self.place, self.t)}
+        self.leg = None
+        self.driven = [self.cell]
         self.log(
             "replan",
-            f"{reason}; no alternative left: corridors replanned from {list(self.rover_cell)} "
+            f"{reason}: corridors replanned from {list(self.cell)} "
             f"({ctx.plan.num_sequences} sequences, best {ctx.plan.best_cost:.1f} s)",
             generation=ctx.generation,
-            **{k: v for k, v in extra.items() if v is not None},
         )
-        self._check()
-        self._on_rover_at(after)
+        regraft(
+            self.pg, ctx, ctx.plan.start_region, self.anchor, robot=self.rover, priors=self.priors
+        )
+        self._decide("after replanning")
 
-    # -- the UAVs ---------------------------------------------------------------------------
-    def _on_uav_at(self, uav: str, event: str) -> None:
+    # -- the UAVs -------------------------------------------------------------------------
+    def _uav_init(self) -> None:
         pg = self.pg
-        for s in pg.next_events(event):
-            t = pg.task_of(s)
-            if t is None:
+        self._uav: dict[str, dict[str, Any]] = {}
+        for uav, spec in self.uavs.items():
+            queue = sorted(
+                (t for t in pg.tasks(action="UAV::Survey") if pg.node(t)["robot"] == uav),
+                key=lambda t: (pg.node(t)["scheduled_start"], t),
+            )
+            self._uav[uav] = {
+                "pos": (float(spec.start[0]), float(spec.start[1])),
+                "free_at": 0.0,
+                "budget": float(spec.flight_budget),
+                "queue": queue,
+                "current": None,
+            }
+            self.out.trajectories[uav] = [(0.0, float(spec.start[0]), float(spec.start[1]))]
+        for t in pg.tasks(action="UAV::Survey"):
+            if pg.node(t)["robot"] not in self.uavs:
+                raise InputError(f"survey {t} is for {pg.node(t)['robot']!r}, not a UAV here")
+
+    def _on_uav_next(self, uav: str) -> None:
+        pg, st, spec = self.pg, self._uav[uav], self.uavs[uav]
+        while st["queue"]:
+            task = st["queue"].pop(0)
+            region = pg.node(task)["region"]
+            c = self.world.region(region).centre
+            dt = flight_time(st["pos"], c, self.world.grid.resolution, spec.speed)
+            why = None
+            if region in self.sensed or region in self.reported:
+                why = "already known"
+            elif dt + spec.survey_time > st["budget"] + 1e-9:
+                why = f"needs {dt + spec.survey_time:.1f} s of flight, {st['budget']:.1f} s left"
+            if why is not None:
+                pg.emit(pg.event_of(task, "start"), self.t)
+                pg.emit(pg.event_of(task, "failed"), self.t)
+                for nxt in pg.successors(pg.event_of(task, "success")):
+                    pg.relate(pg.event_of(task, "failed"), nxt, "signal")
+                self.log("skip", f"{uav} skips the survey of {region}: {why}", region=region)
                 continue
-            if pg.node(s)["role"] == "start" and pg.node(t)["action"] == "UAV::Survey":
-                self._on_uav_start(uav, t)
-            elif pg.node(s)["role"] == "success" and pg.node(s)["status"] == "pending":
-                pg.emit(s, self.t)  # the UAV's survey list is done
-
-    def _on_uav_start(self, uav: str, task: str) -> None:
-        pg = self.pg
-        d = pg.node(task)
-        if self.t + 1e-9 < d["scheduled_start"]:
-            self._at(d["scheduled_start"], "uav_start", uav, task)
+            begin = max(self.t, float(pg.node(task).get("scheduled_start", 0.0)))
+            if begin > self.t + 1e-9:
+                st["queue"].insert(0, task)
+                self._at(begin, "uav_next", uav)
+                return
+            pg.emit(pg.event_of(task, "start"), self.t)
+            st["budget"] -= dt + spec.survey_time
+            end = self.t + dt + spec.survey_time
+            traj = self.out.trajectories[uav]
+            traj.append((self.t + dt, *c))
+            traj.append((end, *c))
+            st["pos"], st["free_at"], st["current"] = c, end, task
+            pg.node(task)["expected_end"] = end
+            self._at(end, "uav_end", uav, task)
             return
-        spec = self.uavs.get(uav)
-        if spec is None:
-            raise InputError(f"survey {task} is for {uav!r}, which is not a UAV of the mission")
-        pg.emit(pg.event_of(task, "start"), self.t)
-        region = self.world.region(d["region"])
-        (px, py), (cx, cy) = self.uav_pos[uav], region.centre
-        flight = math.hypot(cx - px, cy - py) * self.world.grid.resolution / spec.speed
-        end = self.t + flight + spec.survey_time
-        d["expected_end"] = end
-        traj = self.out.trajectories[uav]
-        traj.append((self.t + flight, cx, cy))
-        traj.append((end, cx, cy))
-        self.uav_pos[uav] = (cx, cy)
-        self._at(end, "uav_end", uav, task)
+        parent = f"UAV::Surveys({uav})"
+        if parent in pg.g and pg.node(pg.event_of(parent, "success"))["status"] != "emitted":
+            pg.emit(pg.event_of(parent, "success"), self.t)
 
     def _on_uav_end(self, uav: str, task: str) -> None:
-        pg = self.pg
-        d = pg.node(task)
-        region = d["region"]
-        blocked = bool(self.world.blocked[region])
-        self.surveyed[region] = blocked
-        d["result"] = "blocked" if blocked else "clear"
+        pg, st, spec = self.pg, self._uav[uav], self.uavs[uav]
+        region = pg.node(task)["region"]
+        st["current"] = None
+        reported = self.world.survey_report(region, spec.miss_rate)
+        pg.node(task)["result"] = "blocked" if reported else "clear"
         pg.emit(pg.event_of(task, "success"), self.t)
         self.out.surveys += 1
+        known_before = region in self.sensed
+        self._learn(region, reported, "survey", miss_rate=spec.miss_rate)
         self.log(
             "survey",
-            f"{uav} surveyed {region}: {d['result']}",
+            f"{uav} surveyed {region}: reported {'blocked' if reported else 'clear'}",
             region=region,
-            blocked=blocked,
+            blocked=reported,
             task=task,
         )
-        if self._waiting is not None:
-            choice, token = self._waiting
-            self._at(self.t, "rover_wake", choice, token)
-        self._on_uav_at(uav, pg.event_of(task, "success"))
+        self._on_uav_next(uav)
+        if not known_before:
+            self.interrupt(f"survey of {region} reported {'blocked' if reported else 'clear'}")
 
-    # -- the timeline -----------------------------------------------------------------------
+    # -- the timeline ---------------------------------------------------------------------
     def _timeline(self) -> list[dict[str, Any]]:
         pg = self.pg
         rows = []
@@ -956,77 +948,14 @@ class Executor:
         return rows
 
 
-# -- the MoveTo baseline ------------------------------------------------------------------------
-def run_moveto(
-    world: World, start: Cell, goal: Cell, *, sensing_range: float = 2.0, rover: str = "rover"
-) -> Execution:
-    """One optimal path (uncertain cells at their map cost), driven until a blockage is sensed,
-    then a new optimal path from scratch with every blocked cell seen so far as an obstacle.
+def _label(x: Label) -> str:
+    cid, d = x
+    return ("" if d > 0 else "-") + cid
 
-    NoPathError when the goal cannot be reached even on the prior map.
-    """
-    from filterplan.navigation import shortest_path
 
-    out = Execution(success=False, mission_time=math.nan, distance=0.0)
-    out.trajectories = {rover: [(0.0, float(start[0]), float(start[1]))]}
-    t, cell = 0.0, (int(start[0]), int(start[1]))
-    known: dict[str, bool] = {}
-
-    def log(kind: str, reason: str, **extra: Any) -> None:
-        out.decisions.append({"time": round(t, 3), "kind": kind, "reason": reason, **extra})
-
-    log("start", "MoveTo(goal): one optimal path, replanned when a blockage is sensed")
-    first = True
-    while True:
-        blocked = world.mask([n for n, b in known.items() if b])
-        grid = world.grid.copy(cost=np.where(blocked, np.inf, world.grid.cost))
-        try:
-            path = shortest_path(grid, cell, goal)
-        except NoPathError as exc:
-            if first:  # unreachable on the prior map: no mission to run
-                raise
-            log("failed", f"no path from {list(cell)}: {exc}", cell=list(cell))
-            return out
-        if not first:
-            out.replans += 1
-        log(
-            "plan" if first else "replan",
-            f"optimal path from {list(cell)}: {path.cost:.1f} s, {len(path.cells)} cells",
-            cost=path.cost,
-        )
-        first = False
-        dr = drive(world, path.cells, t, sensing_range, known)
-        traj = out.trajectories[rover]
-        for (x, y), tt in zip(dr.cells[1:].tolist(), dr.times[1:].tolist(), strict=True):
-            traj.append((float(tt), float(x), float(y)))
-        out.distance += dr.distance
-        start_t, t = t, dr.end_time
-        out.timeline.append(
-            {
-                "robot": rover,
-                "task": f"MoveTo#{len(out.timeline) + 1}",
-                "label": "MoveTo(goal)",
-                "start": start_t,
-                "end": t,
-                "status": "failed" if dr.obstructed_by else "success",
-            }
-        )
-        cell = (int(dr.cells[-1, 0]), int(dr.cells[-1, 1]))
-        for i, name, b in dr.sensed:
-            known[name] = b
-            out.decisions.append(
-                {
-                    "time": round(float(dr.times[i]), 3),
-                    "kind": "sensed",
-                    "reason": f"region {name} {'blocked' if b else 'clear'}, "
-                    f"seen from {dr.cells[i].tolist()}",
-                    "region": name,
-                    "blocked": b,
-                    "cell": dr.cells[i].tolist(),
-                }
-            )
-        if dr.obstructed_by is None:
-            out.success = True
-            out.mission_time = t
-            log("goal", f"goal {list(goal)} reached", cell=list(cell))
-            return out
+def _edge_name(e: Edge) -> str:
+    if e.key[0] == "fwd":
+        return f"on({_label((e.key[1], e.key[2]))})"
+    if e.key[0] == "back":
+        return f"back({_label((e.key[1], e.key[2]))})"
+    return _label(e.key)
