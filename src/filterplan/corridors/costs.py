@@ -151,8 +151,8 @@ def _through(grid, usable, part, cut, k, c, g, h, bound, clear) -> tuple[float, 
     """Best cost of a path from the start that crosses corridor k's cut a -> b (and b -> a),
     then goes on to the goal; +inf past ``bound``; None if the cut has no two sides.
 
-    ``clear``: (H, W) bool pair, where the optimal path from the start (to the goal) does not
-    cross this cut: there g (h) is also the best cost of a path that keeps to that side. In a
+    ``clear`` says where the optimal path from the start (to the goal) does not cross this
+    cut: there g (h) is also the best cost of a path that keeps to that side. In a
     window round the corridor, the best cost to every cut cell from one side is a Dijkstra
     seeded with g at those cells, kept off the other side; the best cost on from the cut to the
     goal likewise with h on the other side; the crossing is the least sum over the cut's cells.
@@ -173,7 +173,7 @@ def _through(grid, usable, part, cut, k, c, g, h, bound, clear) -> tuple[float, 
         return None
     side_a, side_b, on_cut = sides
     ok = usable[win]
-    from_start, to_goal = clear[0][win], clear[1][win]
+    from_start, to_goal = clear.window(win)
     gw, hw = g[win], h[win]
     q = np.flatnonzero(on_cut.ravel() & ok.ravel())
     if q.size == 0:
@@ -206,7 +206,7 @@ def _through(grid, usable, part, cut, k, c, g, h, bound, clear) -> tuple[float, 
     return out[0], out[1]
 
 
-def _clear_of_own_cut(grid, cut, g, h, cut_ids) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+def _clear_of_own_cut(grid, cut, g, h, cut_ids) -> dict[int, _Clear]:
     """Per corridor with a cut: where the optimal path from the start, and the one to the
     goal, do not cross that cut (bit sets along the two shortest-path trees, 62 cuts a pass)."""
     from filterplan.corridors._kernels import path_bits
@@ -220,7 +220,7 @@ def _clear_of_own_cut(grid, cut, g, h, cut_ids) -> dict[int, tuple[np.ndarray, n
         d = np.ascontiguousarray(dist, dtype=np.float64).ravel()
         fin = np.flatnonzero(np.isfinite(d))
         trees.append((d, fin[np.argsort(d[fin], kind="stable")]))
-    out: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    out: dict[int, _Clear] = {}
     for at in range(0, len(cut_ids), 62):
         chunk = cut_ids[at : at + 62]
         lut = np.zeros(int(flat.max()) + 2 if flat.size else 1, dtype=np.int64)
@@ -230,9 +230,24 @@ def _clear_of_own_cut(grid, cut, g, h, cut_ids) -> dict[int, tuple[np.ndarray, n
         bits = [
             path_bits(cost, d, order, mark, grid.width, half_orth, half_diag) for d, order in trees
         ]
+        maps = tuple(b.reshape(grid.shape) for b in bits)
         for bit, k in enumerate(chunk):
-            out[k] = tuple(((b >> bit) & 1 == 0).reshape(grid.shape) for b in bits)  # type: ignore[assignment]
+            out[k] = _Clear(maps, bit)
     return out
+
+
+class _Clear:
+    """Where the optimal paths from the start and to the goal avoid one cut: read per window
+    from the two bit maps, never as whole-map arrays per corridor."""
+
+    __slots__ = ("maps", "bit")
+
+    def __init__(self, maps: tuple[np.ndarray, np.ndarray], bit: int) -> None:
+        self.maps, self.bit = maps, bit
+
+    def window(self, win: tuple[slice, slice]) -> tuple[np.ndarray, np.ndarray]:
+        """(from the start, to the goal): bool arrays of the window."""
+        return tuple(((m[win] >> self.bit) & 1) == 0 for m in self.maps)  # type: ignore[return-value]
 
 
 def crossing_regrets(
