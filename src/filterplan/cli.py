@@ -263,7 +263,7 @@ def _register_stages() -> None:
 
     for module in (
         "filterplan.symbolic.commands",
-        "filterplan.manager.commands",
+        "filterplan.missions.commands",
         "filterplan.bench.commands",
     ):
         # A broken or missing command module is an installation error: say so loudly rather
