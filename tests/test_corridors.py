@@ -425,3 +425,20 @@ def test_plan_zones_are_the_junction_discs():
             if hit
         }
         assert inside == want | {tuple(p) for p in r.cells}
+
+
+def test_corridor_without_cells_of_its_own_is_costed():
+    # found by hypothesis: a corridor whose cells all went to its neighbours (IndexError once)
+    from scipy import ndimage
+
+    rng = np.random.default_rng(323)
+    cost = ndimage.gaussian_filter(rng.random((30, 30)), 3)
+    cost = 1.0 + 2.0 * (cost - cost.min()) / np.ptp(cost)
+    blobs = ndimage.gaussian_filter(rng.random((30, 30)), 2.5)
+    cost[blobs > np.quantile(blobs, 0.9)] = np.inf
+    cost[:3, :3] = 1.0
+    cost[-3:, -3:] = 1.0
+    grid = CostGrid(cost)
+    plan = plan_corridors(grid, (1, 1), (28, 28), "8%")
+    assert plan.num_sequences >= 1
+    assert plan.route(plan.best(), grid).cost == pytest.approx(plan.optimal_cost, rel=1e-3)

@@ -161,7 +161,10 @@ def _through(grid, usable, part, cut, k, c, g, h, bound, clear) -> tuple[float, 
     from filterplan.navigation import navigation_function
 
     hh, ww = grid.shape
-    box = ndimage.find_objects((part == k).astype(np.int8))[0]
+    found = ndimage.find_objects((part == k).astype(np.int8))
+    if not found or found[0] is None:
+        return None  # a corridor left without cells of its own (all its median's neighbours')
+    box = found[0]
     py = 10 + (box[0].stop - box[0].start) // 20
     px = 10 + (box[1].stop - box[1].start) // 20
     win = (
