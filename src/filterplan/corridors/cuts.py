@@ -125,15 +125,12 @@ def cross_cuts(
     border: BorderDistance,
     part: np.ndarray,
     skip: set[int] | None = None,
-    ends: list[tuple[int, int]] | None = None,
 ) -> np.ndarray:
     """(H, W) int32: index of the corridor whose cross-cut each cell is, -1 elsewhere.
 
     ``medians``: (n, 2) cells (x, y) per corridor; ``border``: distances to the border of
     the region the skeleton was drawn in; ``part``: the corridor each cell belongs to (-1
-    outside); corridors in ``skip`` get no cut. A cut stays in its corridor's cells and in
-    those of corridors with the same two end regions (``ends``: the end regions of each
-    corridor): two ways round one hole share it, and their cells' boundary runs into it.
+    outside); corridors in ``skip`` get no cut. A cut stays in its corridor's cells.
 
     A corridor between a hole (rows 1-2) and the map's lower edge:
 
@@ -147,9 +144,6 @@ def cross_cuts(
     hh, ww = part.shape
     sides = _sides(part >= 0)
     cut = np.full((hh, ww), -1, dtype=np.int32)
-    twins: dict[int, list[int]] = {}
-    for k, e in enumerate(ends or ()):
-        twins[k] = [j for j, f in enumerate(ends) if j != k and set(f) == set(e)]
     for k, cells in enumerate(medians):
         if skip and k in skip:
             continue
@@ -158,8 +152,7 @@ def cross_cuts(
         line = _cut_line(border, sides, part == k, mid)
         ok = (line[:, 0] >= 0) & (line[:, 1] >= 0) & (line[:, 0] < ww) & (line[:, 1] < hh)
         line = line[ok]
-        mine = [k] + [j for j in twins.get(k, ())]
-        line = line[np.isin(part[line[:, 1], line[:, 0]], mine)]  # never across other corridors
+        line = line[part[line[:, 1], line[:, 0]] == k]  # never across another corridor
         free = cut[line[:, 1], line[:, 0]] < 0
         cut[line[free, 1], line[free, 0]] = k
     return cut

@@ -177,7 +177,7 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     medians = [c.cells for c in topo.corridors]
     part = voronoi_partition(near, medians, choices.mask, skel)
     ends = [(c.a, c.b) for c in topo.corridors]
-    cut = cross_cuts(medians, skel, border, part, bridges(ends), ends)
+    cut = cross_cuts(medians, skel, border, part, bridges(ends))
     regrets = crossing_regrets(
         grid, usable, part, cut, topo, reg.from_start, h, reg.optimal, reg.margin_s
     )
