@@ -80,6 +80,16 @@ def _row(feats: dict[str, Any], arm: str, r: Any, extra: dict[str, Any]) -> dict
     }
 
 
+def _error(feats: dict[str, Any], arm: str, strategy: str, exc: Exception) -> dict[str, Any]:
+    return {
+        **feats,
+        "arm": arm,
+        "strategy": strategy,
+        "status": "error",
+        "detail": f"{type(exc).__name__}: {exc}",
+    }
+
+
 def world_task(spec: str, index: int) -> dict[str, Any]:
     """Every strategy on world ``index`` of the family in ``spec``; rows and timings."""
     from dataclasses import replace
@@ -103,17 +113,35 @@ def world_task(spec: str, index: int) -> dict[str, Any]:
         }
         return {"rows": [row], "timing": {"world_s": time.perf_counter() - t0}}
     t_sample = time.perf_counter()
-    mp = prepare_mission(w.mission, plan=w.plan)
+    try:
+        mp = prepare_mission(w.mission, plan=w.plan)
+    except Exception as exc:  # the survey planner failed: filter cannot run, the others can
+        mp, prep_error = None, exc
+    else:
+        prep_error = None
     t_prep = time.perf_counter()
     world = w.mission.world(w.world_seed, w.noise)
-    planned = [s.region for s in mp.surveys]
-    extra = {"planned_surveys": len(planned), "survey_value": getattr(mp.task_plan, "utility", 0.0)}
+    planned = [s.region for s in mp.surveys] if mp is not None else []
+    value = getattr(mp.task_plan, "utility", 0.0) if mp is not None else math.nan
+    extra = {"planned_surveys": len(planned), "survey_value": value}
     rows, times = [], {}
     for st in STRATEGIES:
         t = time.perf_counter()
-        r = run_mission(
-            w.mission, st, index, prepared=mp if st == "filter" else None, world=world, check=False
-        )
+        if st == "filter" and prep_error is not None:
+            rows.append(_error(w.features, "uncertain", st, prep_error))
+            continue
+        try:
+            r = run_mission(
+                w.mission,
+                st,
+                index,
+                prepared=mp if st == "filter" else None,
+                world=world,
+                check=False,
+            )
+        except Exception as exc:  # a failed run is reported with the others, not hidden
+            rows.append(_error(w.features, "uncertain", st, exc))
+            continue
         times[f"{st}_s"] = time.perf_counter() - t
         rows.append(_row(w.features, "uncertain", r, extra))
     if fam.control:
@@ -125,9 +153,18 @@ def world_task(spec: str, index: int) -> dict[str, Any]:
         cp = prepare_mission(clear, plan=w.plan)
         quiet = World(clear.grid, [], {})
         for st in ("filter", "moveto"):
-            r = run_mission(
-                clear, st, index, prepared=cp if st == "filter" else None, world=quiet, check=False
-            )
+            try:
+                r = run_mission(
+                    clear,
+                    st,
+                    index,
+                    prepared=cp if st == "filter" else None,
+                    world=quiet,
+                    check=False,
+                )
+            except Exception as exc:
+                rows.append(_error(w.features, "control", st, exc))
+                continue
             rows.append(_row(w.features, "control", r, {"planned_surveys": 0, "survey_value": 0}))
     times.update(
         sample_s=t_sample - t0, prepare_s=t_prep - t_sample, world_s=time.perf_counter() - t0

@@ -84,6 +84,7 @@ class _Leg:
     marks: list[int]
     places: list[str]  # place reached at each mark
     back: bool = False  # the first crossing turns back inside the corridor under way
+    chosen: tuple = ()  # the sequence as chosen (before junctions the route skips were merged)
 
 
 class Executor:
@@ -144,6 +145,7 @@ class Executor:
         self._grid_cache: tuple[frozenset, Any] | None = None
         self._routes: dict[tuple, Any] = {}
         self._checked: frozenset = frozenset()
+        self._anchors: tuple[int, dict[str, Cell]] | None = None
         self.arrived_by: str | None = None  # the corridor the rover reached its place by
         self._passed: set[tuple[str, float]] = {(ctx.plan.start_region, 0.0)}
         self.seed = seed
@@ -277,8 +279,14 @@ class Executor:
         return self._graph[1]
 
     def _fallback_cost(self, node: str, blocked: frozenset) -> float:
-        plan = self.ctx.plan
-        cell = self.cell if node == HERE else plan.end_region[node].cell
+        from filterplan.manager.routing import anchors
+
+        if self._anchors is None or self._anchors[0] != self.ctx.generation:
+            self._anchors = (
+                self.ctx.generation,
+                anchors(self.ctx.plan, self.world.grid, self.world.regions),
+            )
+        cell = self.cell if node == HERE else self._anchors[1][node]
         return self.fallback.cost(cell, blocked)
 
     # -- the rover: deciding --------------------------------------------------------------
@@ -576,9 +584,11 @@ class Executor:
 
     def _take(self, e: Edge, seq: list[Label], route: Any) -> None:
         back = e.key[0] == "back"
-        first = seq[0]
+        first, chosen = seq[0], list(seq)
         old = self.leg.seq if self.leg is not None else None
-        if old is not None and seq == old and self.leg is not None and not self._stale(self.leg):
+        same = self.leg is not None and tuple(seq) in (tuple(old), self.leg.chosen)
+        if same and self.leg is not None and not self._stale(self.leg):
+            first = self.leg.seq[0]
             if self.place is not None:
                 self._start_crossing(first)
             self._drive_on()
@@ -587,11 +597,20 @@ class Executor:
         plan = self.ctx.plan
         places = [plan.corridor[c].ends(d)[1] for c, d in seq]
         marks = place_marks(plan, cells, places)
+        if -1 in marks:
+            # the route skips a junction of the sequence: the crossings it joins are driven as
+            # the next one (the rover is never at that junction)
+            keep = [k for k, m in enumerate(marks) if m >= 0]
+            skipped = [_label(seq[k]) for k, m in enumerate(marks) if m < 0]
+            self.log("skip junction", f"the route passes no zone of {', '.join(skipped)}'s end")
+            seq = [seq[k] for k in keep]
+            places, marks = [places[k] for k in keep], [marks[k] for k in keep]
+            first = seq[0]
         if old is not None and seq != old:
             self.out.path_switches += 1
             self.log("switch", f"new route {' '.join(_label(x) for x in seq)}", cost=route.cost)
         returning = self.leg is not None and self.leg.back and self.place is None
-        self.leg = _Leg(seq, cells, marks, places, back=back or returning)
+        self.leg = _Leg(seq, cells, marks, places, back=back or returning, chosen=tuple(chosen))
         if back:
             self._turn_back(first)
         elif self.place is not None:
@@ -602,8 +621,13 @@ class Executor:
         cells = leg.cells
         if not len(cells) or tuple(cells[0]) != self.cell:
             return True
-        blocked = self.world.mask(sorted(self.known_blocked()))
-        return bool(blocked[cells[:, 1], cells[:, 0]].any())
+        from filterplan.navigation import step_costs
+
+        try:  # into a cell known blocked, or diagonally past one
+            step_costs(self._known_grid(), cells)
+        except InputError:
+            return True
+        return False
 
     def _drive_on(self) -> None:
         leg = self.leg
@@ -661,6 +685,9 @@ class Executor:
             self._decide(why)
         elif arrived:
             self._at_place()
+        elif dr.obstructed_by is not None:
+            # stopped short of a blockage it knew of (its route was made before): decide again
+            self._decide(f"{dr.obstructed_by} blocks the way ahead")
         else:  # pragma: no cover - a drive ends at a mark, a sighting or an interruption
             self._drive_on()
 
@@ -724,27 +751,13 @@ class Executor:
 
     # -- the plan graph -------------------------------------------------------------------
     def _start_crossing(self, label: Label) -> None:
+        """The rover sets off on crossing ``label``: take it in the plan graph (resolving the
+        choice it is an outcome of), regrafting the continuations from here when the plan
+        graph did not offer it."""
         pg = self.pg
-        nxt = pg.next_events(self.anchor)
-        task = None
-        if len(nxt) == 1 and pg.is_choice(nxt[0]):
-            for o in pg.options(nxt[0]):
-                t = pg.task_of(o)
-                if (
-                    t is not None
-                    and (pg.node(t).get("corridor"), pg.node(t).get("direction")) == label
-                ):
-                    pg.resolve_choice(nxt[0], o, self.t, "the rover took it")
-                    task = t
-                    break
-        elif len(nxt) == 1 and pg.task_of(nxt[0]) is not None:
-            t = pg.task_of(nxt[0])
-            node = pg.node(t)
-            same = (node.get("corridor"), node.get("direction")) == label
-            if same and node["status"] == "pending":
-                task = t
+        task = self._offered(label)
         if task is None:
-            ok = regraft(
+            regraft(
                 pg,
                 self.ctx,
                 self.place or self.ctx.plan.start_region,
@@ -754,12 +767,33 @@ class Executor:
                 first=label,
                 priors=self.priors,
             )
-            if not ok:
-                raise FilterplanError(f"no plan graph task for {_label(label)}")  # pragma: no cover
-            return self._start_crossing(label)
+            task = self._offered(label)
+            if task is None:  # pragma: no cover - regraft always offers the crossing
+                raise FilterplanError(f"no plan graph task for {_label(label)}")
         pg.emit(pg.event_of(task, "start"), self.t)
         self.task = task
         self.driven = [self.cell]
+
+    def _offered(self, label: Label) -> str | None:
+        """The pending task for ``label`` right after the rover's last event (a choice's
+        outcome is taken: the choice is resolved), or None."""
+        pg = self.pg
+        for e in pg.next_events(self.anchor):
+            if pg.is_choice(e):
+                for o in pg.options(e):
+                    t = pg.task_of(o)
+                    if t is not None and self._is(t, label):
+                        pg.resolve_choice(e, o, self.t, "the rover took it")
+                        return t
+            else:
+                t = pg.task_of(e)
+                if t is not None and pg.node(e)["role"] == "start" and self._is(t, label):
+                    return t
+        return None
+
+    def _is(self, task: str, label: Label) -> bool:
+        d = self.pg.node(task)
+        return d["status"] == "pending" and (d.get("corridor"), d.get("direction")) == label
 
     def _excluded(self) -> list[Label]:
         blocked = frozenset(self.known_blocked())

@@ -26,6 +26,7 @@ __all__ = [
     "corridor_route",
     "crossing_hits",
     "crossing_passable",
+    "anchors",
     "region_cuts",
     "place_marks",
     "route_cost",
@@ -95,6 +96,15 @@ def corridor_route(
     return GridPath(cells=[(x + x0, y + y0) for x, y in p.cells], cost=p.cost)
 
 
+def anchors(plan: CorridorPlan, grid: CostGrid, regions: Iterable[UncertainRegion]):
+    """Place -> the cell the decision model measures it from: its representative cell, or
+    the nearest cell of its zone that no uncertain region covers and that is passable."""
+    avoid = ~np.isfinite(grid.cost)
+    for r in regions:
+        avoid |= r.mask(grid.shape)
+    return {q.id: _anchor(plan, q.id, avoid) for q in plan.end_regions}
+
+
 def _anchor(plan: CorridorPlan, place: str, avoid: np.ndarray) -> tuple[int, int]:
     """The cell a crossing is measured from or to at an end region: its representative cell
     (the start or goal cell for those), or the nearest cell of its zone outside ``avoid``."""
@@ -128,6 +138,8 @@ def _tube_way(grid, tube, a, b, blocked):
     if blocked is not None:
         allowed &= ~blocked[y0:y1, x0:x1]
     if not (allowed[a[1] - y0, a[0] - x0] and allowed[b[1] - y0, b[0] - x0]):
+        return math.inf, None
+    if not (np.isfinite(grid.cost[a[1], a[0]]) and np.isfinite(grid.cost[b[1], b[0]])):
         return math.inf, None
     sub = CostGrid(np.where(allowed, grid.cost[y0:y1, x0:x1], np.inf), resolution=grid.resolution)
     la, lb = (a[0] - x0, a[1] - y0), (b[0] - x0, b[1] - y0)
@@ -178,7 +190,8 @@ def crossing_hits(
         for d in c.directions if meets else ():
             src, dst = c.ends(d)
             # measured between cells no region covers, so that blocking one moves neither end
-            a, b = _anchor(plan, src, every), _anchor(plan, dst, every)
+            avoid = every | ~np.isfinite(grid.cost)
+            a, b = _anchor(plan, src, avoid), _anchor(plan, dst, avoid)
             base, way = _tube_way(grid, tube, a, b, None)
             if way is None:
                 continue
@@ -236,8 +249,9 @@ def region_cuts(hits: dict[tuple[str, int], tuple[Hit, ...]]) -> dict[str, set[s
 
 def place_marks(plan: CorridorPlan, cells: np.ndarray, places: Sequence[str]) -> list[int]:
     """For each place of a sequence after the first, in order, the index of the first cell of
-    ``cells`` (a route of the sequence) inside that place's zone, after the previous mark; the
-    goal's mark is the route's last cell."""
+    ``cells`` (a route of the sequence) inside that place's zone, after the previous mark, or
+    -1 when the route never enters it (a route through the corridors of a sequence may skip a
+    junction); the goal's mark is the route's last cell."""
     arr = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
     w = plan.map.width
     ids = arr[:, 1] * w + arr[:, 0]
@@ -252,13 +266,9 @@ def place_marks(plan: CorridorPlan, cells: np.ndarray, places: Sequence[str]) ->
         inside = np.flatnonzero(np.isin(ids[lo:], z[:, 1] * w + z[:, 0]))
         if inside.size:
             lo += int(inside[0])
-        else:  # a route always meets the zone; if not, its nearest point stands for it
-            rc = np.asarray(plan.end_region[q].cells, dtype=float)
-            dist = np.hypot(
-                arr[lo:, None, 0] - rc[None, :, 0], arr[lo:, None, 1] - rc[None, :, 1]
-            ).min(axis=1)
-            lo += int(np.argmin(dist))
-        marks.append(lo)
+            marks.append(lo)
+        else:
+            marks.append(-1)
     return marks
 
 

@@ -185,6 +185,27 @@ def sensing_index(world: World, arr: np.ndarray, reach_cells: float) -> dict[str
     return out
 
 
+def _obstructions(world: World, arr: np.ndarray) -> dict[str, int]:
+    """Blocked region -> index of the first step of ``arr`` it makes impossible: into one of its
+    cells, or diagonally past one (no corner cutting)."""
+    out: dict[str, int] = {}
+    if len(arr) < 2:
+        return out
+    a, b = arr[:-1], arr[1:]
+    for r in world.regions:
+        if not world.blocked[r.name]:
+            continue
+        bad = r.contains(b)
+        diag = (a[:, 0] != b[:, 0]) & (a[:, 1] != b[:, 1])
+        corner = r.contains(np.stack([a[:, 0], b[:, 1]], axis=1)) | r.contains(
+            np.stack([b[:, 0], a[:, 1]], axis=1)
+        )
+        k = np.flatnonzero(bad | (diag & corner))
+        if k.size:
+            out[r.name] = int(k[0])
+    return out
+
+
 def drive(
     world: World,
     cells: Any,
@@ -207,10 +228,11 @@ def drive(
     reach = max(float(sensing_range), 1.5 * res) / res  # cells; it always sees the next cell
     first = sensing_index(world, arr, reach)
     stop, by = len(arr) - 1, None
+    hits = _obstructions(world, arr)
     for name, i in sorted(first.items(), key=lambda kv: (kv[1], kv[0])):
         if i > stop:
             break
-        if world.blocked[name] and world.region(name).contains(arr[i:]).any():
+        if name in hits and hits[name] >= i:
             stop, by = i, name
             break
         if stop_on_sensing and name not in known:

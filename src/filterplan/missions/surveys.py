@@ -133,8 +133,12 @@ def survey_values(
     plan = ctx.plan
     fb = Fallback(ctx.grid, list(sc.regions), tuple(sc.goal))
 
+    from filterplan.manager.routing import anchors
+
+    cells = anchors(plan, ctx.grid, sc.regions)
+
     def fallback(node: str, blocked: frozenset) -> float:
-        return fb.cost(plan.end_region[node].cell, blocked)
+        return fb.cost(cells[node], blocked)
 
     belief = {r.name: r.p_blocked for r in sc.regions}
     base = _best(graph, plan.start_region, belief, [], fallback)
@@ -163,7 +167,7 @@ class _Goal:
 
 def _goals(values: dict[str, list[tuple[float, float]]], step: float) -> list[_Goal]:
     """Graded soft goals: arriving by the k-th time earns the value at that time in all."""
-    goals = []
+    merged: dict[tuple[str, int], int] = {}
     for region, pts in values.items():
         running, mono = math.inf, []
         for t, v in pts:  # values can only fall with time
@@ -173,8 +177,9 @@ def _goals(values: dict[str, list[tuple[float, float]]], step: float) -> list[_G
             nxt = mono[k + 1][1] if k + 1 < len(mono) else 0.0
             u = int(round((v - nxt) * UTILITY_SCALE))
             if v >= MIN_VALUE and u > 0:
-                goals.append(_Goal(region, int(math.ceil(t / step - 1e-9)), u))
-    return goals
+                key = (region, int(math.ceil(t / step - 1e-9)))  # times one level apart merge
+                merged[key] = merged.get(key, 0) + u
+    return [_Goal(r, k, u) for (r, k), u in merged.items()]
 
 
 def survey_problem(
