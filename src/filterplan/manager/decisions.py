@@ -271,6 +271,23 @@ def _rollout(graph, here, here_edges, opt, world, known, now, fallback, penalty)
                     return 2.0 * (told[0] if early else seen), e.src  # there and back
                 # found out in time to take the best way round, or only where it shows
                 c = max(c, h.blocked_cost if early else h.cost_if_seen())
+        return turn_on_news(e, c)
+
+    def turn_on_news(e: Edge, c: float) -> tuple[float, str]:
+        # a survey reports a blockage elsewhere while the rover is under way: it decides again
+        # there, carrying on or driving back, whichever is cheaper given the news
+        for tr, r, rep in reports:
+            if tr >= t + c:
+                break
+            if not rep or r in blocked or tr <= t or e.src == here and here not in graph.out:
+                continue
+            after = frozenset(blocked | {r})
+            dist, _ = graph.shortest(after)
+            on = c + dist.get(e.dst, math.inf)
+            back = 2.0 * (tr - t) + dist.get(e.src, math.inf)
+            if back < on:
+                return 2.0 * (tr - t), e.src
+            break
         return c, e.dst
 
     if opt.kind == "wait":

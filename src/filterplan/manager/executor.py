@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from filterplan.errors import FilterplanError, InputError, NoPathError
-from filterplan.manager.build import REACH_GOAL, CorridorContext
+from filterplan.manager.build import REACH_GOAL, CorridorContext, attach_influences
 from filterplan.manager.decisions import (
     Edge,
     Graph,
@@ -110,6 +110,7 @@ class Executor:
         max_events: int = 200_000,
         max_replans: int = 25,
         seed: int = 0,
+        survey_planner: Any = None,
     ) -> None:
         if not (math.isfinite(sensing_range) and sensing_range >= 0):
             raise InputError(f"sensing_range must be >= 0 metres, got {sensing_range!r}")
@@ -149,6 +150,9 @@ class Executor:
         self.arrived_by: str | None = None  # the corridor the rover reached its place by
         self._passed: set[tuple[str, float]] = {(ctx.plan.start_region, 0.0)}
         self.seed = seed
+        #: called as ``survey_planner(executor, uav)`` whenever a UAV finishes a survey: the
+        #: regions it surveys next, in order (the task planner, made again with what is known)
+        self.survey_planner = survey_planner
         self.out = Execution(success=False, mission_time=math.nan, distance=0.0)
         self.out.trajectories = {rover: [(0.0, *map(float, self.cell))]}
         self._uav_init()
@@ -222,6 +226,9 @@ class Executor:
 
     def _finish(self, success: bool, reason: str) -> None:
         self.done = True
+        for uav, st in self._uav.items():
+            if st["current"] is None:
+                self._close_uav(uav)
         self._heap.clear()
         self.out.success = success
         self.out.mission_time = self.t if success else math.nan
@@ -692,6 +699,11 @@ class Executor:
             self._drive_on()
 
     def _record(self, dr: Drive) -> None:
+        self._record_drive(dr)
+        if dr.sensed:
+            self._idle_uavs_think()
+
+    def _record_drive(self, dr: Drive) -> None:
         traj = self.out.trajectories[self.rover]
         for (x, y), t in zip(dr.cells[1:].tolist(), dr.times[1:].tolist(), strict=True):
             traj.append((float(t), float(x), float(y)))
@@ -711,6 +723,20 @@ class Executor:
                 blocked=blocked,
                 cell=dr.cells[i].tolist(),
             )
+
+    def _idle_uavs_think(self) -> None:
+        """News from the rover's own sensing: idle UAVs ask the task planner again."""
+        if self.survey_planner is None or self.done:
+            return
+        for uav, st in self._uav.items():
+            if st["current"] is None and not st["queue"] and st["budget"] > 0:
+                parent = f"UAV::Surveys({uav})"
+                done = self.pg.event_of(parent, "success")
+                if parent in self.pg.g and self.pg.node(done)["status"] == "emitted":
+                    continue  # its list is closed in the plan graph
+                self._replan_surveys(uav, st["last"])
+                if st["queue"]:
+                    self._at(self.t, "uav_next", uav)
 
     def _arrive(self) -> None:
         """The crossing under way is done: the rover is in the zone of the place it led to."""
@@ -895,6 +921,7 @@ class Executor:
                 "budget": float(spec.flight_budget),
                 "queue": queue,
                 "current": None,
+                "last": None,  # the UAV's last survey task done (its chain goes on from there)
             }
             self.out.trajectories[uav] = [(0.0, float(spec.start[0]), float(spec.start[1]))]
         for t in pg.tasks(action="UAV::Survey"):
@@ -935,6 +962,12 @@ class Executor:
             pg.node(task)["expected_end"] = end
             self._at(end, "uav_end", uav, task)
             return
+        if self.survey_planner is not None and st["budget"] > 0 and not self.done:
+            return  # idle, not done: the task planner may send it out again
+        self._close_uav(uav)
+
+    def _close_uav(self, uav: str) -> None:
+        pg = self.pg
         parent = f"UAV::Surveys({uav})"
         if parent in pg.g and pg.node(pg.event_of(parent, "success"))["status"] != "emitted":
             pg.emit(pg.event_of(parent, "success"), self.t)
@@ -946,6 +979,7 @@ class Executor:
         reported = self.world.survey_report(region, spec.miss_rate)
         pg.node(task)["result"] = "blocked" if reported else "clear"
         pg.emit(pg.event_of(task, "success"), self.t)
+        st["last"] = task
         self.out.surveys += 1
         known_before = region in self.sensed
         self._learn(region, reported, "survey", miss_rate=spec.miss_rate)
@@ -956,9 +990,104 @@ class Executor:
             blocked=reported,
             task=task,
         )
+        if self.survey_planner is not None and not self.done:
+            self._replan_surveys(uav, task)
         self._on_uav_next(uav)
         if not known_before:
             self.interrupt(f"survey of {region} reported {'blocked' if reported else 'clear'}")
+
+    def _replan_surveys(self, uav: str, after: str | None) -> None:
+        """Ask the task planner again what this UAV looks at next, given what is known now; its
+        pending surveys are replaced in the plan graph, chained after the one just done."""
+        pg, st = self.pg, self._uav[uav]
+        regions = list(self.survey_planner(self, uav))
+        parent = f"UAV::Surveys({uav})"
+        if parent not in pg.g:  # no survey at first: the UAV's list starts now
+            pg.add_task(parent, "UAV::Surveys", robot=uav)
+            pg.relate("mission.start", pg.event_of(parent, "start"), "signal")
+            pg.emit(pg.event_of(parent, "start"), self.t)
+        elif pg.node(pg.event_of(parent, "success"))["status"] == "emitted":
+            return  # the UAV's list was closed: it stays down
+        if not regions and not st["queue"]:
+            return
+        old = [pg.node(t)["region"] for t in st["queue"]]
+        if regions == old:
+            return
+        for t in st["queue"]:
+            pg._remove_task(t)
+        prev = pg.event_of(after, "success") if after else pg.event_of(parent, "start")
+        st["queue"] = []
+        for r in regions:
+            tid = pg.unique_id(f"UAV::Survey({r})")
+            pg.add_task(
+                tid,
+                "UAV::Survey",
+                robot=uav,
+                region=r,
+                scheduled_start=self.t,
+                scheduled_end=self.t,
+                flight_time=0.0,
+                survey_time=0.0,
+                label=f"Survey({r})",
+            )
+            pg.relate(parent, tid, "hierarchy")
+            pg.relate(prev, pg.event_of(tid, "start"), "signal")
+            if pg.task_of(prev) != parent:
+                pg.relate(tid, pg.task_of(prev), "depends_on")
+            prev = pg.event_of(tid, "success")
+            st["queue"].append(tid)
+        pg.relate(prev, pg.event_of(parent, "success"), "signal")
+        attach_influences(pg, self.ctx.blocks, self.priors, robot=self.rover)
+        self.log(
+            "surveys",
+            f"{uav} next: {', '.join(regions) or 'nothing'} (task plan made again)",
+            uav=uav,
+            regions=regions,
+        )
+
+    def survey_values(
+        self, uav: str, times: dict[str, list[float]]
+    ) -> tuple[float, dict[str, list[tuple[float, float]]]]:
+        """The rover's expected time to the goal from now with the surveys already under way,
+        and for each region what its result arriving at each of ``times`` would save (the
+        decision model at the rover's present situation)."""
+        graph = self._model()
+        here = self.place if self.place is not None else HERE
+        here_edges = self._here_edges() if here == HERE else []
+        blocked = frozenset(self.known_blocked())
+        moves = [
+            Option("edge", e)
+            for e in (here_edges or graph.out.get(here, []))
+            if math.isfinite(e.cost_given(blocked))
+        ]
+        if not moves:
+            return math.inf, {r: [(t, 0.0) for t in ts] for r, ts in times.items()}
+        others = [p for p in self._pending() if p.region not in times]
+        miss = self.uavs[uav].miss_rate
+
+        def best(pending: list[Pending]) -> float:
+            opts = moves + [
+                Option("wait", until=p.ready_at) for p in pending if p.ready_at > self.t
+            ]
+            vals = evaluate(
+                graph,
+                here,
+                opts,
+                belief=self.belief,
+                pending=pending,
+                now=self.t,
+                here_edges=here_edges,
+                fallback=self._fallback_cost,
+                rng=np.random.default_rng(self.seed),
+            )
+            return min(vals)
+
+        base = best(others)
+        out = {
+            r: [(t, max(0.0, base - best([*others, Pending(r, t, miss)]))) for t in ts]
+            for r, ts in times.items()
+        }
+        return base, out
 
     # -- the timeline ---------------------------------------------------------------------
     def _timeline(self) -> list[dict[str, Any]]:

@@ -247,6 +247,15 @@ def _prepared(m: Mission, key: Any, task_planner: str) -> MissionPlan:
     return prepared
 
 
+def _survey_replanner(prepared: MissionPlan) -> Any:
+    """The task planner asked again as the mission goes (the value-of-information planner)."""
+    if prepared.task_planner != "voi" or not prepared.mission.uavs:
+        return None
+    from filterplan.missions.surveys import replan_surveys
+
+    return replan_surveys
+
+
 def sample_world(sc: Any, seed: int, noise: float = 0.0) -> World:
     """The world of ``seed`` for a scenario or mission (start and goal never blocked)."""
     return Mission.of(sc).world(seed, noise)
@@ -327,6 +336,7 @@ def run_mission(
             uavs=m.uavs,
             check=check,
             seed=seed,
+            survey_planner=_survey_replanner(prepared),
         )
         ex = executor.run()
         for note in prepared.notes:

@@ -336,7 +336,14 @@ def plan_surveys(
         resolution=ctx.grid.resolution,
         soft="compiled" if engine == "fast-downward-opt" else "oversubscription",
     )
-    actions = _solve(problem, engine, timeout)
+    try:
+        actions = _solve(problem, engine, timeout)
+    except InputError as first:
+        try:  # once more: a planner process can fail on a busy machine
+            actions = _solve(problem, engine, timeout)
+        except InputError:
+            notes.append(f"{engine} failed twice ({first}): no surveys planned")
+            return SurveyPlan([], values, engine, 0.0, step, notes, problem)
     chosen = [names[a] for a in actions if a in names]
     surveys, utility = _schedule(chosen, uavs, sites, ctx.grid.resolution, goals, step)
     notes.append(f"{engine}: {len(surveys)} of {len(sites)} valued surveys, worth {utility:.1f} s")
@@ -379,3 +386,50 @@ def _schedule(chosen, uavs, sites, resolution, goals, step) -> tuple[list[Schedu
         free[u], pos[u] = end, sites[region]
         got += sum(g.utility for g in goals if g.region == region and k_end <= g.level)
     return out, got / UTILITY_SCALE
+
+
+def replan_surveys(ex: Any, uav: str, *, levels: int = LEVELS, timeout: float = 30.0) -> list:
+    """The regions ``uav`` surveys next, in order: the same compilation as
+    :func:`plan_surveys`, made again from the mission as it stands (the rover where it is, what
+    is known, the UAV where it is with what is left of its budget, the other UAVs' surveys
+    under way). The plan manager calls it whenever the UAV finishes a survey.
+    """
+    from dataclasses import replace
+
+    st, spec = ex._uav[uav], ex.uavs[uav]
+    busy = {ex.pg.node(s["current"])["region"] for n, s in ex._uav.items() if s["current"]}
+    todo = [
+        r for r in ex.world.regions if 0.0 < ex.belief.get(r.name, 0.0) < 1.0 and r.name not in busy
+    ]
+    if not todo or st["budget"] <= 0:
+        return []
+    nominal = ex.survey_values(uav, {})[0]
+    if not math.isfinite(nominal):
+        return []
+    horizon = min(max(nominal, 1.0), st["budget"])
+    res = ex.world.grid.resolution
+    times: dict[str, list[float]] = {}
+    for r in todo:
+        t0 = flight_time(st["pos"], r.centre, res, spec.speed) + spec.survey_time
+        if t0 >= horizon:
+            continue
+        later = [t0 + (horizon - t0) / 2**k for k in range(VALUE_POINTS - 1, 0, -1)]
+        times[r.name] = [ex.t + t for t in (t0, *later)]
+    if not times:
+        return []
+    _, values = ex.survey_values(uav, times)
+    rel = {r: [(t - ex.t, v) for t, v in pts] for r, pts in values.items()}
+    step = horizon / levels
+    goals = _goals(rel, step)
+    if not goals:
+        return []
+    here = replace(spec, start=st["pos"], flight_budget=st["budget"])
+    sites = {r.name: r.centre for r in todo if any(g.region == r.name for g in goals)}
+    problem, names = survey_problem(
+        {uav: here}, sites, goals, step=step, horizon=horizon, resolution=res
+    )
+    try:
+        actions = _solve(problem, "fast-downward-opt", timeout)
+    except InputError:
+        return []
+    return [names[a][1] for a in actions if a in names]
