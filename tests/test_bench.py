@@ -288,7 +288,12 @@ def test_missions_experiment_states_what_it_needs():
             get_experiment("missions").plan(quick=True, seeds=1)
     else:
         plan = get_experiment("missions").plan(quick=True, seeds=2)
-        assert plan.tasks and {t.kwargs["strategy"] for t in plan.tasks} == {"filter", "moveto"}
+        assert plan.tasks and {t.kwargs["strategy"] for t in plan.tasks} == {
+            "filter",
+            "moveto",
+            "moveto-scout",
+            "oracle",
+        }
 
 
 @pytest.fixture(scope="module")

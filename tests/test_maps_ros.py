@@ -206,7 +206,7 @@ def test_missing_key(tmp_path, key):
         ({"resolution": ".nan"}, "key 'resolution' must be a number > 0"),
         ({"origin": "[1.0, 2.0]"}, "key 'origin' must be a list [x, y, yaw]"),
         ({"origin": "[1.0, a, 0]"}, "key 'origin' must be a list of three numbers"),
-        ({"origin": "[0.0, 0.0, 0.5]"}, "key 'origin': rotated maps (yaw 0.5) are not supported"),
+        ({"origin": "[0.0, 0.0, .inf]"}, "key 'origin' must be a list of three numbers"),
         ({"negate": "2"}, "key 'negate' must be 0 or 1, got 2"),
         ({"negate": "maybe"}, "key 'negate' must be 0 or 1"),
         ({"occupied_thresh": "1.5"}, "key 'occupied_thresh' must be a number in [0, 1]"),
@@ -214,8 +214,9 @@ def test_missing_key(tmp_path, key):
         ({"free_thresh": "0.7"}, "free_thresh (0.7) must be below occupied_thresh (0.65)"),
         ({"mode": "ternary"}, "key 'mode' must be one of trinary, scale, raw, got 'ternary'"),
         ({"image": "''"}, "key 'image' must be an image file name"),
-        ({"image": "nothere.pgm"}, "key 'image': image file not found"),
-        ({"image": "bad.yaml"}, "bad.yaml: cannot read image"),
+        ({"image": "nothere.pgm"}, "key 'image': file "),
+        ({"image": "bad.yaml"}, "key 'image': 'bad.yaml' is not a map image file"),
+        ({"image": "m.pgm/.."}, "key 'image': 'm.pgm/..' is not a map image file"),
     ],
 )
 def test_bad_values(tmp_path, changes, expected):

@@ -18,7 +18,8 @@ import pytest
 from filterplan import CorridorPlan, CostGrid, plan_corridors
 from filterplan.errors import InputError, NoPathError
 from filterplan.symbolic.engines import PLANNERS, PlannerError, read_problem, solve, top_k
-from filterplan.symbolic.problems import to_problem, write_pddl
+from filterplan.symbolic.pddl import write_pddl
+from filterplan.symbolic.problems import to_problem
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 
@@ -317,8 +318,32 @@ def test_cli_export_and_solve(small, tmp_path, capsys):
     assert main(["solve", str(tmp_path / "h"), "--planner", "pyperplan"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 2 and "use --format hddl" in err and "hierarchical" in err
+    # a consistent plan (plan files are checked on load) whose goal no corridor reaches
     cut = [c for c in small.corridors if small.goal_region not in (c.entry, c.exit)]
-    small.model_copy(update={"corridors": cut}).save(tmp_path / "cut.json")
+    kept = {c.id for c in cut}
+    regions = [
+        r.model_copy(update={"corridors": [c for c in r.corridors if c in kept]})
+        for r in small.end_regions
+    ]
+    links = [k for k in small.connections if {k.from_corridor, k.to_corridor} <= kept]
+    new_index = {c.id: i + 1 for i, c in enumerate(cut)}
+    old_ids = [c.id for c in small.corridors]
+    labels = list(small.corridor_cells)
+    labels[0::2] = [new_index.get(old_ids[v - 1], 0) if v else 0 for v in labels[0::2]]
+    unused = len(cut) + 1  # a cut's index len(corridors): no sequence uses that corridor
+    cuts = list(small.cuts)
+    cuts[0::2] = [
+        0 if not v else new_index.get(old_ids[v - 1], unused) if v <= len(old_ids) else unused
+        for v in cuts[0::2]
+    ]
+    update = {
+        "corridors": cut,
+        "end_regions": regions,
+        "connections": links,
+        "corridor_cells": labels,
+        "cuts": cuts,
+    }
+    small.model_copy(update=update).save(tmp_path / "cut.json")
     assert main(["solve", str(tmp_path / "cut.json"), "--planner", "fast-downward-opt"]) == 1
     assert main(["solve", str(plan), "--planner", "fast-downward", "--timeout", "0.01"]) == 3
     assert "timed out" in capsys.readouterr().err

@@ -1,8 +1,8 @@
 """Compiled kernels of the corridor planner (numba, cached on disk, GIL released).
 
 Each is called through a small Python function of the stage that needs it: the geodesic
-nearest-skeleton sweep by :mod:`filterplan.corridors.partition`, the crossing search window by
-:mod:`filterplan.corridors.costs`.
+nearest-skeleton sweep by :mod:`filterplan.corridors.partition`, the cuts an optimal path
+crosses by :mod:`filterplan.corridors.costs`.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["geodesic_nearest", "crossing_window"]
+__all__ = ["geodesic_nearest", "path_bits"]
 
 
 @njit(cache=True, nogil=True)
@@ -95,81 +95,42 @@ def geodesic_nearest(skel, mask):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def crossing_window(
-    part, lab, usable, cost, g, h, labels, a1, b1, za, zay, zax, zb, zby, zbx, med_y, med_x
-):  # pragma: no cover - compiled
-    """One corridor's search window, flattened: step costs (+inf off the allowed cells), the
-    cost to goal as A* heuristic, and for each direction the seeds (cells of the start disc,
-    at their cost from the start) and the target cells (of the end disc)."""
-    hh, ww = part.shape
-    n = hh * ww
-    own = np.zeros((hh, ww), dtype=np.bool_)
-    for y in range(hh):
-        for x in range(ww):
-            p = part[y, x]
-            hit = lab[y, x] == a1 or lab[y, x] == b1
-            if not hit and p >= 0:
-                for q in labels:
-                    if p == q:
-                        hit = True
-                        break
-            own[y, x] = hit
-    # dilation by 2 steps of 4-connectivity (what scipy's binary_dilation(iterations=2) does),
-    # painted from the own cells (a fraction of the window)
-    allowed = np.zeros(n, dtype=np.bool_)
-    for y in range(hh):
-        for x in range(ww):
-            if not own[y, x]:
+def path_bits(cost, dist, order, mark, w, half_orth, half_diag):  # pragma: no cover - compiled
+    """For every cell, the OR of ``mark`` over the cells of its optimal path to the source.
+
+    ``dist`` is a navigation function (flat), ``order`` its finite cells by increasing value,
+    ``mark`` one int64 bit set per cell (0 for none). Each cell takes its parent's bits (the
+    neighbour its optimal value comes from) and adds its own.
+    """
+    n = cost.shape[0]
+    h = n // w
+    bits = np.zeros(n, dtype=np.int64)
+    for i in range(order.shape[0]):
+        u = order[i]
+        y = u // w
+        x = u - y * w
+        du = dist[u]
+        best = np.inf
+        parent = -1
+        for dy in (-1, 0, 1):
+            yy = y + dy
+            if yy < 0 or yy >= h:
                 continue
-            for dy in range(-2, 3):
-                yy = y + dy
-                if yy < 0 or yy >= hh:
+            for dx in (-1, 0, 1):
+                xx = x + dx
+                if (dx == 0 and dy == 0) or xx < 0 or xx >= w:
                     continue
-                r = 2 - abs(dy)
-                for dx in range(-r, r + 1):
-                    xx = x + dx
-                    if 0 <= xx < ww and usable[yy, xx]:
-                        allowed[yy * ww + xx] = True
-    for k in range(med_y.shape[0]):
-        if usable[med_y[k], med_x[k]]:
-            allowed[med_y[k] * ww + med_x[k]] = True
-    sub_cost = np.full(n, np.inf)
-    pot = np.full(n, np.inf)
-    in_a = np.zeros(n, dtype=np.bool_)
-    in_b = np.zeros(n, dtype=np.bool_)
-    na = 0
-    nb = 0
-    for y in range(hh):
-        for x in range(ww):
-            f = y * ww + x
-            if not allowed[f]:
-                continue
-            sub_cost[f] = cost[y, x]
-            pot[f] = h[y, x]
-            ya, xa = y - zay, x - zax
-            if 0 <= ya < za.shape[0] and 0 <= xa < za.shape[1] and za[ya, xa]:
-                in_a[f] = True
-                na += 1
-            yb, xb = y - zby, x - zbx
-            if 0 <= yb < zb.shape[0] and 0 <= xb < zb.shape[1] and zb[yb, xb]:
-                in_b[f] = True
-                nb += 1
-    seeds_a = np.empty(na, dtype=np.int64)
-    init_a = np.empty(na)
-    seeds_b = np.empty(nb, dtype=np.int64)
-    init_b = np.empty(nb)
-    ka = 0
-    kb = 0
-    for f in range(n):
-        y = f // ww
-        x = f - y * ww
-        t = g[y, x] + h[y, x]
-        if in_a[f] and t < np.inf:
-            seeds_a[ka] = f
-            init_a[ka] = g[y, x]
-            ka += 1
-        if in_b[f] and t < np.inf:
-            seeds_b[kb] = f
-            init_b[kb] = g[y, x]
-            kb += 1
-    return sub_cost, pot, seeds_a[:ka], init_a[:ka], in_b, seeds_b[:kb], init_b[:kb], in_a
+                v = yy * w + xx
+                if not dist[v] < du:
+                    continue
+                if dx != 0 and dy != 0:
+                    if not (cost[y * w + xx] < np.inf and cost[yy * w + x] < np.inf):
+                        continue
+                    step = (cost[u] + cost[v]) * half_diag
+                else:
+                    step = (cost[u] + cost[v]) * half_orth
+                if dist[v] + step < best:
+                    best = dist[v] + step
+                    parent = v
+        bits[u] = mark[u] | (bits[parent] if parent >= 0 else 0)
+    return bits

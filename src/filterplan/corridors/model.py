@@ -211,6 +211,8 @@ class MapInfo(_Model):
     height: int
     resolution: float
     origin: Point
+    yaw: float = Field(0.0, description="radians, the map's rotation about its origin")
+    crs: str | None = Field(None, description="coordinate reference system, e.g. EPSG:32632")
 
 
 class RouteChoiceInfo(_Model):
@@ -252,7 +254,12 @@ class CorridorPlan(_Model):
     region_rle: list[int] = Field(description="navigation region mask, run lengths")
     corridor_cells: list[int] = Field(
         description="which corridor each cell belongs to (index into corridors, row-major, "
-        "run-length coded as [index + 1, run, ...], 0 = none); routes stay in these cells"
+        "run-length coded as [index + 1, run, ...], 0 = none)"
+    )
+    cuts: list[int] = Field(
+        description="cross-cuts, coded like corridor_cells: a band across the middle of each "
+        "corridor (index len(corridors): a corridor no sequence uses); a route of a sequence "
+        "never crosses the cut of a corridor it does not use"
     )
     route_choices: RouteChoiceInfo
     options: dict[str, Any] = Field(default_factory=dict)
@@ -425,6 +432,20 @@ class CorridorPlan(_Model):
 
         return sequence_route(self, sequence, grid, start=start)
 
+    def update(self, blocked: Any, grid: Any) -> CorridorPlan:
+        """The plan re-costed for ``blocked`` cells (bool (H, W)), its region and bound kept.
+
+        Corridors the blockage touches are re-costed, kept while a way round remains inside
+        them, dropped when cut (:mod:`filterplan.corridors.update`); ``grid`` is the map
+        without the blockage. NoPathError if no sequence stays within the bound.
+
+        >>> plan.update(blocked, grid).num_sequences  # doctest: +SKIP
+        3
+        """
+        from filterplan.corridors.update import update_plan
+
+        return update_plan(self, blocked, grid)
+
     def k_best(self, k: int) -> list[Sequence]:
         """The k cheapest near-optimal sequences (fewer if the plan has fewer)."""
         return list(self.sequences(limit=k))
@@ -446,13 +467,17 @@ class CorridorPlan(_Model):
         return json.dumps(data, indent=indent, sort_keys=True, allow_nan=False)
 
     @classmethod
-    def from_json(cls, text: str | bytes) -> CorridorPlan:
+    def from_json(cls, text: str | bytes, *, source: str = "corridor plan") -> CorridorPlan:
         """Read a plan written by :meth:`to_json`; InputError naming the problem otherwise."""
         from pydantic import ValidationError
 
+        from filterplan.planfile import check_plan
+
+        if not isinstance(text, str | bytes | bytearray):
+            raise InputError(f"a corridor plan is JSON text, got {type(text).__name__}")
         try:
             version = json.loads(text).get("format_version")
-        except (ValueError, AttributeError):
+        except (ValueError, AttributeError, RecursionError):
             version = None
         if version is not None and version != FORMAT_VERSION:
             raise InputError(
@@ -461,75 +486,40 @@ class CorridorPlan(_Model):
                 "choices); plan it again"
             )
         try:
-            return cls.model_validate_json(text)
+            plan = cls.model_validate_json(text)
         except ValidationError as exc:
             err = exc.errors()[0]
             loc = ".".join(str(p) for p in err["loc"])
             raise InputError(f"invalid corridor plan: {loc}: {err['msg']}") from None
+        return check_plan(plan, source=source)  # the parts fit together (indices, cells)
 
     @classmethod
     def load(cls, path: Any) -> CorridorPlan:
-        """Read a plan JSON file."""
-        from pathlib import Path
+        """Read a plan JSON file: size, nesting and consistency checked (one-line errors).
 
-        p = Path(path)
-        try:
-            text = p.read_text()
-        except OSError as exc:
-            raise InputError(f"cannot read plan {p}: {exc.strerror or exc}") from None
-        return cls.from_json(text)
+        >>> CorridorPlan.load("plan.json").num_sequences  # doctest: +SKIP
+        4
+        """
+        from filterplan.planfile import read_plan
+
+        return read_plan(path)
 
     def save(self, path: Any) -> None:
-        from pathlib import Path
+        """Write the plan JSON atomically: a reader sees the old file or the new, never a part."""
+        from filterplan.files import atomic_write
 
-        Path(path).write_text(self.to_json(indent=1) + "\n")
+        atomic_write(path, self.to_json(indent=1) + "\n")
 
-    def to_geojson(self) -> dict[str, Any]:
-        """Medians (LineString) and corridor outlines (Polygon) in world metres, plus regions."""
-        feats: list[dict[str, Any]] = []
-        for c in self.corridors:
-            props = {
-                "id": c.id,
-                "entry": c.entry,
-                "exit": c.exit,
-                "cost_s": c.cost,
-                "backward_cost_s": c.backward_cost,
-                "length_m": c.length,
-                "min_width_m": c.min_width,
-                "mean_width_m": c.mean_width,
-                "bidirectional": c.bidirectional,
-                "redundancy": c.redundancy,
-                "critical": c.critical,
-                "unknown_fraction": c.unknown_fraction,
-            }
-            feats.append(
-                {
-                    "type": "Feature",
-                    "geometry": {
-                        "type": "LineString",
-                        "coordinates": [list(p) for p in c.median_world],
-                    },
-                    "properties": {**props, "feature": "median"},
-                }
-            )
-            ring = [list(p) for p in c.left] + [list(p) for p in reversed(c.right)]
-            ring.append(ring[0])
-            feats.append(
-                {
-                    "type": "Feature",
-                    "geometry": {"type": "Polygon", "coordinates": [ring]},
-                    "properties": {**props, "feature": "corridor"},
-                }
-            )
-        for r in self.end_regions:
-            feats.append(
-                {
-                    "type": "Feature",
-                    "geometry": {"type": "Point", "coordinates": list(r.world)},
-                    "properties": {"id": r.id, "kind": r.kind, "feature": "end_region"},
-                }
-            )
-        return {"type": "FeatureCollection", "features": feats}
+    def to_geojson(self, grid: Any = None, *, frame: str = "map") -> dict[str, Any]:
+        """The plan as RFC 7946 GeoJSON: valid corridor polygons, medians and end regions.
+
+        WGS84 coordinates when the map has a CRS, else local metres with a ``frame``
+        property; ``grid`` (optional) cuts its obstacle cells out of the corridors as holes.
+        See :mod:`filterplan.corridors.geojson`.
+        """
+        from filterplan.corridors.geojson import plan_to_geojson
+
+        return plan_to_geojson(self, grid=grid, frame=frame)
 
     def summary(self) -> dict[str, Any]:
         """The short report of ``filterplan plan --json`` (without timing)."""

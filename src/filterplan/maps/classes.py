@@ -15,7 +15,10 @@ from typing import Any
 
 import numpy as np
 
+from filterplan import files
 from filterplan.errors import InputError
+from filterplan.files import shown
+from filterplan.limits import MAX_COST, MIN_COST, check_cells, check_stage_memory
 from filterplan.maps.grid import DEFAULT_MAX_CELLS, ClassTable, CostGrid, TerrainClass
 
 __all__ = [
@@ -49,7 +52,9 @@ def read_class_table(path: str | os.PathLike[str]) -> ClassTable:
         parts = line.split(None, 3)
         where = f"{p.name} line {lineno}"
         if len(parts) < 4:
-            raise InputError(f"{where}: expected 'greyscale class max_speed name', got {line!r}")
+            raise InputError(
+                f"{where}: expected 'greyscale class max_speed name', got {shown(line)}"
+            )
         grey_s, id_s, speed_s, name = parts
         grey = _parse_int(grey_s, where, "greyscale value")
         if grey > _MAX_GREY:
@@ -58,9 +63,15 @@ def read_class_table(path: str | os.PathLike[str]) -> ClassTable:
         try:
             speed = float(speed_s)
         except ValueError:
-            raise InputError(f"{where}: max_speed must be a number, got {speed_s!r}") from None
+            raise InputError(f"{where}: max_speed must be a number, got {shown(speed_s)}") from None
         if not np.isfinite(speed) or speed < 0:
-            raise InputError(f"{where}: max_speed must be finite and >= 0, got {speed_s!r}")
+            raise InputError(f"{where}: max_speed must be finite and >= 0, got {shown(speed_s)}")
+        if speed and not 1 / MAX_COST <= speed <= 1 / MIN_COST:
+            # the cell cost is 1 / max_speed s/m, which must be within [MIN_COST, MAX_COST]
+            raise InputError(
+                f"{where}: max_speed must be 0 (obstacle) or within "
+                f"[{1 / MAX_COST:g}, {1 / MIN_COST:g}] m/s, got {shown(speed_s)}"
+            )
         if grey in line_of:
             raise InputError(
                 f"{where}: greyscale value {grey} is already defined on line {line_of[grey]}"
@@ -77,11 +88,15 @@ def read_class_table(path: str | os.PathLike[str]) -> ClassTable:
 def write_class_table(table: ClassTable, path: str | os.PathLike[str]) -> Path:
     """Write ``table`` in the format :func:`read_class_table` reads; returns the path."""
     p = Path(path)
+    files.atomic_write(p, _table_text(table))
+    return p
+
+
+def _table_text(table: ClassTable) -> str:
     lines = ["# greyscale class max_speed name"]
     # repr() keeps every float exactly, so a table survives a write/read round trip.
     lines += [f"{c.greyscale} {c.id} {c.max_speed!r} {c.name}" for c in table.classes]
-    _write(p, ("\n".join(lines) + "\n").encode())
-    return p
+    return "\n".join(lines) + "\n"
 
 
 def default_unknown_cost(table: ClassTable) -> float | None:
@@ -106,22 +121,39 @@ def read_image(
     Palette images give their indices, or their colours when ``palette_colours`` is set.
     """
     p = Path(path)
-    _check_file(p, "image")
+    files.check_input_file(p, "image")
     if p.suffix.lower() in _TIFF_SUFFIXES:
         return _read_tiff(p, max_cells, palette_colours)
     return _read_pillow(p, max_cells, palette_colours)
 
 
 def _read_tiff(p: Path, max_cells: int, palette_colours: bool) -> np.ndarray:
+    import logging
+
     import tifffile
 
+    # tifffile logs what it finds wrong in a damaged file on stderr, several lines; the error
+    # raised below says it in one
+    log = logging.getLogger("tifffile")
+    level = log.level
+    log.setLevel(logging.CRITICAL + 1)
+    try:
+        return _read_tiff_pages(tifffile, p, max_cells, palette_colours)
+    finally:
+        log.setLevel(level)
+
+
+def _read_tiff_pages(tifffile: Any, p: Path, max_cells: int, palette_colours: bool) -> np.ndarray:
     try:
         with tifffile.TiffFile(p) as tif:
-            if not tif.pages:
-                raise InputError(f"{p.name}: TIFF file has no image")
-            # Later pages of a GeoTIFF are overviews or masks; the first page is the map.
-            page = tif.pages[0]
-            _check_size(p, page.shape[:2] if page.shape else (0, 0), max_cells)
+            # Later pages of a GeoTIFF are overviews or masks; the first page is the map (and
+            # len(tif.pages) would walk every page of the file).
+            try:
+                page = tif.pages.first
+            except (IndexError, AttributeError):
+                raise InputError(f"{p.name}: TIFF file has no image") from None
+            shape = tuple(page.shape) if page.shape else (0, 0)
+            _check_size(p, shape[:2], max_cells, int(np.prod(shape)) * page.dtype.itemsize)
             arr = page.asarray()
             if palette_colours and page.colormap is not None and arr.ndim == 2:
                 cmap = np.asarray(page.colormap)
@@ -144,7 +176,8 @@ def _read_pillow(p: Path, max_cells: int, palette_colours: bool) -> np.ndarray:
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
             img = Image.open(p)
         with img:
-            _check_size(p, (img.size[1], img.size[0]), max_cells)
+            bands = len(img.getbands())
+            _check_size(p, (img.size[1], img.size[0]), max_cells, img.size[0] * img.size[1] * bands)
             mode = img.mode
             if mode == "1":
                 img = img.convert("L")
@@ -225,7 +258,9 @@ def load_class_raster(
 ) -> CostGrid:
     """Load a greyscale class raster with its class table (a ClassTable or a table file).
 
-    ``resolution`` defaults to 1.0 m/cell; ``unknown_cost`` to :func:`default_unknown_cost`.
+    ``resolution`` defaults to the GeoTIFF's pixel size (its origin, yaw and CRS are kept too,
+    see :mod:`filterplan.maps.geotiff`), else 1.0 m/cell; ``unknown_cost`` defaults to
+    :func:`default_unknown_cost`.
     """
     p = Path(path)
     if isinstance(classes, ClassTable):
@@ -240,6 +275,13 @@ def load_class_raster(
     ):
         raise InputError(f"unknown_cost must be a finite number > 0, got {unknown_cost!r}")
     grey = _to_greyscale(read_image(p, max_cells=max_cells), p.name)
+    geo = None
+    if p.suffix.lower() in _TIFF_SUFFIXES:
+        from filterplan.maps.geotiff import read_georeference
+
+        geo = read_georeference(p, height=grey.shape[0])
+        if geo is not None and geo.flip_rows:
+            grey = np.ascontiguousarray(grey[::-1])
 
     values, inverse, counts = np.unique(grey, return_inverse=True, return_counts=True)
     by_grey = {c.greyscale: c for c in table.classes}
@@ -271,7 +313,12 @@ def load_class_raster(
     try:
         return CostGrid(
             cost_of[inverse],
-            resolution=1.0 if resolution is None else resolution,
+            resolution=(1.0 if geo is None else geo.resolution)
+            if resolution is None
+            else resolution,
+            origin=(0.0, 0.0) if geo is None else geo.origin,
+            yaw=0.0 if geo is None else geo.yaw,
+            crs=None if geo is None else geo.crs,
             unknown=is_unknown[inverse] if has_unknown_class else None,
             unknown_cost=prior if has_unknown_class else None,
             classes=grey,
@@ -291,6 +338,8 @@ def write_class_raster(
 ) -> tuple[Path, Path]:
     """Write the class raster (PNG, PGM or TIFF) and its table (default ``<stem>.classes.txt``).
 
+    A TIFF carries the grid's georeferencing (GeoTIFF tags) unless the grid is at the defaults.
+
     A grid without classes, or whose costs no longer match its table, gets a table derived from
     its distinct costs. Returns (raster path, table path).
     """
@@ -308,8 +357,15 @@ def write_class_raster(
     else:
         raster, table = _derive_classes(grid)
     raster = raster.astype(np.uint8 if raster.max(initial=0) <= 255 else np.uint16)
-    _write_image(p, raster)
-    write_class_table(table, tp)
+    extratags: list[Any] = []
+    if suffix in _TIFF_SUFFIXES:
+        from filterplan.maps.geotiff import georeference_tags
+
+        extratags = georeference_tags(grid)
+    # both files or neither: a raster beside a table that does not match it reads wrongly
+    with files.Outputs() as outs:
+        _write_image(outs.temp(p), raster, extratags, target=p)
+        outs.write(tp, _table_text(table))
     return p, tp
 
 
@@ -360,19 +416,23 @@ def _derive_classes(grid: CostGrid) -> tuple[np.ndarray, ClassTable]:
     return raster, ClassTable(classes=rows)
 
 
-def _write_image(p: Path, arr: np.ndarray) -> None:
+def _write_image(
+    p: Path, arr: np.ndarray, extratags: list[Any] | None = None, target: Path | None = None
+) -> None:
+    """Write ``arr`` to ``p`` (a temporary file of ``target``, whose name errors use)."""
+    target = p if target is None else target
     try:
         if p.suffix.lower() in _TIFF_SUFFIXES:
             import tifffile
 
-            tifffile.imwrite(p, arr, photometric="minisblack")
+            tifffile.imwrite(p, arr, photometric="minisblack", extratags=extratags or ())
         else:
             from PIL import Image
 
             # uint8 arrays become mode "L", uint16 ones "I;16" (16-bit PNG / PGM).
             Image.fromarray(np.ascontiguousarray(arr)).save(p)
     except OSError as e:
-        raise InputError(f"cannot write {p}: {_short(e)}") from None
+        raise InputError(f"cannot write {target}: {_short(e)}") from None
 
 
 # -- small helpers -----------------------------------------------------------------------------
@@ -387,40 +447,21 @@ def _parse_int(text: str, where: str, what: str) -> int:
 
 
 def _check_file(p: Path, what: str) -> None:
-    if not p.exists():
-        raise InputError(f"{what} file not found: {p}")
-    if p.is_dir():
-        raise InputError(f"{what} path is a directory, not a file: {p}")
-    if not os.access(p, os.R_OK):
-        raise InputError(f"{what} file is not readable: {p}")
+    files.check_input_file(p, what)
 
 
 def _read_text(p: Path, what: str) -> str:
-    _check_file(p, what)
-    try:
-        return p.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise InputError(f"{p.name}: {what} is not a UTF-8 text file") from None
-    except OSError as e:
-        raise InputError(f"cannot read {what} {p}: {_short(e)}") from None
+    return files.read_text(p, what)
 
 
-def _check_size(p: Path, shape: tuple[int, ...], max_cells: int) -> None:
+def _check_size(p: Path, shape: tuple[int, ...], max_cells: int, pixel_bytes: int = 0) -> None:
+    """Refuse an image by its header: empty, over max_cells, or too big to decode now."""
     n = int(np.prod(shape)) if len(shape) else 0
     if n == 0:
         raise InputError(f"{p.name}: image is empty")
-    if n > max_cells:
-        raise InputError(
-            f"{p.name}: map has {n} cells, over the limit of {max_cells} "
-            "(raise max_cells / --max-cells to allow it)"
-        )
-
-
-def _write(p: Path, data: bytes) -> None:
-    try:
-        p.write_bytes(data)
-    except OSError as e:
-        raise InputError(f"cannot write {p}: {_short(e)}") from None
+    check_cells(n, max_cells, p.name)
+    # the decoded pixels, whatever their type, on top of the class lookup and cost layers
+    check_stage_memory(n, "read", p.name, extra_bytes=pixel_bytes)
 
 
 def _short(e: BaseException) -> str:
