@@ -407,7 +407,8 @@ def family_figures(df: Any, fig_dir: Path) -> None:
                 _binned(ax, x, d, bins, label, colour, f"filter - {other}")
     axs[0, 0].set_ylabel("mean paired difference (s)\nbelow 0: filter wins", fontsize=8)
     axs[1, 0].set_ylabel("mean paired difference (s)\nbelow 0: filter wins", fontsize=8)
-    axs[0, 0].legend(fontsize=7)
+    if axs[0, 0].get_legend_handles_labels()[0]:
+        axs[0, 0].legend(fontsize=7)
     fig.suptitle("where in the family filter wins (95 % bootstrap intervals)", fontsize=10)
     _save(fig, fig_dir / "family_where.png")
     plt.close("all")

@@ -70,6 +70,9 @@ class CorridorContext:
     #: region -> corridors whose crossing is cut when that region alone is blocked
     blocks: dict[str, set[str]] = field(default_factory=dict)
     regions: list[UncertainRegion] = field(default_factory=list)
+    #: the plan before any update (``plan`` is it re-costed for the regions in ``known``)
+    base: CorridorPlan | None = None
+    known: frozenset = frozenset()
 
     @classmethod
     def from_plan(

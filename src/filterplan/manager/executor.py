@@ -43,12 +43,16 @@ from filterplan.manager.repair import Fallback, known_grid, regraft, replan
 from filterplan.manager.routing import place_marks, route_cost
 from filterplan.manager.simulation import Drive, UavSpec, World, drive, flight_time
 
-__all__ = ["Executor", "Execution", "MAX_WAITS_PER_PLACE", "HERE"]
+__all__ = ["Executor", "Execution", "MAX_WAITS_PER_PLACE", "MAX_WAIT_SHARE", "HERE"]
 
 Cell = tuple[int, int]
 Label = tuple[str, int]
 #: the rover waits at most this many times in a row at one place
-MAX_WAITS_PER_PLACE = 5
+MAX_WAITS_PER_PLACE = 1
+#: the rover waits for a survey result only when it is due within this share of the time the
+#: cheapest way on still takes: each wait is valued as if the rover then went at once, so a
+#: string of waits would add up idle time the rollouts never see (measured on the dev family)
+MAX_WAIT_SHARE = 0.1
 #: the decision model's name for the rover's cell inside a corridor
 HERE = "@rover"
 
@@ -374,9 +378,13 @@ class Executor:
             ]
             edges = fresh or edges
         opts = [Option("edge", e, label=_edge_name(e)) for e in edges]
-        if self.policy.name == "informed" and self.waits < MAX_WAITS_PER_PLACE:
+        waiting = self.policy.name == "informed" and here != HERE
+        if waiting and self.waits < MAX_WAITS_PER_PLACE:
+            dist, _ = graph.shortest(blocked)
+            left = dist.get(here, math.inf)
             for p in self._pending():
-                if p.ready_at > self.t + 1e-6 and 0.0 < self.belief.get(p.region, 0.0) < 1.0:
+                soon = p.ready_at - self.t <= MAX_WAIT_SHARE * left
+                if p.ready_at > self.t + 1e-6 and soon and 0.0 < self.belief.get(p.region, 0) < 1:
                     opts.append(Option("wait", until=p.ready_at, label=f"wait({p.region})"))
         return opts
 
@@ -388,11 +396,13 @@ class Executor:
         the map as known): value = route cost + what the rollouts expect the unknown regions to
         add. So known blockages count exactly, and nothing uncertain means the route's cost.
         """
+        blocked = frozenset(self.known_blocked())
+        if self.place is not None and blocked != self.ctx.known and self._update_plan(blocked):
+            return  # no sequence of the plan is left within its bound: replanned instead
         graph = self._model()
         here = self.place if self.place is not None else HERE
         here_edges = self._here_edges() if here == HERE else []
         options = self._options(graph, here, here_edges)
-        blocked = frozenset(self.known_blocked())
         routes = {id(o): self._route_of(o.edge, graph, blocked) for o in options if o.edge}
         graph = self._model()  # without the crossings found cut on the way
         options = [o for o in options if o.kind == "wait" or routes[id(o)][1] is not None]
@@ -465,6 +475,42 @@ class Executor:
         self.waits = 0
         seq, route = routes[id(chosen)]
         self._take(chosen.edge, seq, route)
+
+    def _update_plan(self, blocked: frozenset) -> bool:
+        """The corridor update operator, at an end region, once blockages are known: the plan
+        re-costed for them (corridors kept while a way round remains inside them, dropped when
+        cut), the regions still unknown measured on it again. True when it left no sequence
+        within the bound and corridors were planned again instead."""
+        base = self.ctx.base or self.ctx.plan
+        mask = self.world.mask(sorted(blocked))
+        try:
+            plan = base.update(mask, self.world.grid)
+        except (NoPathError, InputError) as exc:
+            self._replan(
+                f"no sequence of the plan is left once {', '.join(sorted(blocked))} "
+                f"are blocked ({exc})"
+            )
+            return True
+        unknown = [
+            r for r in self.world.regions if r.name not in blocked and r.name not in self.sensed
+        ]
+        ctx = CorridorContext.from_plan(
+            plan,
+            self.world.grid,
+            unknown,
+            generation=len(self.contexts),
+            sensing_range=self.sensing_range,
+        )
+        ctx.base, ctx.known = base, blocked
+        self.ctx = ctx
+        self.contexts.append(ctx)
+        self.log(
+            "update",
+            f"corridor plan updated for {', '.join(sorted(blocked))} blocked: "
+            f"{plan.num_sequences} sequences, best {plan.best_cost:.1f} s",
+            generation=ctx.generation,
+        )
+        return False
 
     def _off_optimal(self, best_route: float, blocked: frozenset) -> bool:
         """Whether the known blockages left the plan without a near-optimal way on: its best
@@ -882,6 +928,7 @@ class Executor:
             self.log("replan", f"{reason}; no corridor plan from {list(self.cell)}: {exc}")
             self._finish(False, f"goal unreachable from {list(self.cell)}")
             return
+        ctx.known = frozenset(self.known_blocked())  # planned with them as obstacles
         self.ctx = ctx
         self.contexts.append(ctx)
         self.out.replans += 1

@@ -1,0 +1,127 @@
+"""Mission families: the spec is validated in one line, worlds are drawn deterministically within
+the spec's ranges, and the bench runs every strategy on each world, paired, with a control."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from filterplan.errors import InputError
+from filterplan.missions.family import DEFAULT_FAMILY, load_family, sample_world_of
+
+SMALL = {
+    "name": "small",
+    "worlds": 3,
+    "seed": 5,
+    "maps": [{"map": "generated"}],
+    "min_distance": 0.5,
+    "margin": [0.15, 0.2],
+    "patches": {"count": [2, 4], "on_route": 0.7, "size": [0.5, 1.2], "p_blocked": [0.3, 0.7]},
+    "uavs": {
+        "speed": [1.0, 3.0],
+        "survey_time": [2.0, 4.0],
+        "budget": [0.3, 1.0],
+        "unlimited": 0.5,
+        "miss_rate": [0.0, 0.2],
+    },
+    "noise": [0.0, 0.02],
+}
+
+
+def _write(tmp_path: Path, data: dict) -> Path:
+    p = tmp_path / "family.yaml"
+    p.write_text(yaml.safe_dump(data))
+    return p
+
+
+def test_the_default_family_is_valid():
+    spec = load_family(DEFAULT_FAMILY)
+    assert spec.worlds >= 300 and spec.patches.count == (1, 10)
+    assert {m.map for m in spec.maps} >= {"dfki", "generated"}
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (("worlds", 0), "family.yaml: worlds: must be >= 1, got 0"),
+        (("margin", [0.3, 0.1]), "family.yaml: margin: must be a range [low, high]"),
+        (("noise", "lots"), "family.yaml: noise: must be a range"),
+        (("colour", "red"), "family.yaml: colour: is not a known field"),
+        (("maps", []), "family.yaml: maps: "),
+    ],
+)
+def test_bad_family_specs_say_what_is_wrong_in_one_line(tmp_path, change, message):
+    data = dict(SMALL)
+    key, value = change
+    data[key] = value
+    with pytest.raises(InputError) as exc:
+        load_family(_write(tmp_path, data))
+    assert message in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_bad_nested_fields(tmp_path):
+    data = {**SMALL, "patches": {**SMALL["patches"], "count": [0, 3]}}
+    with pytest.raises(InputError, match=r"patches\.count: .*whole numbers >= 1"):
+        load_family(_write(tmp_path, data))
+    data = {**SMALL, "uavs": {**SMALL["uavs"], "miss_rate": [0.0, 1.5]}}
+    with pytest.raises(InputError, match=r"uavs\.miss_rate: must lie in \[0, 1\]"):
+        load_family(_write(tmp_path, data))
+    with pytest.raises(InputError, match="not found"):
+        load_family(tmp_path / "nowhere.yaml")
+
+
+def test_worlds_are_drawn_deterministically_within_the_ranges(tmp_path):
+    spec = load_family(_write(tmp_path, SMALL))
+    a, b = sample_world_of(spec, 1), sample_world_of(spec, 1)
+    assert a.mission.regions == b.mission.regions and a.world_seed == b.world_seed
+    assert (a.mission.start, a.mission.goal) == (b.mission.start, b.mission.goal)
+    c = sample_world_of(spec, 2)
+    assert (c.mission.start, c.mission.regions) != (a.mission.start, a.mission.regions)
+    for w in (a, c):
+        m = w.mission
+        assert 2 <= len(m.regions) <= 4
+        assert all(0.3 <= r.p_blocked <= 0.7 for r in m.regions)
+        assert not any(r.contains([m.start, m.goal]).any() for r in m.regions)
+        uav = m.uavs["uav"]
+        assert uav.start == m.start and 0.0 <= uav.miss_rate <= 0.2
+        assert math.isinf(uav.flight_budget) or uav.flight_budget > 0
+        diag = math.hypot(m.grid.width, m.grid.height)
+        assert math.dist(m.start, m.goal) >= 0.5 * diag
+        region = w.plan.plan.region_mask()
+        centres = [(int(np.mean(r.rect[0::2])), int(np.mean(r.rect[1::2]))) for r in m.regions]
+        assert all(region[y, x] for x, y in centres)  # patches over the near-optimal region
+        assert m.grid.unknown_mask[m.regions[0].rect[1], m.regions[0].rect[0]]
+
+
+@pytest.mark.slow
+def test_bench_runs_every_strategy_paired_with_a_control(tmp_path):
+    from filterplan.bench.runner import run_experiment
+
+    spec = _write(tmp_path, SMALL)
+    out = tmp_path / "out"
+    df = run_experiment("missions", out, family=spec, seeds=2, workers=1, progress=False)
+    ok = df[df["status"] == "ok"]
+    assert set(ok["world"]) == {0, 1}
+    unc = ok[ok["arm"] == "uncertain"]
+    assert set(unc["strategy"]) == {"filter", "moveto", "moveto-scout", "oracle"}
+    ctl = ok[ok["arm"] == "control"]
+    assert set(ctl["strategy"]) == {"filter", "moveto"}
+    # regret is against the oracle of the same world: never negative
+    assert (unc["regret"].dropna() >= -1e-6).all()
+    for f in (
+        "results.csv",
+        "paired.csv",
+        "paired.md",
+        "summary.md",
+        "figures/family_regret.png",
+        "figures/family_where.png",
+    ):
+        assert (out / f).is_file(), f
+    text = (out / "paired.md").read_text()
+    assert "filter - moveto-scout" in text and "control: filter vs moveto" in text
+    with pytest.raises(InputError, match="--family goes with the missions experiment"):
+        run_experiment("stability", tmp_path / "x", family=spec)

@@ -1,0 +1,88 @@
+"""The task planner decides what to look at: survey values from the plan's open alternatives,
+graded goals, the budget as a resource, a real engine (Fast Downward through unified-planning),
+the same answer from UP's oversubscription meta-engine, and the choice when the budget allows
+fewer surveys than regions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from filterplan.manager.simulation import UavSpec
+from filterplan.missions.run import Mission, prepare_mission
+from filterplan.missions.scenario import load_scenario
+from filterplan.missions.surveys import _goals, plan_surveys, survey_problem
+
+CROSSROADS = Path(__file__).resolve().parents[1] / "domains" / "scenarios" / "crossroads.yaml"
+
+pytest.importorskip("up_fast_downward")
+
+
+def test_crossroads_survey_is_chosen_by_its_value():
+    mp = prepare_mission(CROSSROADS)
+    tp = mp.task_plan
+    assert tp.engine == "fast-downward-opt" and [s.region for s in tp.surveys] == ["north-channel"]
+    values = tp.values["north-channel"]
+    assert values[0][1] > 1.0  # worth seconds of expected mission time when it comes early
+    assert all(b[1] <= a[1] + 1e-9 for a, b in zip(values, values[1:], strict=False))
+    assert tp.utility == pytest.approx(values[0][1], rel=0.02)
+    s = tp.surveys[0]
+    assert s.start == 0.0 and s.end == pytest.approx(s.flight_time + s.survey_time)
+
+
+def test_a_slow_or_poor_uav_is_not_sent():
+    sc = load_scenario(CROSSROADS)
+    slow = prepare_mission(sc.derive(robots={"uav": {"speed": 0.2}}))
+    assert slow.surveys == []
+    poor = prepare_mission(sc.derive(robots={"uav": {"flight_budget": 2.0}}))
+    assert poor.surveys == []
+
+
+def test_when_the_budget_allows_one_survey_the_alternatives_say_which():
+    """Two uncertain regions, one on each channel; the UAV can afford only one flight. The
+    northern channel is the shorter route and the likelier blocked: knowing it is worth more,
+    so that is the one surveyed. With budget for both, both are."""
+    sc = load_scenario(CROSSROADS)
+    two = [
+        {"name": "north-channel", "rect": [70, 8, 90, 20], "p_blocked": 0.5},
+        {"name": "south-channel", "rect": [70, 80, 90, 92], "p_blocked": 0.1},
+    ]
+    both = sc.derive(uncertain=two, robots={"uav": {"speed": 10.0, "survey_time": 2.0}})
+    mp = prepare_mission(both)
+    vals = {r: v[0][1] for r, v in mp.task_plan.values.items()}
+    assert vals["north-channel"] > vals["south-channel"] > 0
+    assert {s.region for s in mp.surveys} == {"north-channel", "south-channel"}
+    m = Mission.of(both)
+    # a budget for one flight from the start to either channel, not for two
+    one = {"uav": UavSpec(m.uavs["uav"].start, 10.0, 2.0, flight_budget=10.0)}
+    tight = prepare_mission(Mission(m.name, m.grid, m.start, m.goal, m.regions, one, m.margin))
+    assert [s.region for s in tight.surveys] == ["north-channel"]
+
+
+def test_oversubscription_meta_engine_agrees_on_a_small_problem():
+    """UP's OversubscriptionPlanner over Fast Downward (one call per goal subset) and the
+    compiled problem (soft goals as forgo actions, one optimal plan) pick the same surveys."""
+    from filterplan.missions.surveys import _solve
+
+    goals = _goals({"a": [(5.0, 3.0)], "b": [(5.0, 1.0)], "c": [(9.0, 2.0)]}, step=1.0)
+    uav = {"u": UavSpec((0, 0), 1.0, 0.0, flight_budget=11.0)}
+    sites = {"a": (4.0, 0.0), "b": (0.0, 4.0), "c": (8.0, 0.0)}
+    picks = {}
+    for soft in ("compiled", "oversubscription"):
+        problem, names = survey_problem(
+            uav, sites, goals, step=1.0, horizon=12.0, resolution=1.0, soft=soft
+        )
+        engine = "fast-downward-opt" if soft == "compiled" else "oversubscription"
+        picks[soft] = {names[a][1] for a in _solve(problem, engine, 60.0) if a in names}
+    # a then c (4 + 4 = 8 s, both in time) is worth 5; b costs the time for c
+    assert picks["compiled"] == picks["oversubscription"] == {"a", "c"}
+
+
+def test_survey_plan_without_uav_or_regions():
+    sc = load_scenario(CROSSROADS)
+    m = Mission.of(sc.derive(uncertain=[]))
+    mp = prepare_mission(m)
+    assert mp.surveys == [] and mp.task_plan is None
+    tp = plan_surveys(m, mp.ctx)
+    assert tp.surveys == [] and "no UAV or no uncertain region" in tp.notes[0]
