@@ -77,6 +77,51 @@ def _check_address(address: str) -> None:
         raise InputError(f"--scheduler: port {port} of {address!r} is not in 1..65535")
 
 
+def results(
+    family: Path | None = typer.Option(None, "--family", help="bench missions --family output"),
+    scenarios: Path | None = typer.Option(None, "--scenarios", help="bench missions output"),
+    alternatives: Path | None = typer.Option(None, "--alternatives", help="bench output"),
+    stability: Path | None = typer.Option(None, "--stability", help="bench output"),
+    out: Path = typer.Option(Path("docs/results.md"), "--out", help="The page to write"),
+    commit: str | None = typer.Option(None, "--commit", help="Commit the runs were made on"),
+) -> None:
+    """Write the results page (docs/results.md) from bench output folders."""
+    import subprocess
+
+    from filterplan.bench.report import write_results
+    from filterplan.errors import InputError
+
+    dirs = {
+        k: v
+        for k, v in {
+            "family": family,
+            "scenarios": scenarios,
+            "alternatives": alternatives,
+            "stability": stability,
+        }.items()
+        if v
+    }
+    for k, v in dirs.items():
+        if not v.is_dir():
+            raise InputError(f"--{k}: {v} is not a bench output folder")
+    if commit is None:
+        try:
+            commit = subprocess.run(
+                ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+            ).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            commit = "unknown"
+    commands = {}
+    for k, v in dirs.items():
+        meta = v / "meta.json"
+        if meta.is_file():
+            data = json.loads(meta.read_text())
+            commands[k] = data.get("command") or ""
+    write_results(dirs, out, commit=commit, commands={k: c for k, c in commands.items() if c})
+    sys.stdout.write(f"{out}\n")
+
+
 def register(app: typer.Typer) -> None:
-    """Add the ``bench`` command to ``app``."""
+    """Add the ``bench`` and ``results`` commands to ``app``."""
     app.command("bench")(bench)
+    app.command("results")(results)

@@ -344,10 +344,14 @@ def paired_markdown(table: Any, df: Any) -> str:
     failed = df[(df["status"] == "ok") & (~df["success"].astype(bool))]
     if len(failed):
         lines += ["", "Missions that did not reach the goal (left out of the times):", ""]
-        lines += [
-            f"- world {r['world']} ({r['map']}, {r['arm']}): {r['strategy']}"
-            for _, r in failed.iterrows()
-        ]
+        for (world, arm), sub in failed.groupby(["world", "arm"], sort=True):
+            who = sorted(sub["strategy"])
+            what = (
+                "every strategy, the oracle too: the goal is cut off in this world"
+                if "oracle" in who
+                else ", ".join(who)
+            )
+            lines.append(f"- world {world} ({sub['map'].iloc[0]}, {arm}): {what}")
     return "\n".join(lines) + "\n"
 
 

@@ -299,7 +299,12 @@ def _meta(name: str, quick: bool, seeds: int, plan: Any) -> dict[str, Any]:
             vers[pkg] = version(pkg)
         except PackageNotFoundError:
             vers[pkg] = None
+    import shlex
+
+    argv = sys.argv
+    cli = bool(argv) and (argv[0].endswith("filterplan") or argv[0].endswith("cli.py"))
     return {
+        "command": shlex.join(["filterplan", *argv[1:]]) if cli else None,
         "experiment": name,
         "quick": quick,
         "seeds": seeds,
