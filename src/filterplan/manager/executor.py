@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from filterplan.errors import FilterplanError, InputError, NoPathError
-from filterplan.manager.build import REACH_GOAL, CorridorContext
+from filterplan.manager.build import REACH_GOAL, CorridorContext, attach_influences
 from filterplan.manager.decisions import (
     Edge,
     Graph,
@@ -43,12 +43,16 @@ from filterplan.manager.repair import Fallback, known_grid, regraft, replan
 from filterplan.manager.routing import place_marks, route_cost
 from filterplan.manager.simulation import Drive, UavSpec, World, drive, flight_time
 
-__all__ = ["Executor", "Execution", "MAX_WAITS_PER_PLACE", "HERE"]
+__all__ = ["Executor", "Execution", "MAX_WAITS_PER_PLACE", "MAX_WAIT_SHARE", "HERE"]
 
 Cell = tuple[int, int]
 Label = tuple[str, int]
 #: the rover waits at most this many times in a row at one place
-MAX_WAITS_PER_PLACE = 5
+MAX_WAITS_PER_PLACE = 1
+#: the rover waits for a survey result only when it is due within this share of the time the
+#: cheapest way on still takes: each wait is valued as if the rover then went at once, so a
+#: string of waits would add up idle time the rollouts never see (measured on the dev family)
+MAX_WAIT_SHARE = 0.1
 #: the decision model's name for the rover's cell inside a corridor
 HERE = "@rover"
 
@@ -84,6 +88,7 @@ class _Leg:
     marks: list[int]
     places: list[str]  # place reached at each mark
     back: bool = False  # the first crossing turns back inside the corridor under way
+    chosen: tuple = ()  # the sequence as chosen (before junctions the route skips were merged)
 
 
 class Executor:
@@ -109,6 +114,7 @@ class Executor:
         max_events: int = 200_000,
         max_replans: int = 25,
         seed: int = 0,
+        survey_planner: Any = None,
     ) -> None:
         if not (math.isfinite(sensing_range) and sensing_range >= 0):
             raise InputError(f"sensing_range must be >= 0 metres, got {sensing_range!r}")
@@ -144,9 +150,13 @@ class Executor:
         self._grid_cache: tuple[frozenset, Any] | None = None
         self._routes: dict[tuple, Any] = {}
         self._checked: frozenset = frozenset()
+        self._anchors: tuple[int, dict[str, Cell]] | None = None
         self.arrived_by: str | None = None  # the corridor the rover reached its place by
         self._passed: set[tuple[str, float]] = {(ctx.plan.start_region, 0.0)}
         self.seed = seed
+        #: called as ``survey_planner(executor, uav)`` whenever a UAV finishes a survey: the
+        #: regions it surveys next, in order (the task planner, made again with what is known)
+        self.survey_planner = survey_planner
         self.out = Execution(success=False, mission_time=math.nan, distance=0.0)
         self.out.trajectories = {rover: [(0.0, *map(float, self.cell))]}
         self._uav_init()
@@ -220,6 +230,9 @@ class Executor:
 
     def _finish(self, success: bool, reason: str) -> None:
         self.done = True
+        for uav, st in self._uav.items():
+            if st["current"] is None:
+                self._close_uav(uav)
         self._heap.clear()
         self.out.success = success
         self.out.mission_time = self.t if success else math.nan
@@ -277,8 +290,14 @@ class Executor:
         return self._graph[1]
 
     def _fallback_cost(self, node: str, blocked: frozenset) -> float:
-        plan = self.ctx.plan
-        cell = self.cell if node == HERE else plan.end_region[node].cell
+        from filterplan.manager.routing import anchors
+
+        if self._anchors is None or self._anchors[0] != self.ctx.generation:
+            self._anchors = (
+                self.ctx.generation,
+                anchors(self.ctx.plan, self.world.grid, self.world.regions),
+            )
+        cell = self.cell if node == HERE else self._anchors[1][node]
         return self.fallback.cost(cell, blocked)
 
     # -- the rover: deciding --------------------------------------------------------------
@@ -359,9 +378,13 @@ class Executor:
             ]
             edges = fresh or edges
         opts = [Option("edge", e, label=_edge_name(e)) for e in edges]
-        if self.policy.name == "informed" and self.waits < MAX_WAITS_PER_PLACE:
+        waiting = self.policy.name == "informed" and here != HERE
+        if waiting and self.waits < MAX_WAITS_PER_PLACE:
+            dist, _ = graph.shortest(blocked)
+            left = dist.get(here, math.inf)
             for p in self._pending():
-                if p.ready_at > self.t + 1e-6 and 0.0 < self.belief.get(p.region, 0.0) < 1.0:
+                soon = p.ready_at - self.t <= MAX_WAIT_SHARE * left
+                if p.ready_at > self.t + 1e-6 and soon and 0.0 < self.belief.get(p.region, 0) < 1:
                     opts.append(Option("wait", until=p.ready_at, label=f"wait({p.region})"))
         return opts
 
@@ -373,11 +396,13 @@ class Executor:
         the map as known): value = route cost + what the rollouts expect the unknown regions to
         add. So known blockages count exactly, and nothing uncertain means the route's cost.
         """
+        blocked = frozenset(self.known_blocked())
+        if self.place is not None and blocked != self.ctx.known and self._update_plan(blocked):
+            return  # no sequence of the plan is left within its bound: replanned instead
         graph = self._model()
         here = self.place if self.place is not None else HERE
         here_edges = self._here_edges() if here == HERE else []
         options = self._options(graph, here, here_edges)
-        blocked = frozenset(self.known_blocked())
         routes = {id(o): self._route_of(o.edge, graph, blocked) for o in options if o.edge}
         graph = self._model()  # without the crossings found cut on the way
         options = [o for o in options if o.kind == "wait" or routes[id(o)][1] is not None]
@@ -450,6 +475,42 @@ class Executor:
         self.waits = 0
         seq, route = routes[id(chosen)]
         self._take(chosen.edge, seq, route)
+
+    def _update_plan(self, blocked: frozenset) -> bool:
+        """The corridor update operator, at an end region, once blockages are known: the plan
+        re-costed for them (corridors kept while a way round remains inside them, dropped when
+        cut), the regions still unknown measured on it again. True when it left no sequence
+        within the bound and corridors were planned again instead."""
+        base = self.ctx.base or self.ctx.plan
+        mask = self.world.mask(sorted(blocked))
+        try:
+            plan = base.update(mask, self.world.grid)
+        except (NoPathError, InputError) as exc:
+            self._replan(
+                f"no sequence of the plan is left once {', '.join(sorted(blocked))} "
+                f"are blocked ({exc})"
+            )
+            return True
+        unknown = [
+            r for r in self.world.regions if r.name not in blocked and r.name not in self.sensed
+        ]
+        ctx = CorridorContext.from_plan(
+            plan,
+            self.world.grid,
+            unknown,
+            generation=len(self.contexts),
+            sensing_range=self.sensing_range,
+        )
+        ctx.base, ctx.known = base, blocked
+        self.ctx = ctx
+        self.contexts.append(ctx)
+        self.log(
+            "update",
+            f"corridor plan updated for {', '.join(sorted(blocked))} blocked: "
+            f"{plan.num_sequences} sequences, best {plan.best_cost:.1f} s",
+            generation=ctx.generation,
+        )
+        return False
 
     def _off_optimal(self, best_route: float, blocked: frozenset) -> bool:
         """Whether the known blockages left the plan without a near-optimal way on: its best
@@ -576,9 +637,11 @@ class Executor:
 
     def _take(self, e: Edge, seq: list[Label], route: Any) -> None:
         back = e.key[0] == "back"
-        first = seq[0]
+        first, chosen = seq[0], list(seq)
         old = self.leg.seq if self.leg is not None else None
-        if old is not None and seq == old and self.leg is not None and not self._stale(self.leg):
+        same = self.leg is not None and tuple(seq) in (tuple(old), self.leg.chosen)
+        if same and self.leg is not None and not self._stale(self.leg):
+            first = self.leg.seq[0]
             if self.place is not None:
                 self._start_crossing(first)
             self._drive_on()
@@ -587,11 +650,20 @@ class Executor:
         plan = self.ctx.plan
         places = [plan.corridor[c].ends(d)[1] for c, d in seq]
         marks = place_marks(plan, cells, places)
+        if -1 in marks:
+            # the route skips a junction of the sequence: the crossings it joins are driven as
+            # the next one (the rover is never at that junction)
+            keep = [k for k, m in enumerate(marks) if m >= 0]
+            skipped = [_label(seq[k]) for k, m in enumerate(marks) if m < 0]
+            self.log("skip junction", f"the route passes no zone of {', '.join(skipped)}'s end")
+            seq = [seq[k] for k in keep]
+            places, marks = [places[k] for k in keep], [marks[k] for k in keep]
+            first = seq[0]
         if old is not None and seq != old:
             self.out.path_switches += 1
             self.log("switch", f"new route {' '.join(_label(x) for x in seq)}", cost=route.cost)
         returning = self.leg is not None and self.leg.back and self.place is None
-        self.leg = _Leg(seq, cells, marks, places, back=back or returning)
+        self.leg = _Leg(seq, cells, marks, places, back=back or returning, chosen=tuple(chosen))
         if back:
             self._turn_back(first)
         elif self.place is not None:
@@ -602,8 +674,13 @@ class Executor:
         cells = leg.cells
         if not len(cells) or tuple(cells[0]) != self.cell:
             return True
-        blocked = self.world.mask(sorted(self.known_blocked()))
-        return bool(blocked[cells[:, 1], cells[:, 0]].any())
+        from filterplan.navigation import step_costs
+
+        try:  # into a cell known blocked, or diagonally past one
+            step_costs(self._known_grid(), cells)
+        except InputError:
+            return True
+        return False
 
     def _drive_on(self) -> None:
         leg = self.leg
@@ -661,10 +738,18 @@ class Executor:
             self._decide(why)
         elif arrived:
             self._at_place()
+        elif dr.obstructed_by is not None:
+            # stopped short of a blockage it knew of (its route was made before): decide again
+            self._decide(f"{dr.obstructed_by} blocks the way ahead")
         else:  # pragma: no cover - a drive ends at a mark, a sighting or an interruption
             self._drive_on()
 
     def _record(self, dr: Drive) -> None:
+        self._record_drive(dr)
+        if dr.sensed:
+            self._idle_uavs_think()
+
+    def _record_drive(self, dr: Drive) -> None:
         traj = self.out.trajectories[self.rover]
         for (x, y), t in zip(dr.cells[1:].tolist(), dr.times[1:].tolist(), strict=True):
             traj.append((float(t), float(x), float(y)))
@@ -684,6 +769,20 @@ class Executor:
                 blocked=blocked,
                 cell=dr.cells[i].tolist(),
             )
+
+    def _idle_uavs_think(self) -> None:
+        """News from the rover's own sensing: idle UAVs ask the task planner again."""
+        if self.survey_planner is None or self.done:
+            return
+        for uav, st in self._uav.items():
+            if st["current"] is None and not st["queue"] and st["budget"] > 0:
+                parent = f"UAV::Surveys({uav})"
+                done = self.pg.event_of(parent, "success")
+                if parent in self.pg.g and self.pg.node(done)["status"] == "emitted":
+                    continue  # its list is closed in the plan graph
+                self._replan_surveys(uav, st["last"])
+                if st["queue"]:
+                    self._at(self.t, "uav_next", uav)
 
     def _arrive(self) -> None:
         """The crossing under way is done: the rover is in the zone of the place it led to."""
@@ -724,27 +823,13 @@ class Executor:
 
     # -- the plan graph -------------------------------------------------------------------
     def _start_crossing(self, label: Label) -> None:
+        """The rover sets off on crossing ``label``: take it in the plan graph (resolving the
+        choice it is an outcome of), regrafting the continuations from here when the plan
+        graph did not offer it."""
         pg = self.pg
-        nxt = pg.next_events(self.anchor)
-        task = None
-        if len(nxt) == 1 and pg.is_choice(nxt[0]):
-            for o in pg.options(nxt[0]):
-                t = pg.task_of(o)
-                if (
-                    t is not None
-                    and (pg.node(t).get("corridor"), pg.node(t).get("direction")) == label
-                ):
-                    pg.resolve_choice(nxt[0], o, self.t, "the rover took it")
-                    task = t
-                    break
-        elif len(nxt) == 1 and pg.task_of(nxt[0]) is not None:
-            t = pg.task_of(nxt[0])
-            node = pg.node(t)
-            same = (node.get("corridor"), node.get("direction")) == label
-            if same and node["status"] == "pending":
-                task = t
+        task = self._offered(label)
         if task is None:
-            ok = regraft(
+            regraft(
                 pg,
                 self.ctx,
                 self.place or self.ctx.plan.start_region,
@@ -754,12 +839,33 @@ class Executor:
                 first=label,
                 priors=self.priors,
             )
-            if not ok:
-                raise FilterplanError(f"no plan graph task for {_label(label)}")  # pragma: no cover
-            return self._start_crossing(label)
+            task = self._offered(label)
+            if task is None:  # pragma: no cover - regraft always offers the crossing
+                raise FilterplanError(f"no plan graph task for {_label(label)}")
         pg.emit(pg.event_of(task, "start"), self.t)
         self.task = task
         self.driven = [self.cell]
+
+    def _offered(self, label: Label) -> str | None:
+        """The pending task for ``label`` right after the rover's last event (a choice's
+        outcome is taken: the choice is resolved), or None."""
+        pg = self.pg
+        for e in pg.next_events(self.anchor):
+            if pg.is_choice(e):
+                for o in pg.options(e):
+                    t = pg.task_of(o)
+                    if t is not None and self._is(t, label):
+                        pg.resolve_choice(e, o, self.t, "the rover took it")
+                        return t
+            else:
+                t = pg.task_of(e)
+                if t is not None and pg.node(e)["role"] == "start" and self._is(t, label):
+                    return t
+        return None
+
+    def _is(self, task: str, label: Label) -> bool:
+        d = self.pg.node(task)
+        return d["status"] == "pending" and (d.get("corridor"), d.get("direction")) == label
 
     def _excluded(self) -> list[Label]:
         blocked = frozenset(self.known_blocked())
@@ -822,6 +928,7 @@ class Executor:
             self.log("replan", f"{reason}; no corridor plan from {list(self.cell)}: {exc}")
             self._finish(False, f"goal unreachable from {list(self.cell)}")
             return
+        ctx.known = frozenset(self.known_blocked())  # planned with them as obstacles
         self.ctx = ctx
         self.contexts.append(ctx)
         self.out.replans += 1
@@ -861,6 +968,7 @@ class Executor:
                 "budget": float(spec.flight_budget),
                 "queue": queue,
                 "current": None,
+                "last": None,  # the UAV's last survey task done (its chain goes on from there)
             }
             self.out.trajectories[uav] = [(0.0, float(spec.start[0]), float(spec.start[1]))]
         for t in pg.tasks(action="UAV::Survey"):
@@ -901,6 +1009,12 @@ class Executor:
             pg.node(task)["expected_end"] = end
             self._at(end, "uav_end", uav, task)
             return
+        if self.survey_planner is not None and st["budget"] > 0 and not self.done:
+            return  # idle, not done: the task planner may send it out again
+        self._close_uav(uav)
+
+    def _close_uav(self, uav: str) -> None:
+        pg = self.pg
         parent = f"UAV::Surveys({uav})"
         if parent in pg.g and pg.node(pg.event_of(parent, "success"))["status"] != "emitted":
             pg.emit(pg.event_of(parent, "success"), self.t)
@@ -912,6 +1026,7 @@ class Executor:
         reported = self.world.survey_report(region, spec.miss_rate)
         pg.node(task)["result"] = "blocked" if reported else "clear"
         pg.emit(pg.event_of(task, "success"), self.t)
+        st["last"] = task
         self.out.surveys += 1
         known_before = region in self.sensed
         self._learn(region, reported, "survey", miss_rate=spec.miss_rate)
@@ -922,9 +1037,104 @@ class Executor:
             blocked=reported,
             task=task,
         )
+        if self.survey_planner is not None and not self.done:
+            self._replan_surveys(uav, task)
         self._on_uav_next(uav)
         if not known_before:
             self.interrupt(f"survey of {region} reported {'blocked' if reported else 'clear'}")
+
+    def _replan_surveys(self, uav: str, after: str | None) -> None:
+        """Ask the task planner again what this UAV looks at next, given what is known now; its
+        pending surveys are replaced in the plan graph, chained after the one just done."""
+        pg, st = self.pg, self._uav[uav]
+        regions = list(self.survey_planner(self, uav))
+        parent = f"UAV::Surveys({uav})"
+        if parent not in pg.g:  # no survey at first: the UAV's list starts now
+            pg.add_task(parent, "UAV::Surveys", robot=uav)
+            pg.relate("mission.start", pg.event_of(parent, "start"), "signal")
+            pg.emit(pg.event_of(parent, "start"), self.t)
+        elif pg.node(pg.event_of(parent, "success"))["status"] == "emitted":
+            return  # the UAV's list was closed: it stays down
+        if not regions and not st["queue"]:
+            return
+        old = [pg.node(t)["region"] for t in st["queue"]]
+        if regions == old:
+            return
+        for t in st["queue"]:
+            pg._remove_task(t)
+        prev = pg.event_of(after, "success") if after else pg.event_of(parent, "start")
+        st["queue"] = []
+        for r in regions:
+            tid = pg.unique_id(f"UAV::Survey({r})")
+            pg.add_task(
+                tid,
+                "UAV::Survey",
+                robot=uav,
+                region=r,
+                scheduled_start=self.t,
+                scheduled_end=self.t,
+                flight_time=0.0,
+                survey_time=0.0,
+                label=f"Survey({r})",
+            )
+            pg.relate(parent, tid, "hierarchy")
+            pg.relate(prev, pg.event_of(tid, "start"), "signal")
+            if pg.task_of(prev) != parent:
+                pg.relate(tid, pg.task_of(prev), "depends_on")
+            prev = pg.event_of(tid, "success")
+            st["queue"].append(tid)
+        pg.relate(prev, pg.event_of(parent, "success"), "signal")
+        attach_influences(pg, self.ctx.blocks, self.priors, robot=self.rover)
+        self.log(
+            "surveys",
+            f"{uav} next: {', '.join(regions) or 'nothing'} (task plan made again)",
+            uav=uav,
+            regions=regions,
+        )
+
+    def survey_values(
+        self, uav: str, times: dict[str, list[float]]
+    ) -> tuple[float, dict[str, list[tuple[float, float]]]]:
+        """The rover's expected time to the goal from now with the surveys already under way,
+        and for each region what its result arriving at each of ``times`` would save (the
+        decision model at the rover's present situation)."""
+        graph = self._model()
+        here = self.place if self.place is not None else HERE
+        here_edges = self._here_edges() if here == HERE else []
+        blocked = frozenset(self.known_blocked())
+        moves = [
+            Option("edge", e)
+            for e in (here_edges or graph.out.get(here, []))
+            if math.isfinite(e.cost_given(blocked))
+        ]
+        if not moves:
+            return math.inf, {r: [(t, 0.0) for t in ts] for r, ts in times.items()}
+        others = [p for p in self._pending() if p.region not in times]
+        miss = self.uavs[uav].miss_rate
+
+        def best(pending: list[Pending]) -> float:
+            opts = moves + [
+                Option("wait", until=p.ready_at) for p in pending if p.ready_at > self.t
+            ]
+            vals = evaluate(
+                graph,
+                here,
+                opts,
+                belief=self.belief,
+                pending=pending,
+                now=self.t,
+                here_edges=here_edges,
+                fallback=self._fallback_cost,
+                rng=np.random.default_rng(self.seed),
+            )
+            return min(vals)
+
+        base = best(others)
+        out = {
+            r: [(t, max(0.0, base - best([*others, Pending(r, t, miss)]))) for t in ts]
+            for r, ts in times.items()
+        }
+        return base, out
 
     # -- the timeline ---------------------------------------------------------------------
     def _timeline(self) -> list[dict[str, Any]]:

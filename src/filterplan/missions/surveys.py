@@ -133,8 +133,12 @@ def survey_values(
     plan = ctx.plan
     fb = Fallback(ctx.grid, list(sc.regions), tuple(sc.goal))
 
+    from filterplan.manager.routing import anchors
+
+    cells = anchors(plan, ctx.grid, sc.regions)
+
     def fallback(node: str, blocked: frozenset) -> float:
-        return fb.cost(plan.end_region[node].cell, blocked)
+        return fb.cost(cells[node], blocked)
 
     belief = {r.name: r.p_blocked for r in sc.regions}
     base = _best(graph, plan.start_region, belief, [], fallback)
@@ -163,7 +167,7 @@ class _Goal:
 
 def _goals(values: dict[str, list[tuple[float, float]]], step: float) -> list[_Goal]:
     """Graded soft goals: arriving by the k-th time earns the value at that time in all."""
-    goals = []
+    merged: dict[tuple[str, int], int] = {}
     for region, pts in values.items():
         running, mono = math.inf, []
         for t, v in pts:  # values can only fall with time
@@ -173,8 +177,9 @@ def _goals(values: dict[str, list[tuple[float, float]]], step: float) -> list[_G
             nxt = mono[k + 1][1] if k + 1 < len(mono) else 0.0
             u = int(round((v - nxt) * UTILITY_SCALE))
             if v >= MIN_VALUE and u > 0:
-                goals.append(_Goal(region, int(math.ceil(t / step - 1e-9)), u))
-    return goals
+                key = (region, int(math.ceil(t / step - 1e-9)))  # times one level apart merge
+                merged[key] = merged.get(key, 0) + u
+    return [_Goal(r, k, u) for (r, k), u in merged.items()]
 
 
 def survey_problem(
@@ -331,7 +336,14 @@ def plan_surveys(
         resolution=ctx.grid.resolution,
         soft="compiled" if engine == "fast-downward-opt" else "oversubscription",
     )
-    actions = _solve(problem, engine, timeout)
+    try:
+        actions = _solve(problem, engine, timeout)
+    except InputError as first:
+        try:  # once more: a planner process can fail on a busy machine
+            actions = _solve(problem, engine, timeout)
+        except InputError:
+            notes.append(f"{engine} failed twice ({first}): no surveys planned")
+            return SurveyPlan([], values, engine, 0.0, step, notes, problem)
     chosen = [names[a] for a in actions if a in names]
     surveys, utility = _schedule(chosen, uavs, sites, ctx.grid.resolution, goals, step)
     notes.append(f"{engine}: {len(surveys)} of {len(sites)} valued surveys, worth {utility:.1f} s")
@@ -374,3 +386,50 @@ def _schedule(chosen, uavs, sites, resolution, goals, step) -> tuple[list[Schedu
         free[u], pos[u] = end, sites[region]
         got += sum(g.utility for g in goals if g.region == region and k_end <= g.level)
     return out, got / UTILITY_SCALE
+
+
+def replan_surveys(ex: Any, uav: str, *, levels: int = LEVELS, timeout: float = 30.0) -> list:
+    """The regions ``uav`` surveys next, in order: the same compilation as
+    :func:`plan_surveys`, made again from the mission as it stands (the rover where it is, what
+    is known, the UAV where it is with what is left of its budget, the other UAVs' surveys
+    under way). The plan manager calls it whenever the UAV finishes a survey.
+    """
+    from dataclasses import replace
+
+    st, spec = ex._uav[uav], ex.uavs[uav]
+    busy = {ex.pg.node(s["current"])["region"] for n, s in ex._uav.items() if s["current"]}
+    todo = [
+        r for r in ex.world.regions if 0.0 < ex.belief.get(r.name, 0.0) < 1.0 and r.name not in busy
+    ]
+    if not todo or st["budget"] <= 0:
+        return []
+    nominal = ex.survey_values(uav, {})[0]
+    if not math.isfinite(nominal):
+        return []
+    horizon = min(max(nominal, 1.0), st["budget"])
+    res = ex.world.grid.resolution
+    times: dict[str, list[float]] = {}
+    for r in todo:
+        t0 = flight_time(st["pos"], r.centre, res, spec.speed) + spec.survey_time
+        if t0 >= horizon:
+            continue
+        later = [t0 + (horizon - t0) / 2**k for k in range(VALUE_POINTS - 1, 0, -1)]
+        times[r.name] = [ex.t + t for t in (t0, *later)]
+    if not times:
+        return []
+    _, values = ex.survey_values(uav, times)
+    rel = {r: [(t - ex.t, v) for t, v in pts] for r, pts in values.items()}
+    step = horizon / levels
+    goals = _goals(rel, step)
+    if not goals:
+        return []
+    here = replace(spec, start=st["pos"], flight_budget=st["budget"])
+    sites = {r.name: r.centre for r in todo if any(g.region == r.name for g in goals)}
+    problem, names = survey_problem(
+        {uav: here}, sites, goals, step=step, horizon=horizon, resolution=res
+    )
+    try:
+        actions = _solve(problem, "fast-downward-opt", timeout)
+    except InputError:
+        return []
+    return [names[a][1] for a in actions if a in names]
