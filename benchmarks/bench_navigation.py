@@ -25,8 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
+from filterplan.resources import data_dir
+
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data" / "dfki_test_track"
+# $FILTERPLAN_DATA, else ../shared/data (filterplan.resources, as the demo and tests do)
+DATA = (data_dir() or ROOT.parent / "shared" / "data") / "dfki_test_track"
 METHODS = ("filterplan", "scipy", "skimage")
 
 __all__ = ["random_field", "dfki_map", "scipy_graph", "main"]

@@ -14,8 +14,6 @@ from pathlib import Path
 
 __all__ = ["main"]
 
-SHARED = Path(__file__).resolve().parents[2].parent / "shared" / "data"
-
 
 def _step(title: str) -> None:
     print(f"\n== {title}", flush=True)
@@ -27,6 +25,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("demo-output"))
     args = ap.parse_args(argv)
     out: Path = args.out
+    from filterplan.errors import InputError
+    from filterplan.resources import DATA_ENV, data_path, domain_path
+
+    try:  # a wrong FILTERPLAN_DATA is refused before any work, in one line
+        dfki = data_path("dfki_test_track", "terrain.tif")
+    except InputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     out.mkdir(parents=True, exist_ok=True)
 
     from filterplan.corridors.plan import plan_corridors_full
@@ -105,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     from filterplan.missions.scenario import load_scenario
     from filterplan.missions.survey import build_survey_problem, solve_survey
 
-    scen_path = Path(__file__).resolve().parents[2] / "domains" / "scenarios" / "outdoor.yaml"
+    scen_path = domain_path("scenarios", "outdoor.yaml")
     scenario = load_scenario(scen_path)
     sres = scenario.plan()
     t = time.perf_counter()
@@ -153,11 +159,11 @@ def main(argv: list[str] | None = None) -> int:
             f"figures: {out / f'mission_{name}_filter.png'}, {out / f'mission_{name}_moveto.png'}"
         )
 
-    if (SHARED / "dfki_test_track" / "terrain.tif").exists():
+    if dfki is not None:
         _step("DFKI test track (the paper's figure 3), margin 10%")
         from filterplan.maps.io import load_map
 
-        d = SHARED / "dfki_test_track"
+        d = dfki.parent
         dgrid = load_map(d / "terrain.tif", classes=d / "terrain_classes.txt", resolution=0.1)
         t = time.perf_counter()
         dres = plan_corridors_full(dgrid, (865, 285), (76, 71), "10%")
@@ -169,7 +175,10 @@ def main(argv: list[str] | None = None) -> int:
             f"{dres.plan.num_sequences} sequences in {dt:.2f} s; figure {out / 'dfki_plan.png'}"
         )
     else:
-        print(f"\n(skipping the DFKI test track: {SHARED} not found)")
+        print(
+            f"\n(skipping the DFKI test track: no dfki_test_track in the data folder; "
+            f"set {DATA_ENV} to a folder that has it)"
+        )
     print(f"\ndemo finished in {time.perf_counter() - t0:.1f} s; outputs in {out}/")
     return 0
 

@@ -28,6 +28,7 @@ import numpy as np
 
 from filterplan.errors import FilterplanError, InputError
 from filterplan.maps.grid import CostGrid
+from filterplan.resources import data_dir, domain_path
 
 __all__ = [
     "EXPERIMENTS",
@@ -51,20 +52,12 @@ K = 10
 ALL_SEQUENCES = 40
 #: Route classes are matched against at most this many of a plan's cheapest sequences.
 MAX_SEQUENCES = 20000
-_REPO = Path(__file__).resolve().parents[3]
-
-
-def data_dir() -> Path | None:
-    """The shared data folder: ``$FILTERPLAN_DATA``, else ``../shared/data`` next to the repo."""
-    env = os.environ.get("FILTERPLAN_DATA")
-    p = Path(env) if env else _REPO.parent / "shared" / "data"
-    return p if p.is_dir() else None
 
 
 def scenario_dir() -> Path:
-    """Mission scenarios: ``$FILTERPLAN_SCENARIOS``, else ``domains/scenarios`` of the repo."""
+    """Mission scenarios: ``$FILTERPLAN_SCENARIOS``, else the packaged ``domains/scenarios``."""
     env = os.environ.get("FILTERPLAN_SCENARIOS")
-    return Path(env) if env else _REPO / "domains" / "scenarios"
+    return Path(env) if env else domain_path("scenarios")
 
 
 # -- maps and queries ------------------------------------------------------------------------

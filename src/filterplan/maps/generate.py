@@ -230,8 +230,17 @@ def _rect(g: np.ndarray, x: float, y: float, bw: float, bh: float, grey: int) ->
 
 # -- committed files ---------------------------------------------------------------------------
 def default_map_path() -> Path:
-    """Path of the committed default map ``domains/outdoor/outdoor.png`` (source checkout)."""
-    return Path(__file__).resolve().parents[3] / "domains" / "outdoor" / "outdoor.png"
+    """Path of the default map ``domains/outdoor/outdoor.png``, shipped as package data.
+
+    Examples
+    --------
+    >>> from filterplan.maps.generate import default_map_path
+    >>> default_map_path().name
+    'outdoor.png'
+    """
+    from filterplan.resources import domain_path
+
+    return domain_path("outdoor", "outdoor.png")
 
 
 def load_default_map() -> CostGrid:

@@ -198,9 +198,9 @@ def _survey_regions(plan: Any, k: int) -> list[dict[str, Any]]:
 def _surveys(out: Path, n: int) -> list[dict[str, Any]]:
     from filterplan.missions.scenario import load_scenario
     from filterplan.missions.survey import build_survey_problem, solve_survey
+    from filterplan.resources import domain_path
 
-    root = Path(__file__).resolve().parents[3] / "domains" / "scenarios" / "outdoor.yaml"
-    base = load_scenario(root)
+    base = load_scenario(domain_path("scenarios", "outdoor.yaml"))
     plan = base.plan().plan
     rows = []
     for k in range(1, n + 1):
