@@ -168,3 +168,25 @@ def test_demo_runs_from_another_folder(venv, tmp_path):
     assert "demo finished" in r.stdout
     # nothing was written beside the run folder
     assert sorted(p.name for p in tmp_path.iterdir()) == ["elsewhere"]
+
+
+@pytest.mark.parametrize("name", ["up", "ros2", "bt"])
+def test_integration_is_its_own_distribution(name, tmp_path):
+    # folder name = import suffix; what `make` installs with `-e integrations/NAME`
+    src = tmp_path / name
+    shutil.copytree(ROOT / "integrations" / name, src, ignore=shutil.ignore_patterns("*.egg-info"))
+    r = _run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q"]
+        + ["-w", str(tmp_path / "dist"), str(src)],
+        cwd=tmp_path,
+    )
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
+    (whl,) = (tmp_path / "dist").glob(f"filterplan_{name}-*.whl")
+    tops = {n.split("/")[0] for n in zipfile.ZipFile(whl).namelist()}
+    assert tops == {f"filterplan_{name}", f"filterplan_{name}-0.1.0.dist-info"}
+
+
+def test_no_top_level_integrations_package(wheel):
+    assert not (ROOT / "integrations" / "__init__.py").exists()
+    tops = {n.split("/")[0] for n in zipfile.ZipFile(wheel).namelist()}
+    assert tops == {"filterplan", "filterplan-0.1.0.dist-info"}
