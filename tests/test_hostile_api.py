@@ -327,7 +327,8 @@ def test_map_writers_are_atomic_pairs(tmp_path):
 
 # -- plan files checked on load --------------------------------------------------------------
 def test_real_plans_pass_the_checks(tmp_path, plan):
-    from filterplan.planfile import check_plan, read_plan
+    from filterplan.corridors.model import read_plan
+    from filterplan.planfile import check_plan
 
     assert check_plan(plan) is plan
     plan.save(tmp_path / "p.json")
@@ -353,8 +354,9 @@ def test_inconsistent_plans_name_the_field(plan, update, field):
 
 def test_plan_file_size_cap(tmp_path, plan, monkeypatch):
     from filterplan import planfile
+    from filterplan.corridors.model import read_plan
 
     plan.save(tmp_path / "p.json")
     monkeypatch.setattr(planfile, "MAX_PLAN_BYTES", 1000)
     with pytest.raises(InputError, match="p.json: corridor plan is larger than the limit"):
-        planfile.read_plan(tmp_path / "p.json")
+        read_plan(tmp_path / "p.json")

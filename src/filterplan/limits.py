@@ -207,7 +207,7 @@ def check_margin(margin: Any, optimal_at_least: float = 0.0) -> None:
     """Parse a margin (as the planner does) and refuse one over the limits before planning:
     seconds over MAX_MARGIN_S, a share of the optimum over MAX_MARGIN_FACTOR (1000%), or a
     share of an optimum known to cost at least ``optimal_at_least`` s over MAX_MARGIN_S."""
-    from filterplan.corridors.region import parse_margin
+    from filterplan.margins import parse_margin  # pydantic: imported when a margin is checked
 
     m = parse_margin(margin)
     if m.kind == "ratio" and m.value * optimal_at_least > MAX_MARGIN_S:

@@ -1,15 +1,21 @@
-"""Reading corridor plan files that may be damaged or made to hurt, and checking their content.
+"""Corridor plan files that may be damaged or made to hurt: capped reads and consistency checks.
 
-:func:`read_plan` caps the file size and nesting depth before parsing (a deeply nested or huge
-JSON file once ended in RecursionError or MemoryError), then :func:`check_plan` checks the plan
-for internal consistency so that a plan file cannot break ``export`` or counting later or give
-a wrong optimum: unique ids, references to existing corridors and end regions, directions
-+-1, finite costs, integer plan units in range and matching the costs, a region encoding that
-covers exactly the map (checked without decoding it), cells on the map. Each error names the
-field::
+:func:`read_plan_bytes` caps the file size, the memory parsing will take and the nesting depth
+before anything is parsed (a deeply nested or huge JSON file once ended in RecursionError or
+MemoryError); :func:`check_plan` checks a parsed plan for internal consistency so that a plan
+file cannot break ``export`` or counting later or give a wrong optimum: unique ids, references
+to existing corridors and end regions, directions +-1, finite costs, integer plan units in range
+and matching the costs, a region encoding that covers exactly the map (checked without decoding
+it), cells on the map. Each error names the field.
 
-    >>> plan = read_plan("plan.json")                      # doctest: +SKIP
-    InputError: plan.json: corridors.3.entry: 'r9' is not an end region
+This module knows nothing of the plan model (no import of it): the model reads its files
+through it (:func:`filterplan.corridors.model.read_plan`, ``CorridorPlan.load``).
+
+Examples
+--------
+>>> from filterplan.corridors.model import read_plan
+>>> read_plan("plan.json")                                  # doctest: +SKIP
+InputError: plan.json: corridors.3.entry: 'r9' is not an end region
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ from filterplan.limits import (
     check_stage_memory,
 )
 
-__all__ = ["MAX_PLAN_BYTES", "MAX_PLAN_DEPTH", "read_plan", "check_plan"]
+__all__ = ["MAX_PLAN_BYTES", "MAX_PLAN_DEPTH", "read_plan_bytes", "check_plan"]
 
 #: A 2048 x 2048 plan is 2.4 MB of JSON, the 4096 x 4096 benchmark plans under 10 MB.
 MAX_PLAN_BYTES = 64 << 20
@@ -41,26 +47,22 @@ _BYTES_PER_JSON_BYTE = 40
 _STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
 
 
-def read_plan(path: str | os.PathLike[str], *, max_cells: int = DEFAULT_MAX_CELLS) -> Any:
-    """Read and check a corridor plan JSON file; InputError (one line) if it is not usable."""
-    from filterplan.corridors.model import CorridorPlan
+def read_plan_bytes(path: str | os.PathLike[str]) -> bytes:
+    """The bytes of a plan file, refused in one line when too big or too deeply nested.
 
+    Raises
+    ------
+    InputError
+        Over :data:`MAX_PLAN_BYTES`, over the memory parsing would need, or nested deeper than
+        :data:`MAX_PLAN_DEPTH`; also for a missing file, a folder or a FIFO.
+    """
     p = Path(path)
     data = files.read_bytes(p, "corridor plan", MAX_PLAN_BYTES)
     check_stage_memory(0, "plan file", p.name, extra_bytes=len(data) * _BYTES_PER_JSON_BYTE)
     depth = _depth(data)
     if depth > MAX_PLAN_DEPTH:
         raise InputError(f"{p.name}: JSON nested {depth} levels deep (a plan has fewer than 10)")
-    try:
-        plan = CorridorPlan.from_json(data, source=p.name)  # consistency checked there
-    except InputError as e:
-        msg = str(e)
-        raise InputError(msg if msg.startswith(f"{p.name}:") else f"{p.name}: {msg}") from None
-    except (RecursionError, MemoryError, TypeError, ValueError) as e:
-        raise InputError(f"{p.name}: cannot read corridor plan ({type(e).__name__})") from None
-    if max_cells != DEFAULT_MAX_CELLS:
-        check_plan(plan, source=p.name, max_cells=max_cells)
-    return plan
+    return data
 
 
 def _depth(data: bytes) -> int:

@@ -8,17 +8,38 @@ the plan) so that counting is exact and a symbolic planner sees exactly the same
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Iterator
 from functools import cached_property
 from typing import Any, Literal
 
 import networkx as nx
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from filterplan.corridors.enumeration import Crossing, count_sequences, iter_sequences
+
+# the parts of a plan live in parts.py so that routes, update and simplify can use them
+# without importing the plan (whose methods call them): no import cycle
+from filterplan.corridors.parts import (
+    BACKWARD,
+    FORWARD,
+    Cell,
+    Connection,
+    Corridor,
+    EndRegion,
+    MapInfo,
+    RouteChoiceInfo,
+    Sequence,
+    _Model,
+    choose_cost_scale,
+    labels_decode,
+    labels_encode,
+    rle_decode,
+    rle_encode,
+)
 from filterplan.errors import InputError
+from filterplan.limits import DEFAULT_MAX_CELLS
+from filterplan.planfile import check_plan, read_plan_bytes
 
 __all__ = [
     "EndRegion",
@@ -36,192 +57,11 @@ __all__ = [
     "labels_decode",
     "RouteChoiceInfo",
     "FORMAT_VERSION",
+    "read_plan",
 ]
 
 #: plan file format: 3 since corridors hold their cells and route-level choices (this release)
 FORMAT_VERSION = 3
-
-FORWARD = 1  #: entry -> exit: down the cost-to-goal
-BACKWARD = -1  #: exit -> entry
-
-Cell = tuple[int, int]
-Point = tuple[float, float]
-
-
-def choose_cost_scale(margin_s: float, max_units: int = 2000) -> int | float:
-    """Plan units per second: the largest power of ten (<= 1000) keeping the margin <= max_units.
-
-    Counting is a dynamic programme over the margin in units, so this caps its size while
-    resolving costs far below the margin (the margin is at least max_units / 10 units).
-    """
-    if margin_s <= 0 or not math.isfinite(margin_s):
-        return 1000
-    k = math.floor(math.log10(max_units / margin_s))
-    k = max(-6, min(3, k))
-    return 10**k if k >= 0 else 10.0**k
-
-
-def rle_encode(mask: np.ndarray) -> list[int]:
-    """Run lengths of a boolean mask in row-major order, starting with a run of False."""
-    flat = np.asarray(mask, dtype=bool).ravel()
-    change = np.flatnonzero(np.diff(flat.astype(np.int8))) + 1
-    bounds = np.concatenate([[0], change, [flat.size]])
-    runs = np.diff(bounds).tolist()
-    if flat.size and flat[0]:
-        runs = [0, *runs]
-    return [int(r) for r in runs]
-
-
-def rle_decode(runs: list[int], shape: tuple[int, int]) -> np.ndarray:
-    """Inverse of :func:`rle_encode`."""
-    values = np.arange(len(runs)) % 2 == 1
-    flat = np.repeat(values, runs)
-    if flat.size != shape[0] * shape[1]:
-        raise InputError(f"region encoding has {flat.size} cells, expected {shape[0] * shape[1]}")
-    return flat.reshape(shape)
-
-
-def labels_encode(labels: np.ndarray) -> list[int]:
-    """Run-length code of an int label raster (-1 = none), row-major: [value + 1, run, ...].
-
-    >>> labels_encode(np.array([[-1, -1, 0], [0, 1, 1]]))
-    [0, 2, 1, 2, 2, 2]
-    """
-    flat = np.asarray(labels, dtype=np.int64).ravel() + 1
-    if flat.size == 0:
-        return []
-    change = np.flatnonzero(np.diff(flat)) + 1
-    starts = np.concatenate([[0], change])
-    runs = np.diff(np.concatenate([starts, [flat.size]]))
-    return np.stack([flat[starts], runs], axis=1).ravel().tolist()
-
-
-def labels_decode(code: list[int], shape: tuple[int, int]) -> np.ndarray:
-    """Inverse of :func:`labels_encode` (int32, -1 = none)."""
-    arr = np.asarray(code, dtype=np.int64).reshape(-1, 2)
-    if arr.size and ((arr[:, 1] < 0).any() or (arr[:, 0] < 0).any()):
-        raise InputError("corridor cell encoding has negative values")
-    if int(arr[:, 1].sum()) != shape[0] * shape[1]:
-        raise InputError(
-            f"corridor cell encoding has {int(arr[:, 1].sum())} cells, "
-            f"expected {shape[0] * shape[1]}"
-        )
-    return (np.repeat(arr[:, 0], arr[:, 1]) - 1).astype(np.int32).reshape(shape)
-
-
-class _Model(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-
-class EndRegion(_Model):
-    """Where corridors meet (a crossroad), a corridor split point, the start or the goal."""
-
-    id: str
-    kind: Literal["start", "goal", "crossroad", "split", "dead_end"]
-    cell: Cell = Field(description="representative cell (x, y)")
-    world: Point = Field(description="world position of the representative cell, metres")
-    cells: list[Cell] = Field(description="the skeleton cells of the region")
-    portal: Cell = Field(
-        description="where the best paths cross the region: crossing costs run portal to portal"
-    )
-    cost_to_goal: float = Field(description="seconds, at the representative cell")
-    corridors: list[str] = Field(description="ids of the corridors ending here")
-
-
-class Corridor(_Model):
-    """A virtual tunnel crossed from one end region to the other as one atomic action."""
-
-    id: str = Field(description="short PDDL-safe name, e.g. c12")
-    entry: str = Field(description="end region at the end with the higher cost to goal")
-    exit: str = Field(description="end region at the other end")
-    median: list[Cell] = Field(description="median line, cells (x, y), entry to exit")
-    median_world: list[Point] = Field(description="median line, world metres")
-    left: list[Point] = Field(description="left boundary (entry->exit direction), metres")
-    right: list[Point] = Field(description="right boundary (entry->exit direction), metres")
-    width: list[float] = Field(description="full width at each median point, metres")
-    length: float = Field(description="median length, metres")
-    cost: float = Field(
-        description="crossing cost entry -> exit, seconds: the drop of the cost to goal between "
-        "the end regions' portals plus the crossing's regret (docs/corridors.md)"
-    )
-    backward_cost: float = Field(description="crossing cost exit -> entry, seconds")
-    regret: float = Field(
-        description="seconds that the best path crossing entry -> exit loses against the best "
-        "path through the entry region (0 on the optimal route)"
-    )
-    backward_regret: float = Field(description="the same for exit -> entry, seconds")
-    median_cost: float = Field(description="travel time along the median line, seconds")
-    cost_units: int = Field(description="cost entry -> exit in plan units (cost_scale per s)")
-    backward_cost_units: int = Field(description="cost exit -> entry in plan units")
-    cost_to_goal_entry: float
-    cost_to_goal_exit: float
-    directions: list[int] = Field(description="directions used by near-optimal sequences")
-    min_width: float = Field(description="metres, full width")
-    mean_width: float = Field(description="metres, full width")
-    unknown_fraction: float = Field(description="share of the corridor's cells that are unknown")
-    terrain: dict[str, float] = Field(
-        default_factory=dict, description="terrain class name -> share of the corridor's cells"
-    )
-    redundancy: int = Field(description="number of near-optimal sequences crossing it")
-    critical: bool = Field(description="crossed by every near-optimal sequence")
-
-    @property
-    def bidirectional(self) -> bool:
-        return len(self.directions) == 2
-
-    def cost_of(self, direction: int) -> float:
-        """Crossing cost in ``direction`` (FORWARD = entry -> exit), seconds."""
-        return self.cost if direction == FORWARD else self.backward_cost
-
-    def units_of(self, direction: int) -> int:
-        """Crossing cost in ``direction``, plan units."""
-        return self.cost_units if direction == FORWARD else self.backward_cost_units
-
-    def ends(self, direction: int) -> tuple[str, str]:
-        """(from, to) end regions when crossed in ``direction``."""
-        return (self.entry, self.exit) if direction == FORWARD else (self.exit, self.entry)
-
-
-class Connection(_Model):
-    """Two corridor crossings chained in an end region by some near-optimal sequence."""
-
-    region: str
-    from_corridor: str
-    from_direction: int
-    to_corridor: str
-    to_direction: int
-    usage: int
-    turn_angle: float = Field(description="degrees between arriving and leaving directions")
-
-
-class Sequence(_Model):
-    """One near-optimal corridor sequence."""
-
-    corridors: list[str]
-    directions: list[int]
-    places: list[str] = Field(description="end regions visited, start to goal")
-    cost: float = Field(description="seconds, the sum of crossing costs in plan units")
-    cost_units: int
-    travel_cost: float = Field(description="seconds, the sum of the corridors' median costs")
-
-
-class MapInfo(_Model):
-    name: str
-    width: int
-    height: int
-    resolution: float
-    origin: Point
-    yaw: float = Field(0.0, description="radians, the map's rotation about its origin")
-    crs: str | None = Field(None, description="coordinate reference system, e.g. EPSG:32632")
-
-
-class RouteChoiceInfo(_Model):
-    """Which holes of the region became route choices (corridors/significance.py)."""
-
-    holes: int = Field(description="holes of the navigation region, noise included")
-    kept: int = Field(description="holes that are route choices; the others lie in a corridor")
-    mean_width: float = Field(description="the region's mean width (area / optimal length), m")
-    threshold: float = Field(description="way-round length a hole needs to be a choice, m")
 
 
 class CorridorPlan(_Model):
@@ -471,8 +311,6 @@ class CorridorPlan(_Model):
         """Read a plan written by :meth:`to_json`; InputError naming the problem otherwise."""
         from pydantic import ValidationError
 
-        from filterplan.planfile import check_plan
-
         if not isinstance(text, str | bytes | bytearray):
             raise InputError(f"a corridor plan is JSON text, got {type(text).__name__}")
         try:
@@ -500,8 +338,6 @@ class CorridorPlan(_Model):
         >>> CorridorPlan.load("plan.json").num_sequences  # doctest: +SKIP
         4
         """
-        from filterplan.planfile import read_plan
-
         return read_plan(path)
 
     def save(self, path: Any) -> None:
@@ -539,3 +375,28 @@ def _end_nodes(cid: str, direction: int) -> tuple[str, str]:
     if direction == FORWARD:
         return f"{cid}.entry", f"{cid}.exit"
     return f"{cid}.exit", f"{cid}.entry"
+
+
+def read_plan(path: Any, *, max_cells: int = DEFAULT_MAX_CELLS) -> CorridorPlan:
+    """Read and check a corridor plan JSON file; InputError (one line) if it is not usable.
+
+    Size, memory and nesting are capped before parsing (:mod:`filterplan.planfile`), the
+    parsed plan checked for consistency (every error names the file and the field).
+
+    >>> read_plan("plan.json").num_sequences  # doctest: +SKIP
+    4
+    """
+    from pathlib import Path
+
+    p = Path(path)
+    data = read_plan_bytes(p)
+    try:
+        plan = CorridorPlan.from_json(data, source=p.name)  # consistency checked there
+    except InputError as e:
+        msg = str(e)
+        raise InputError(msg if msg.startswith(f"{p.name}:") else f"{p.name}: {msg}") from None
+    except (RecursionError, MemoryError, TypeError, ValueError) as e:
+        raise InputError(f"{p.name}: cannot read corridor plan ({type(e).__name__})") from None
+    if max_cells != DEFAULT_MAX_CELLS:
+        check_plan(plan, source=p.name, max_cells=max_cells)
+    return plan

@@ -7,15 +7,15 @@ region is the set of cells with T(p) <= bound, bound = optimal + margin.
 from __future__ import annotations
 
 import math
-import re
-from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
 from scipy import ndimage
 
 from filterplan.errors import InputError, NoPathError
 from filterplan.maps.grid import CostGrid
+
+# margins are parsed where limits and the CLI can use them without the corridor stage
+from filterplan.margins import Margin, parse_margin
 
 __all__ = [
     "Margin",
@@ -29,63 +29,6 @@ __all__ = [
 #: Holes in the region smaller than this many cells are filled. 13 cells is a disc of radius 2,
 #: the original's setting: smaller islands are map noise, not real alternatives.
 DEFAULT_MIN_HOLE_AREA = 13
-
-_SIGMA = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(?:sigma|σ)\s*$")
-
-
-class Margin(BaseModel):
-    """How far above the optimum a path may be: seconds, a ratio of the optimum, or k sigma."""
-
-    model_config = ConfigDict(frozen=True)
-
-    kind: Literal["absolute", "ratio", "sigma"]
-    value: float
-
-    def seconds(self, optimal: float, sigma: float | None = None) -> float:
-        """The margin in seconds for a given optimal cost (and its standard deviation)."""
-        if self.kind == "absolute":
-            return self.value
-        if self.kind == "ratio":
-            return self.value * optimal
-        if sigma is None:
-            raise InputError("a sigma margin needs a map with per-cell cost standard deviations")
-        return self.value * sigma
-
-    def __str__(self) -> str:
-        if self.kind == "ratio":
-            return f"{self.value * 100:g}%"
-        if self.kind == "sigma":
-            return f"{self.value:g}sigma"
-        return f"{self.value:g}"
-
-
-def parse_margin(value: str | float | int | Margin) -> Margin:
-    """Parse ``25.0`` (seconds), ``"10%"`` (of the optimum) or ``"2sigma"``; InputError if bad."""
-    if isinstance(value, Margin):
-        return value
-    if isinstance(value, bool):
-        raise InputError(f"margin must be seconds, a percentage or k sigma, got {value!r}")
-    if isinstance(value, int | float):
-        kind, v = "absolute", float(value)
-    else:
-        text = str(value).strip()
-        m = _SIGMA.match(text)
-        try:
-            if text.endswith("%"):
-                kind, v = "ratio", float(text[:-1]) / 100.0
-            elif m:
-                kind, v = "sigma", float(m.group(1))
-            else:
-                kind, v = "absolute", float(text)
-        except ValueError:
-            raise InputError(
-                f"margin {value!r} does not parse: use seconds (25.0), a percentage (10%) "
-                "or k sigma (2sigma)"
-            ) from None
-    if not math.isfinite(v) or v <= 0:
-        raise InputError(f"margin must be > 0 and finite, got {value!r}")
-    return Margin(kind=kind, value=v)
-
 
 def path_cost_sigma(grid: CostGrid, cells: np.ndarray) -> float:
     """Standard deviation of a path's cost, cells' cost errors taken as independent.

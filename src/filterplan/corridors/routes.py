@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from filterplan.corridors.model import labels_decode
+from filterplan.corridors.parts import labels_decode
 from filterplan.errors import InputError, NoPathError
 
 if TYPE_CHECKING:

@@ -20,7 +20,7 @@ import numpy as np
 from filterplan.corridors.costs import ZONE_MARGIN, CrossingCost
 from filterplan.corridors.enumeration import Crossing, SequenceCounts, count_sequences, min_cost_to
 from filterplan.corridors.geometry import repair_median
-from filterplan.corridors.model import BACKWARD, FORWARD
+from filterplan.corridors.parts import BACKWARD, FORWARD
 from filterplan.corridors.skeleton import SkeletonDistance
 from filterplan.corridors.topology import CorridorDraft, RegionDraft, Topology
 from filterplan.errors import FilterplanError

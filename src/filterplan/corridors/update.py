@@ -88,7 +88,7 @@ def update_plan(plan: CorridorPlan, blocked: np.ndarray, grid: CostGrid) -> Corr
         raise NoPathError("the blockage leaves no way to the goal inside the plan's region")
     usable = np.isfinite(cost) & np.isfinite(g) & np.isfinite(h)
     topo, _ = _topology(plan)
-    from filterplan.corridors.model import labels_decode
+    from filterplan.corridors.parts import labels_decode
 
     shape = (plan.map.height, plan.map.width)
     part = plan.corridor_partition()
@@ -144,7 +144,7 @@ def _recounted(plan, topo, costs, optimum_units, h, optimal) -> CorridorPlan:
 
 
 def _rewritten(plan, counted: Counted, kept: list[int], h, optimal) -> CorridorPlan:
-    from filterplan.corridors.model import Connection, labels_decode, labels_encode
+    from filterplan.corridors.parts import Connection, labels_decode, labels_encode
 
     scale = plan.cost_scale
     total = counted.counts.total

@@ -6,7 +6,6 @@ from filterplan.navigation.dijkstra import (
     cheapest_to_targets,
     half_steps,
     navigation_function,
-    warm_up,
 )
 from filterplan.navigation.paths import (
     GridPath,
@@ -15,6 +14,7 @@ from filterplan.navigation.paths import (
     shortest_path,
     step_costs,
 )
+from filterplan.navigation.warm import warm_up
 
 __all__ = [
     "GridPath",

@@ -17,7 +17,7 @@ from filterplan.errors import InputError
 from filterplan.maps.grid import CostGrid
 from filterplan.navigation import _kernels
 
-__all__ = ["navigation_function", "cheapest_to_targets", "half_steps", "warm_up", "Queue"]
+__all__ = ["navigation_function", "cheapest_to_targets", "half_steps", "Queue"]
 
 Queue = Literal["auto", "buckets", "heap"]
 
@@ -255,16 +255,3 @@ def _nav_to_target(
     # Stops as soon as the goal is settled: exact on every cell the goal's path can use.
     src = np.array([start[1] * grid.width + start[0]], dtype=np.int64)
     return _run(grid, src, bound, goal[1] * grid.width + goal[0], "auto")
-
-
-def warm_up() -> None:
-    """Compile (or load from numba's cache) every navigation kernel on a tiny grid."""
-    from filterplan.navigation.paths import shortest_path
-
-    grid = CostGrid([[1.0, 2.0, 1.0], [1.0, np.inf, 1.0], [1.0, 1.0, 3.0]])
-    for queue in ("buckets", "heap"):
-        navigation_function(grid, (0, 0), queue=queue)  # type: ignore[arg-type]
-    shortest_path(grid, (0, 0), (2, 2))
-    target = np.zeros(grid.shape, dtype=bool)
-    target[2, 2] = True
-    cheapest_to_targets(grid, [(0, 0)], target, np.zeros(grid.shape))

@@ -16,7 +16,7 @@ _EXPORTS = {
     "write_pddl": "filterplan.symbolic.pddl",
     "pddl_texts": "filterplan.symbolic.pddl",
     "PROFILES": "filterplan.symbolic.profiles",
-    "export_demo": "filterplan.symbolic.problems",
+    "export_demo": "filterplan.symbolic.demo",
     "PLANNERS": "filterplan.symbolic.engines",
     "SolveResult": "filterplan.symbolic.engines",
     "TopKPlan": "filterplan.symbolic.engines",
@@ -46,6 +46,7 @@ __all__ = [
 
 if TYPE_CHECKING:  # pragma: no cover
     from filterplan.symbolic.commands import register
+    from filterplan.symbolic.demo import export_demo
     from filterplan.symbolic.engines import (
         PLANNERS,
         PlannerError,
@@ -56,7 +57,8 @@ if TYPE_CHECKING:  # pragma: no cover
         solve,
         top_k,
     )
-    from filterplan.symbolic.problems import ExportedProblem, export_demo, to_problem, write_pddl
+    from filterplan.symbolic.pddl import write_pddl
+    from filterplan.symbolic.problems import ExportedProblem, to_problem
 
 
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)

@@ -30,7 +30,7 @@ def export_plan(
     profile: str = "ipc",
 ) -> list[Path]:
     """Read a plan JSON and write it as PDDL (classical/temporal), HDDL or ANML; the files."""
-    from filterplan.planfile import read_plan
+    from filterplan.corridors.model import read_plan
     from filterplan.symbolic.problems import to_problem
 
     if fmt not in _FORMATS:
@@ -72,7 +72,7 @@ def load_problem(paths: list[str], kind: str | None = None) -> tuple[Any, dict[s
     if len(paths) == 2:
         return read_problem(first, paths[1]), {}
     if suffix == ".json":
-        from filterplan.planfile import read_plan
+        from filterplan.corridors.model import read_plan
         from filterplan.symbolic.problems import to_problem
 
         if kind == "mission":
@@ -155,9 +155,9 @@ def _export_cmd(
     """Write the corridor plan as a planning problem (PDDL, HDDL or ANML), or as a Nav2 Route
     Server graph / GeoJSON file."""
     if fmt in ("nav2-route", "geojson"):
+        from filterplan.corridors.model import read_plan
         from filterplan.corridors.nav2_route import export_geojson_file
         from filterplan.files import Outputs
-        from filterplan.planfile import read_plan
 
         if kind is not None:
             raise InputError(f"--kind does not apply to --format {fmt}")

@@ -1,0 +1,228 @@
+"""The parts of a corridor plan: end regions, corridors, connections, sequences, map info.
+
+They are pydantic models without behaviour beyond small accessors, and the compact raster
+codes a plan file uses (region runs, corridor-cell labels). :mod:`filterplan.corridors.model`
+assembles them into :class:`~filterplan.corridors.model.CorridorPlan` and re-exports them; the
+stages that build or rewrite a plan (``simplify``, ``routes``, ``update``) import them from
+here, so that the plan's methods can call those stages without an import cycle.
+
+Examples
+--------
+>>> import numpy as np
+>>> from filterplan.corridors.parts import rle_decode, rle_encode
+>>> mask = np.array([[False, True], [True, True]])
+>>> rle_encode(mask)
+[1, 3]
+>>> bool((rle_decode([1, 3], (2, 2)) == mask).all())
+True
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from filterplan.errors import InputError
+
+__all__ = [
+    "BACKWARD",
+    "FORWARD",
+    "Cell",
+    "Connection",
+    "Corridor",
+    "EndRegion",
+    "MapInfo",
+    "Point",
+    "RouteChoiceInfo",
+    "Sequence",
+    "choose_cost_scale",
+    "labels_decode",
+    "labels_encode",
+    "rle_decode",
+    "rle_encode",
+]
+
+FORWARD = 1  #: entry -> exit: down the cost-to-goal
+BACKWARD = -1  #: exit -> entry
+
+Cell = tuple[int, int]
+Point = tuple[float, float]
+
+
+def choose_cost_scale(margin_s: float, max_units: int = 2000) -> int | float:
+    """Plan units per second: the largest power of ten (<= 1000) keeping the margin <= max_units.
+
+    Counting is a dynamic programme over the margin in units, so this caps its size while
+    resolving costs far below the margin (the margin is at least max_units / 10 units).
+    """
+    if margin_s <= 0 or not math.isfinite(margin_s):
+        return 1000
+    k = math.floor(math.log10(max_units / margin_s))
+    k = max(-6, min(3, k))
+    return 10**k if k >= 0 else 10.0**k
+
+
+def rle_encode(mask: np.ndarray) -> list[int]:
+    """Run lengths of a boolean mask in row-major order, starting with a run of False."""
+    flat = np.asarray(mask, dtype=bool).ravel()
+    change = np.flatnonzero(np.diff(flat.astype(np.int8))) + 1
+    bounds = np.concatenate([[0], change, [flat.size]])
+    runs = np.diff(bounds).tolist()
+    if flat.size and flat[0]:
+        runs = [0, *runs]
+    return [int(r) for r in runs]
+
+
+def rle_decode(runs: list[int], shape: tuple[int, int]) -> np.ndarray:
+    """Inverse of :func:`rle_encode`."""
+    values = np.arange(len(runs)) % 2 == 1
+    flat = np.repeat(values, runs)
+    if flat.size != shape[0] * shape[1]:
+        raise InputError(f"region encoding has {flat.size} cells, expected {shape[0] * shape[1]}")
+    return flat.reshape(shape)
+
+
+def labels_encode(labels: np.ndarray) -> list[int]:
+    """Run-length code of an int label raster (-1 = none), row-major: [value + 1, run, ...].
+
+    >>> labels_encode(np.array([[-1, -1, 0], [0, 1, 1]]))
+    [0, 2, 1, 2, 2, 2]
+    """
+    flat = np.asarray(labels, dtype=np.int64).ravel() + 1
+    if flat.size == 0:
+        return []
+    change = np.flatnonzero(np.diff(flat)) + 1
+    starts = np.concatenate([[0], change])
+    runs = np.diff(np.concatenate([starts, [flat.size]]))
+    return np.stack([flat[starts], runs], axis=1).ravel().tolist()
+
+
+def labels_decode(code: list[int], shape: tuple[int, int]) -> np.ndarray:
+    """Inverse of :func:`labels_encode` (int32, -1 = none)."""
+    arr = np.asarray(code, dtype=np.int64).reshape(-1, 2)
+    if arr.size and ((arr[:, 1] < 0).any() or (arr[:, 0] < 0).any()):
+        raise InputError("corridor cell encoding has negative values")
+    if int(arr[:, 1].sum()) != shape[0] * shape[1]:
+        raise InputError(
+            f"corridor cell encoding has {int(arr[:, 1].sum())} cells, "
+            f"expected {shape[0] * shape[1]}"
+        )
+    return (np.repeat(arr[:, 0], arr[:, 1]) - 1).astype(np.int32).reshape(shape)
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class EndRegion(_Model):
+    """Where corridors meet (a crossroad), a corridor split point, the start or the goal."""
+
+    id: str
+    kind: Literal["start", "goal", "crossroad", "split", "dead_end"]
+    cell: Cell = Field(description="representative cell (x, y)")
+    world: Point = Field(description="world position of the representative cell, metres")
+    cells: list[Cell] = Field(description="the skeleton cells of the region")
+    portal: Cell = Field(
+        description="where the best paths cross the region: crossing costs run portal to portal"
+    )
+    cost_to_goal: float = Field(description="seconds, at the representative cell")
+    corridors: list[str] = Field(description="ids of the corridors ending here")
+
+
+class Corridor(_Model):
+    """A virtual tunnel crossed from one end region to the other as one atomic action."""
+
+    id: str = Field(description="short PDDL-safe name, e.g. c12")
+    entry: str = Field(description="end region at the end with the higher cost to goal")
+    exit: str = Field(description="end region at the other end")
+    median: list[Cell] = Field(description="median line, cells (x, y), entry to exit")
+    median_world: list[Point] = Field(description="median line, world metres")
+    left: list[Point] = Field(description="left boundary (entry->exit direction), metres")
+    right: list[Point] = Field(description="right boundary (entry->exit direction), metres")
+    width: list[float] = Field(description="full width at each median point, metres")
+    length: float = Field(description="median length, metres")
+    cost: float = Field(
+        description="crossing cost entry -> exit, seconds: the drop of the cost to goal between "
+        "the end regions' portals plus the crossing's regret (docs/corridors.md)"
+    )
+    backward_cost: float = Field(description="crossing cost exit -> entry, seconds")
+    regret: float = Field(
+        description="seconds that the best path crossing entry -> exit loses against the best "
+        "path through the entry region (0 on the optimal route)"
+    )
+    backward_regret: float = Field(description="the same for exit -> entry, seconds")
+    median_cost: float = Field(description="travel time along the median line, seconds")
+    cost_units: int = Field(description="cost entry -> exit in plan units (cost_scale per s)")
+    backward_cost_units: int = Field(description="cost exit -> entry in plan units")
+    cost_to_goal_entry: float
+    cost_to_goal_exit: float
+    directions: list[int] = Field(description="directions used by near-optimal sequences")
+    min_width: float = Field(description="metres, full width")
+    mean_width: float = Field(description="metres, full width")
+    unknown_fraction: float = Field(description="share of the corridor's cells that are unknown")
+    terrain: dict[str, float] = Field(
+        default_factory=dict, description="terrain class name -> share of the corridor's cells"
+    )
+    redundancy: int = Field(description="number of near-optimal sequences crossing it")
+    critical: bool = Field(description="crossed by every near-optimal sequence")
+
+    @property
+    def bidirectional(self) -> bool:
+        return len(self.directions) == 2
+
+    def cost_of(self, direction: int) -> float:
+        """Crossing cost in ``direction`` (FORWARD = entry -> exit), seconds."""
+        return self.cost if direction == FORWARD else self.backward_cost
+
+    def units_of(self, direction: int) -> int:
+        """Crossing cost in ``direction``, plan units."""
+        return self.cost_units if direction == FORWARD else self.backward_cost_units
+
+    def ends(self, direction: int) -> tuple[str, str]:
+        """(from, to) end regions when crossed in ``direction``."""
+        return (self.entry, self.exit) if direction == FORWARD else (self.exit, self.entry)
+
+
+class Connection(_Model):
+    """Two corridor crossings chained in an end region by some near-optimal sequence."""
+
+    region: str
+    from_corridor: str
+    from_direction: int
+    to_corridor: str
+    to_direction: int
+    usage: int
+    turn_angle: float = Field(description="degrees between arriving and leaving directions")
+
+
+class Sequence(_Model):
+    """One near-optimal corridor sequence."""
+
+    corridors: list[str]
+    directions: list[int]
+    places: list[str] = Field(description="end regions visited, start to goal")
+    cost: float = Field(description="seconds, the sum of crossing costs in plan units")
+    cost_units: int
+    travel_cost: float = Field(description="seconds, the sum of the corridors' median costs")
+
+
+class MapInfo(_Model):
+    name: str
+    width: int
+    height: int
+    resolution: float
+    origin: Point
+    yaw: float = Field(0.0, description="radians, the map's rotation about its origin")
+    crs: str | None = Field(None, description="coordinate reference system, e.g. EPSG:32632")
+
+
+class RouteChoiceInfo(_Model):
+    """Which holes of the region became route choices (corridors/significance.py)."""
+
+    holes: int = Field(description="holes of the navigation region, noise included")
+    kept: int = Field(description="holes that are route choices; the others lie in a corridor")
+    mean_width: float = Field(description="the region's mean width (area / optimal length), m")
+    threshold: float = Field(description="way-round length a hole needs to be a choice, m")
