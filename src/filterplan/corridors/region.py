@@ -30,6 +30,7 @@ __all__ = [
 #: the original's setting: smaller islands are map noise, not real alternatives.
 DEFAULT_MIN_HOLE_AREA = 13
 
+
 def path_cost_sigma(grid: CostGrid, cells: np.ndarray) -> float:
     """Standard deviation of a path's cost, cells' cost errors taken as independent.
 
