@@ -30,6 +30,11 @@ SOURCES = ("src", "domains", "pyproject.toml", "README.md")
 # read at run time, so they must be in the wheel
 NEEDED = (
     "filterplan/py.typed",
+    "filterplan/__init__.pyi",
+    "filterplan/maps/__init__.pyi",
+    "filterplan/corridors/__init__.pyi",
+    "filterplan/navigation/__init__.pyi",
+    "filterplan/symbolic/__init__.pyi",
     "filterplan/_domains/outdoor/outdoor.png",
     "filterplan/_domains/outdoor/outdoor_classes.txt",
     "filterplan/_domains/scenarios/outdoor.yaml",
@@ -99,7 +104,8 @@ def _clean_env(**extra: str) -> dict[str, str]:
 
 def test_wheel_holds_the_data_the_code_reads(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
-    missing = [n for n in NEEDED if n not in names]
+    stubs = [p.relative_to(ROOT / "src").as_posix() for p in (ROOT / "src").rglob("*.pyi")]
+    missing = [n for n in [*NEEDED, *stubs] if n not in names]
     assert not missing, f"not in {wheel.name}: {missing}"
     # the tests, the browsable domains beyond the shipped ones and integrations stay out
     assert not [n for n in names if n.startswith(("tests/", "integrations/", "domains/"))]

@@ -79,6 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     (out / "plan.geojson").write_text(json.dumps(plan.to_geojson()) + "\n")
     plot_plan(grid, res, out / "plan.png")
     best = plan.best()
+    assert best is not None  # a plan always holds its optimum's sequence
     print(
         f"{len(plan.corridors)} corridors, {len(plan.end_regions)} end regions, "
         f"{plan.num_sequences} near-optimal sequences in {dt:.2f} s"
@@ -100,6 +101,9 @@ def main(argv: list[str] | None = None) -> int:
         print("   " + line)
     t = time.perf_counter()
     result = solve(exported, "fast-downward-opt")
+    if result.cost is None:
+        print(f"error: fast-downward-opt found no plan ({result.status})", file=sys.stderr)
+        return 1
     print(
         f"fast-downward-opt: {result.status}, cost {result.cost:g} plan units "
         f"({result.cost / plan.cost_scale:.1f} s) in {time.perf_counter() - t:.1f} s: "

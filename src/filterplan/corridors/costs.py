@@ -231,7 +231,7 @@ def _clear_of_own_cut(grid, cut, g, h, cut_ids) -> dict[int, tuple[np.ndarray, n
             path_bits(cost, d, order, mark, grid.width, half_orth, half_diag) for d, order in trees
         ]
         for bit, k in enumerate(chunk):
-            out[k] = tuple(((b >> bit) & 1 == 0).reshape(grid.shape) for b in bits)  # type: ignore[assignment]
+            out[k] = tuple(((b >> bit) & 1 == 0).reshape(grid.shape) for b in bits)
     return out
 
 

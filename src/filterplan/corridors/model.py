@@ -8,7 +8,8 @@ the plan) so that counting is exact and a symbolic planner sees exactly the same
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+import os
+from collections.abc import Iterator, Mapping
 from functools import cached_property
 from typing import Any, Literal
 
@@ -107,7 +108,7 @@ class CorridorPlan(_Model):
     # -- derived views --------------------------------------------------------------------
     _CACHED = ("corridor", "end_region", "crossings", "graph", "zones")
 
-    def model_copy(self, *, update: dict[str, Any] | None = None, deep: bool = False):
+    def model_copy(self, *, update: Mapping[str, Any] | None = None, deep: bool = False):
         """A copy (pydantic's), without the cached views of the original."""
         new = super().model_copy(update=update, deep=deep)
         for name in self._CACHED:
@@ -332,7 +333,7 @@ class CorridorPlan(_Model):
         return check_plan(plan, source=source)  # the parts fit together (indices, cells)
 
     @classmethod
-    def load(cls, path: Any) -> CorridorPlan:
+    def load(cls, path: str | os.PathLike[str]) -> CorridorPlan:
         """Read a plan JSON file: size, nesting and consistency checked (one-line errors).
 
         >>> CorridorPlan.load("plan.json").num_sequences  # doctest: +SKIP
@@ -377,7 +378,7 @@ def _end_nodes(cid: str, direction: int) -> tuple[str, str]:
     return f"{cid}.exit", f"{cid}.entry"
 
 
-def read_plan(path: Any, *, max_cells: int = DEFAULT_MAX_CELLS) -> CorridorPlan:
+def read_plan(path: str | os.PathLike[str], *, max_cells: int = DEFAULT_MAX_CELLS) -> CorridorPlan:
     """Read and check a corridor plan JSON file; InputError (one line) if it is not usable.
 
     Size, memory and nesting are capped before parsing (:mod:`filterplan.planfile`), the

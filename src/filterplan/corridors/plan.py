@@ -115,7 +115,12 @@ def plan_corridors_full(
     start: Cell,
     goal: Cell,
     margin: str | float = "10%",
-    **options: float | int | bool | None,
+    *,
+    significance: float = DEFAULT_SIGNIFICANCE,
+    min_hole_area: int = 13,
+    monotonic_tolerance: float | None = None,
+    simplify: bool = True,
+    cost_scale: float | None = None,
 ) -> PlanningResult:
     """:func:`plan_corridors`, also returning the region, skeleton and cell partition.
 
@@ -127,8 +132,15 @@ def plan_corridors_full(
 
     if not isinstance(grid, CostGrid):
         raise InputError(f"grid must be a CostGrid, got {type(grid).__name__}")
+    options = {
+        "significance": significance,
+        "min_hole_area": min_hole_area,
+        "monotonic_tolerance": monotonic_tolerance,
+        "simplify": simplify,
+        "cost_scale": cost_scale,
+    }
     try:
-        opts = PlanOptions(**options)  # type: ignore[arg-type]
+        opts = PlanOptions.model_validate(options)  # checked: one-line errors naming the option
     except ValidationError as exc:
         err = exc.errors()[0]
         name = ".".join(str(p) for p in err["loc"]) or "options"
@@ -209,5 +221,7 @@ def warm_up() -> None:
     cost[24:32, 10:25] = np.inf
     cost[24:32, 35:50] = np.inf
     plan = plan_corridors(CostGrid(cost), (2, 20), (57, 20), "30%", significance=0)
-    plan.route(plan.best(), CostGrid(cost))
+    best = plan.best()
+    assert best is not None
+    plan.route(best, CostGrid(cost))
     assert plan.zones  # junction discs, for executors

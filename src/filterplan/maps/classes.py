@@ -174,7 +174,7 @@ def _read_pillow(p: Path, max_cells: int, palette_colours: bool) -> np.ndarray:
         with warnings.catch_warnings():
             # Size is checked against max_cells below; Pillow's own bomb warning is redundant.
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
-            img = Image.open(p)
+            img: Image.Image = Image.open(p)
         with img:
             bands = len(img.getbands())
             _check_size(p, (img.size[1], img.size[0]), max_cells, img.size[0] * img.size[1] * bands)

@@ -253,7 +253,7 @@ class CostGrid:
     @property
     def shape(self) -> tuple[int, int]:
         """(height, width), as numpy."""
-        return self.cost.shape  # type: ignore[return-value]
+        return self.cost.shape
 
     @property
     def width(self) -> int:

@@ -36,6 +36,8 @@ def check_scenarios(path: str | Path, *, progress: Any = None, rel_tol: float = 
     comps: dict[Path, np.ndarray] = {}
     groups: dict[tuple[Path, tuple[int, int]], list] = defaultdict(list)
     for s in scens:
+        if s.map_path is None:  # read_scenarios always sets it; a hand-made Scenario may not
+            raise InputError(f"{path}: scenario map {s.map!r} is not resolved to a file")
         groups[(s.map_path, s.start)].append(s)
     failed = 0
     max_abs = max_rel = 0.0

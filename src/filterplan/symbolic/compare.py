@@ -23,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -53,9 +54,9 @@ class CompareRow(BaseModel):
     notes: list[str] = Field(default_factory=list)
 
 
-def find_problems(paths: list[str | Path]) -> list[tuple[str, Path, Path | None]]:
+def find_problems(paths: Sequence[str | Path]) -> list[tuple[str, Path, Path | None]]:
     """(name, domain or anml file, problem file or None) for every problem under ``paths``."""
-    out = []
+    out: list[tuple[str, Path, Path | None]] = []
     for raw in paths:
         d = Path(raw)
         if not d.is_dir():
@@ -156,8 +157,8 @@ def _row(name: str, dom: Path, prob: Path | None, planner: str, res: dict, wall:
 
 
 def compare(
-    problems: list[str | Path],
-    planners: list[str],
+    problems: Sequence[str | Path],
+    planners: Sequence[str],
     *,
     timeout: float = 60.0,
     grace: float = 5.0,

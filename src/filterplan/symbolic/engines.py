@@ -395,7 +395,7 @@ def _adapt(problem: Any, planner: str, engine_cls: Any) -> tuple[Any, Any, list[
     metric = _metric_name(p)
     if p.quality_metrics:
         p = _without_metrics(p)
-        what = {"action_costs": "action costs", "makespan": "makespan"}.get(metric, "metric")
+        what = {"action_costs": "action costs", "makespan": "makespan"}.get(metric or "", "metric")
         notes.append(f"{planner} ignores the {what}: the plan is not necessarily the best one")
         if engine_cls.supports(p.kind):
             return p, None, notes

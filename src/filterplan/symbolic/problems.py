@@ -454,7 +454,7 @@ def to_problem(
 
     return ExportedProblem(
         problem=problem,
-        kind=kind,  # type: ignore[arg-type]
+        kind=kind,
         profile=prof.name,
         robot=robot,
         start=enc.pname[plan.start_region],
@@ -464,7 +464,7 @@ def to_problem(
         place_of={v: k for k, v in enc.pname.items()},
         renamed={k: v for k, v in {**enc.cname, **enc.pname}.items() if k != v},
         cost_units=units,
-        methods=used_methods,  # type: ignore[arg-type]
+        methods=used_methods,
         num_sequences=plan.num_sequences,
         sequence_bound_units=_bound_units(plan, scale),
         action=prof.action,
