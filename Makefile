@@ -3,7 +3,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test lint format bench notebooks clean
+.PHONY: venv demo test lint format bench notebooks docs clean
 
 $(STAMP): pyproject.toml integrations/up/pyproject.toml integrations/ros2/pyproject.toml integrations/bt/pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -33,8 +33,11 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_navigation.py
 	$(BIN)/python benchmarks/bench_corridors.py
 
+docs: $(STAMP)
+	$(BIN)/python -m mkdocs build --strict -d site
+
 notebooks: $(STAMP)
 	$(BIN)/python -c "from filterplan.bench.runner import run_notebooks; run_notebooks('docs/notebooks', 'bench-output/notebooks', full=True)"
 
 clean:
-	rm -rf $(VENV) demo-output
+	rm -rf $(VENV) demo-output site

@@ -30,7 +30,14 @@ _SIGMA = re.compile(r"^\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*(?:sigma|σ)\s
 
 
 class Margin(BaseModel):
-    """How far above the optimum a path may be: seconds, a ratio of the optimum, or k sigma."""
+    """How far above the optimum a path may be: seconds, a ratio of the optimum, or k sigma.
+
+    Examples
+    --------
+    >>> from filterplan.margins import Margin
+    >>> Margin(kind="sigma", value=2.0).seconds(optimal=100.0, sigma=3.0)
+    6.0
+    """
 
     model_config = ConfigDict(frozen=True)
 
@@ -56,7 +63,14 @@ class Margin(BaseModel):
 
 
 def parse_margin(value: str | float | int | Margin) -> Margin:
-    """Parse ``25.0`` (seconds), ``"10%"`` (of the optimum) or ``"2sigma"``; InputError if bad."""
+    """Parse ``25.0`` (seconds), ``"10%"`` (of the optimum) or ``"2sigma"``; InputError if bad.
+
+    Examples
+    --------
+    >>> from filterplan.margins import parse_margin
+    >>> str(parse_margin(25)), str(parse_margin("10%")), str(parse_margin("2sigma"))
+    ('25', '10%', '2sigma')
+    """
     if isinstance(value, Margin):
         return value
     if isinstance(value, bool):

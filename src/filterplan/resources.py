@@ -13,8 +13,8 @@ Two kinds of data, one function each:
   it, ``../shared/data`` beside the source checkout (or, for an installed copy, beside the
   current folder) is used when it exists. The demo, the bench and the tests all ask here.
 
-Example
--------
+Examples
+--------
 >>> from filterplan.resources import domain_path
 >>> domain_path("outdoor", "outdoor.png").name
 'outdoor.png'

@@ -170,7 +170,17 @@ def plan_to_geojson(plan: CorridorPlan, *, grid: Any = None, frame: str = "map")
     """The plan as a GeoJSON FeatureCollection (see the module docstring).
 
     Features: one ``corridor`` (Polygon / MultiPolygon) and one ``median`` (LineString) per
-    corridor, one ``end_region`` (Point) per end region.
+    corridor, one ``end_region`` (Point) per end region. WGS84 coordinates when the map has a
+    CRS, else local metres with a ``frame`` property; ``grid`` cuts obstacle cells out.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors, plan_to_geojson
+    >>> from filterplan.maps import CostGrid
+    >>> plan = plan_corridors(CostGrid(np.ones((30, 60))), (2, 15), (57, 15))
+    >>> sorted({f["properties"]["feature"] for f in plan_to_geojson(plan)["features"]})
+    ['corridor', 'end_region', 'median']
     """
     import shapely
 

@@ -66,7 +66,25 @@ FORMAT_VERSION = 3
 
 
 class CorridorPlan(_Model):
-    """The set of near-optimal corridor sequences from start to goal, as a topological plan."""
+    """The set of near-optimal corridor sequences from start to goal, as a topological plan.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> plan.num_sequences, [s.corridors for s in plan.sequences()] == [
+    ...     s.corridors for s in plan.k_best(2)]
+    (2, True)
+    >>> plan.best().cost <= plan.optimal_cost * 1.3
+    True
+    >>> type(plan).from_json(plan.to_json()) == plan   # files round-trip exactly
+    True
+    """
 
     format_version: Literal[3] = Field(
         3,
@@ -384,8 +402,23 @@ def read_plan(path: str | os.PathLike[str], *, max_cells: int = DEFAULT_MAX_CELL
     Size, memory and nesting are capped before parsing (:mod:`filterplan.planfile`), the
     parsed plan checked for consistency (every error names the file and the field).
 
-    >>> read_plan("plan.json").num_sequences  # doctest: +SKIP
     4
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> import tempfile, pathlib
+    >>> from filterplan.corridors import read_plan
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     plan.save(pathlib.Path(d) / "plan.json")
+    ...     read_plan(pathlib.Path(d) / "plan.json") == plan
+    True
     """
     from pathlib import Path
 

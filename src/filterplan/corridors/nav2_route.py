@@ -39,7 +39,22 @@ GEOJSON_FORMATS = ("nav2-route", "geojson")
 
 
 def plan_to_nav2_route(plan: CorridorPlan, *, frame: str = "map") -> dict[str, Any]:
-    """The Route Server graph of ``plan`` as a GeoJSON dict (see the module docstring)."""
+    """The Route Server graph of ``plan`` as a GeoJSON dict (see the module docstring).
+
+    Nodes are the end regions (Point features with integer ``id``), edges the corridor
+    crossings in the directions near-optimal sequences use (LineString features with ``id``,
+    ``startid``, ``endid`` and ``cost`` in seconds).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors, plan_to_nav2_route
+    >>> from filterplan.maps import CostGrid
+    >>> plan = plan_corridors(CostGrid(np.ones((30, 60))), (2, 15), (57, 15))
+    >>> graph = plan_to_nav2_route(plan)
+    >>> sorted({f["geometry"]["type"] for f in graph["features"]})
+    ['LineString', 'Point']
+    """
     from filterplan.corridors.model import FORWARD
 
     if not frame or not isinstance(frame, str):

@@ -118,7 +118,20 @@ class _Model(BaseModel):
 
 
 class EndRegion(_Model):
-    """Where corridors meet (a crossroad), a corridor split point, the start or the goal."""
+    """Where corridors meet (a crossroad), a corridor split point, the start or the goal.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> sorted(r.kind for r in plan.end_regions)[-2:]
+    ['goal', 'start']
+    """
 
     id: str
     kind: Literal["start", "goal", "crossroad", "split", "dead_end"]
@@ -133,7 +146,21 @@ class EndRegion(_Model):
 
 
 class Corridor(_Model):
-    """A virtual tunnel crossed from one end region to the other as one atomic action."""
+    """A virtual tunnel crossed from one end region to the other as one atomic action.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> c = plan.corridors[0]
+    >>> c.entry in plan.end_region and c.cost > 0 and c.min_width > 0
+    True
+    """
 
     id: str = Field(description="short PDDL-safe name, e.g. c12")
     entry: str = Field(description="end region at the end with the higher cost to goal")
@@ -187,7 +214,20 @@ class Corridor(_Model):
 
 
 class Connection(_Model):
-    """Two corridor crossings chained in an end region by some near-optimal sequence."""
+    """Two corridor crossings chained in an end region by some near-optimal sequence.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> all(k.region in plan.end_region for k in plan.connections)
+    True
+    """
 
     region: str
     from_corridor: str
@@ -199,7 +239,21 @@ class Connection(_Model):
 
 
 class Sequence(_Model):
-    """One near-optimal corridor sequence."""
+    """One near-optimal corridor sequence.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> best = plan.best()
+    >>> best.places[0], best.places[-1], len(best.corridors) == len(best.directions)
+    ('rstart', 'rgoal', True)
+    """
 
     corridors: list[str]
     directions: list[int]

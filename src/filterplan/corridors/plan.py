@@ -68,7 +68,20 @@ class PlanOptions(BaseModel):
 
 @dataclass
 class PlanningResult:
-    """A plan with the intermediate arrays, for figures and analyses."""
+    """A plan with the intermediate arrays, for figures and analyses.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors_full
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> res = plan_corridors_full(grid, (2, 20), (57, 20), "30%")
+    >>> res.plan.num_sequences, res.corridor_of_cell.shape, bool(res.region.mask[20, 2])
+    (2, (40, 60), True)
+    """
 
     plan: CorridorPlan
     region: NavigationRegion
@@ -125,7 +138,7 @@ def plan_corridors_full(
     """:func:`plan_corridors`, also returning the region, skeleton and cell partition.
 
     >>> res = plan_corridors_full(CostGrid(np.ones((30, 60))), (2, 15), (57, 15))
-    >>> res.corridor_of_cell.max()
+    >>> int(res.corridor_of_cell.max())
     0
     """
     from pydantic import ValidationError

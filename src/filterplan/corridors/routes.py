@@ -72,8 +72,19 @@ def sequence_route(
 ) -> GridPath:
     """The cheapest path from ``start`` (default the plan's) to the goal inside the tube.
 
-    >>> sequence_route(plan, plan.best(), grid).cost  # doctest: +SKIP
-    122.57
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> from filterplan.corridors import sequence_route
+    >>> routes = [sequence_route(plan, s, grid) for s in plan.sequences()]
+    >>> len({r.cells[len(r.cells) // 2][1] < 20 for r in routes})   # one north, one south
+    2
     """
     from filterplan.maps.grid import CostGrid
     from filterplan.navigation.paths import GridPath, shortest_path

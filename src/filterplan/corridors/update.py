@@ -68,9 +68,21 @@ def update_plan(plan: CorridorPlan, blocked: np.ndarray, grid: CostGrid) -> Corr
 
     NoPathError when no sequence stays within the bound (replan with a larger margin).
 
-    >>> later = plan.update(blocked, grid)  # doctest: +SKIP
-    >>> later.num_sequences <= plan.num_sequences  # doctest: +SKIP
-    True
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> from filterplan.corridors import update_plan
+    >>> blocked = np.zeros(grid.shape, bool)
+    >>> blocked[:12, 30] = True                      # the northern way turns out blocked
+    >>> later = update_plan(plan, blocked, grid)
+    >>> later.num_sequences
+    1
     """
     from filterplan.navigation import navigation_function
 

@@ -89,6 +89,13 @@ def generate_terrain(
 
     Grass with rough, forest and mud patches from smoothed noise, a road and a gravel path,
     a lake in the middle, a rock ridge with three gaps, scattered boulders and a few buildings.
+
+    Examples
+    --------
+    >>> from filterplan.maps import generate_terrain
+    >>> grid = generate_terrain(120, 90, seed=1)
+    >>> grid.shape, grid.resolution
+    ((90, 120), 0.5)
     """
     if not (isinstance(width, int) and isinstance(height, int)):
         raise InputError(f"width and height must be integers, got {width!r} x {height!r}")
@@ -244,7 +251,21 @@ def default_map_path() -> Path:
 
 
 def load_default_map() -> CostGrid:
-    """The committed default map with its class table, at DEFAULT_RESOLUTION."""
+    """The default outdoor map (packaged ``domains/outdoor``) with its class table.
+
+    Returns
+    -------
+    CostGrid
+        400 x 300 cells at :data:`DEFAULT_RESOLUTION` (0.5 m/cell); default start and goal are
+        :data:`DEFAULT_START` and :data:`DEFAULT_GOAL`.
+
+    Examples
+    --------
+    >>> from filterplan.maps import load_default_map
+    >>> grid = load_default_map()
+    >>> grid.shape, sorted(c.name for c in grid.class_table.classes)[:2]
+    ((300, 400), ['building', 'forest'])
+    """
     from filterplan.maps.io import load_map
 
     p = default_map_path()

@@ -41,7 +41,14 @@ __all__ = ["CostGrid", "TerrainClass", "ClassTable", "DEFAULT_MAX_CELLS", "parse
 
 
 class TerrainClass(BaseModel):
-    """One row of a class table: ``greyscale class max_speed name``."""
+    """One row of a class table: ``greyscale class max_speed name``.
+
+    Examples
+    --------
+    >>> from filterplan.maps import TerrainClass
+    >>> TerrainClass(greyscale=170, id=3, max_speed=1.0, name="grass").name
+    'grass'
+    """
 
     model_config = ConfigDict(frozen=True)
 
@@ -60,7 +67,15 @@ class TerrainClass(BaseModel):
 
 
 class ClassTable(BaseModel):
-    """The terrain classes of a class raster, looked up by class id or greyscale value."""
+    """The terrain classes of a class raster, looked up by class id or greyscale value.
+
+    Examples
+    --------
+    >>> from filterplan.maps import ClassTable, TerrainClass
+    >>> table = ClassTable(classes=[TerrainClass(greyscale=170, id=3, max_speed=1.0, name="grass")])
+    >>> table.by_greyscale(170).max_speed
+    1.0
+    """
 
     model_config = ConfigDict(frozen=True)
 
@@ -148,6 +163,14 @@ class CostGrid:
     into the costs), an unknown mask with the prior cost used for unknown cells, a per-cell cost
     standard deviation and, for maps made from terrain classes, the class raster (the raw
     greyscale value of every cell) and its table.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.maps import CostGrid
+    >>> grid = CostGrid(np.array([[1.0, 2.0], [np.inf, 1.0]]), resolution=0.5)
+    >>> grid.shape, grid.resolution, bool(grid.passable[1, 0])
+    ((2, 2), 0.5, False)
     """
 
     __slots__ = (

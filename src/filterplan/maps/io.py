@@ -66,8 +66,38 @@ def load_map(
 ) -> CostGrid:
     """Load any supported map as a CostGrid, the reader chosen by suffix.
 
-    ``resolution`` (m/cell) overrides the file's; options set to None are ignored, others must
-    apply to the format (``water_passable``; ``unknown_cost``; ``free_cost``, ``max_cost``).
+    Parameters
+    ----------
+    path : str or PathLike
+        ``.png``/``.tif`` class rasters (with ``classes``), ``.map`` (MovingAI), ``.yaml`` (ROS
+        map_server), ``.npy`` (costs in s/m) and GeoTIFFs (docs/maps.md).
+    classes : ClassTable, str, PathLike or None
+        The class table of a class raster (greyscale -> class, max speed).
+    resolution : float or None
+        Metres per cell; overrides the file's.
+    max_cells : int
+        Maps with more cells are refused before they are read.
+    **options
+        Format options; None is ignored, others must apply to the format (``water_passable``;
+        ``unknown_cost``; ``free_cost``, ``max_cost``).
+
+    Returns
+    -------
+    CostGrid
+
+    Raises
+    ------
+    InputError
+        For a missing or unreadable file, an unknown suffix or an option of another format.
+
+    Examples
+    --------
+    >>> from filterplan.maps import load_map
+    >>> from filterplan.resources import domain_path
+    >>> d = domain_path("outdoor")
+    >>> grid = load_map(d / "outdoor.png", classes=d / "outdoor_classes.txt", resolution=0.5)
+    >>> grid.shape, grid.resolution
+    ((300, 400), 0.5)
     """
     p = _path(path, "map path")
     kind = _kind(p)
@@ -136,6 +166,28 @@ def save_map(grid: CostGrid, path: str | os.PathLike[str]) -> list[Path]:
 
     Class rasters also write their table as ``<stem>.classes.txt``; ROS maps a ``.pgm`` image.
     Each file is written atomically (a temporary file renamed into place).
+
+    Parameters
+    ----------
+    grid : CostGrid
+    path : str or PathLike
+        The main file; its suffix picks the format.
+
+    Returns
+    -------
+    list of Path
+        Every file written, the main one first.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> import numpy as np
+    >>> from filterplan.maps import CostGrid, load_map, save_map
+    >>> grid = CostGrid(np.full((4, 6), 2.0), resolution=0.5)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     (f,) = save_map(grid, pathlib.Path(d) / "g.npy")
+    ...     bool((load_map(f, resolution=0.5).cost == grid.cost).all())
+    True
     """
     if not isinstance(grid, CostGrid):
         raise InputError(f"grid must be a CostGrid, got {type(grid).__name__}")

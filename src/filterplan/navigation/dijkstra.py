@@ -159,15 +159,48 @@ def navigation_function(
     queue: Queue = "auto",
     initial: Any = None,
 ) -> np.ndarray:
-    """Optimal cost from ``source`` (x, y) — or the nearest of ``sources`` — to every cell.
+    """Optimal cost from ``source`` (x, y), or the nearest of ``sources``, to every cell.
 
-    Returns a float64 (height, width) array: +inf where unreachable or costlier than ``bound``.
-    With ``stop_at`` (a cell), expansion ends once that cell is settled at cost d — or, with
-    ``then=(ratio, add)``, goes on up to ``ratio * d + add`` (one sweep for "every cell within
-    10 % of the path's cost"): every finite value is exact, cells not settled are +inf.
-    ``queue`` picks the priority queue (results are identical; "auto" is fastest).
-    ``initial`` (one value >= 0 per cell of ``sources``) starts each source at that cost
-    instead of 0: the cost of a path then includes how it got to its source.
+    Exact 8-connected Dijkstra (numba): a step costs its length times the mean of the two
+    cells' costs, no corner cutting.
+
+    Parameters
+    ----------
+    grid : CostGrid
+    source : (x, y), optional
+        One source cell; or give ``sources``.
+    sources : iterable of (x, y), optional
+        Several sources: the cost to the nearest.
+    bound : float, optional
+        Cells costlier than this stay +inf (the expansion stops there).
+    stop_at : (x, y), optional
+        Expansion ends once that cell is settled at cost d, or, with ``then=(ratio, add)``, goes
+        on up to ``ratio * d + add`` (one sweep for "every cell within 10 % of the path's
+        cost"): every finite value is exact, cells not settled are +inf.
+    then : (float, float)
+        See ``stop_at``.
+    queue : {"auto", "buckets", "heap"}
+        The priority queue (results are identical; "auto" is fastest).
+    initial : array_like, optional
+        One value >= 0 per cell of ``sources``: each source starts at that cost instead of 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        float64 (height, width): seconds; +inf where unreachable or over ``bound``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.maps import CostGrid
+    >>> from filterplan.navigation import navigation_function
+    >>> cost = np.ones((3, 4))
+    >>> cost[1, 1:3] = np.inf                         # a wall in the middle row
+    >>> nav = navigation_function(CostGrid(cost), (0, 1))
+    >>> float(nav[1, 3])            # no corner cutting: up, three cells along, down
+    5.0
+    >>> bool(np.isinf(nav[1, 1]))
+    True
     """
     if not isinstance(grid, CostGrid):
         raise InputError(f"grid must be a CostGrid, got {type(grid).__name__}")

@@ -16,7 +16,14 @@ __all__ = ["GridPath", "extract_path", "shortest_path", "step_costs", "path_cost
 
 
 class GridPath(BaseModel):
-    """A chain of 8-connected cells (x, y) from start to goal and its travel cost (seconds)."""
+    """A chain of 8-connected cells (x, y) from start to goal and its travel cost (seconds).
+
+    Examples
+    --------
+    >>> from filterplan.navigation import GridPath
+    >>> GridPath(cells=[(0, 0), (1, 1)], cost=1.414).length_cells
+    2
+    """
 
     model_config = ConfigDict(frozen=True)
 
@@ -34,9 +41,28 @@ class GridPath(BaseModel):
 
 
 def extract_path(grid: CostGrid, nav: Any, target: Any) -> GridPath:
-    """The optimal path from the source of ``nav`` to ``target``, found by descending ``nav``.
+    """The optimal path from the source of ``nav`` to ``target``, by descending ``nav``.
 
-    NoPathError if ``nav`` is +inf at the target.
+    Parameters
+    ----------
+    grid : CostGrid
+    nav : numpy.ndarray
+        A navigation function of ``grid`` (:func:`~filterplan.navigation.navigation_function`).
+    target : (x, y)
+
+    Raises
+    ------
+    NoPathError
+        If ``nav`` is +inf at the target.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.maps import CostGrid
+    >>> from filterplan.navigation import extract_path, navigation_function
+    >>> grid = CostGrid(np.ones((2, 4)))
+    >>> extract_path(grid, navigation_function(grid, (0, 0)), (3, 0)).cells
+    [(0, 0), (1, 0), (2, 0), (3, 0)]
     """
     tx, ty = grid.check_cell(target, "target")
     nav_a = np.ascontiguousarray(nav, dtype=np.float64)
@@ -57,7 +83,34 @@ def extract_path(grid: CostGrid, nav: Any, target: Any) -> GridPath:
 
 
 def shortest_path(grid: CostGrid, start: Any, goal: Any, *, bound: float | None = None) -> GridPath:
-    """An optimal path from ``start`` to ``goal``; NoPathError if none (or none within bound)."""
+    """An optimal path from ``start`` to ``goal`` (cells (x, y)).
+
+    Parameters
+    ----------
+    grid : CostGrid
+    start, goal : (x, y)
+    bound : float, optional
+        No path costing more is searched for.
+
+    Returns
+    -------
+    GridPath
+        The cells, start and goal included, and the cost in seconds.
+
+    Raises
+    ------
+    NoPathError
+        When the goal cannot be reached (within ``bound``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.maps import CostGrid
+    >>> from filterplan.navigation import shortest_path
+    >>> path = shortest_path(CostGrid(np.ones((3, 3))), (0, 0), (2, 2))
+    >>> path.cells, round(path.cost, 3)
+    ([(0, 0), (1, 1), (2, 2)], 2.828)
+    """
     s = grid.check_cell(start, "start")
     g = grid.check_cell(goal, "goal")
     b = _check_bound(bound)

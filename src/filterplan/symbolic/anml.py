@@ -84,7 +84,20 @@ def anml_text(exported: ExportedProblem | Any) -> str:
 
 
 def write_anml(exported: ExportedProblem | Any, out_dir: str | Path) -> Path:
-    """Write ``problem.anml`` into ``out_dir``; returns its path."""
+    """Write ``problem.anml`` into ``out_dir``; returns its path.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> from filterplan.symbolic import to_problem, write_anml
+    >>> plan = plan_corridors(CostGrid(np.ones((30, 60))), (2, 15), (57, 15))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     "action cross" in write_anml(to_problem(plan), d).read_text()
+    True
+    """
     text = anml_text(exported)
     out = Path(out_dir)
     try:

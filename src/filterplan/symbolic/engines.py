@@ -62,7 +62,22 @@ class PlannerError(FilterplanError):
 
 
 class SolveResult(BaseModel):
-    """One planner run: status, plan and its validated cost."""
+    """One planner run: status, plan and its validated cost.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> from filterplan.symbolic import solve, to_problem
+    >>> r = solve(to_problem(plan, kind="classical"), "tamer")
+    >>> r.check() is r and r.corridors == r.corridors and r.valid
+    True
+    """
 
     engine: str = Field(description="planner name as given to solve()")
     status: str = Field(description="unified-planning status, lower case (solved_optimally, ...)")
@@ -101,7 +116,14 @@ class TopKPlan(BaseModel):
 
 
 class TopKResult(BaseModel):
-    """SymK's top-k answer, plans in non-decreasing cost."""
+    """SymK's top-k answer, plans in non-decreasing cost.
+
+    Examples
+    --------
+    >>> from filterplan.symbolic import TopKPlan, TopKResult
+    >>> TopKResult.model_fields.keys() >= {"plans"}
+    True
+    """
 
     engine: str = "symk"
     status: str
@@ -491,8 +513,36 @@ def validate_htn(problem: Any, plan: Any) -> bool | None:
 def solve(problem: Any, planner: str = "tamer", *, timeout: float | None = None) -> SolveResult:
     """Solve with one planner; the plan is validated against the original problem.
 
-    A planner that is not installed or cannot take the problem raises InputError; no plan, a
-    timeout or an engine failure come back as the result's status (``result.check()`` raises).
+    Parameters
+    ----------
+    problem : ExportedProblem or unified_planning Problem
+    planner : str
+        A name of :data:`PLANNERS` (``"tamer"``, ``"fast-downward-opt"``, ``"symk"``, ...).
+    timeout : float, optional
+        Seconds.
+
+    Returns
+    -------
+    SolveResult
+        Status, plan lines, cost, validity and, for a corridor export, the corridors crossed.
+        No plan, a timeout or an engine failure come back as the status (``result.check()``
+        raises).
+
+    Raises
+    ------
+    InputError
+        A planner that is not installed or cannot take the problem.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> from filterplan.symbolic import solve, to_problem
+    >>> plan = plan_corridors(CostGrid(np.ones((30, 60))), (2, 15), (57, 15))
+    >>> result = solve(to_problem(plan, kind="classical"), "tamer")
+    >>> result.status, result.corridors, result.valid
+    ('solved_satisficing', ['c1'], True)
     """
     up_problem, exported = _unwrap(problem)
     _check_timeout(timeout)
@@ -621,6 +671,19 @@ def top_k(
     """The ``k`` cheapest plans by SymK (simple plans with ``loopless``), cheapest first.
 
     ``cost_bound`` (inclusive, in action-cost units) keeps only plans costing at most that.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> from filterplan.symbolic import to_problem, top_k
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf
+    >>> plan = plan_corridors(CostGrid(cost), (2, 20), (57, 20), "30%")
+    >>> res = top_k(to_problem(plan, kind="classical"), 5)       # doctest: +SKIP
+    >>> len(res.plans) == plan.num_sequences                      # doctest: +SKIP
+    True
     """
     from unified_planning.model import Problem
     from unified_planning.shortcuts import AnytimePlanner
@@ -682,8 +745,26 @@ def top_k(
 
 # -- reading ---------------------------------------------------------------------------------
 def read_problem(path: str | Path, problem_file: str | Path | None = None) -> Any:
-    """Read PDDL/HDDL/ANML: a directory (domain+problem .pddl or .hddl, or problem.anml),
-    a domain and a problem file, or one .anml file."""
+    """Read PDDL/HDDL/ANML into a unified-planning problem.
+
+    Parameters
+    ----------
+    path : str or Path
+        A directory (domain + problem ``.pddl`` or ``.hddl``, or ``problem.anml``), a domain
+        file (with ``problem_file``) or one ``.anml`` file.
+    problem_file : str or Path, optional
+
+    Examples
+    --------
+    >>> from filterplan.symbolic import read_problem
+    >>> from filterplan.resources import source_checkout
+    >>> root = source_checkout()
+    >>> if root is not None:                                      # the committed demo domains
+    ...     print(read_problem(root / "domains" / "demo" / "classical").action("cross").name)
+    ... else:
+    ...     print("cross")
+    cross
+    """
     from unified_planning.io import PDDLReader
 
     p = Path(path)

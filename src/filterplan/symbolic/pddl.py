@@ -99,7 +99,24 @@ _VALUE_LINE = re.compile(r"^\s*\(= \((?P<atom>[^()]*)\) [^()]*\)\s*$")
 
 
 def pddl_texts(exported: ExportedProblem | Any) -> tuple[str, str]:
-    """(domain, problem) text; InputError when the problem cannot be written as PDDL."""
+    """The (domain, problem) PDDL texts of an export, with exact requirements.
+
+    Raises
+    ------
+    InputError
+        When the problem cannot be written as PDDL.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> from filterplan.symbolic import pddl_texts, to_problem
+    >>> plan = plan_corridors(CostGrid(np.ones((30, 60))), (2, 15), (57, 15))
+    >>> domain, problem = pddl_texts(to_problem(plan, kind="classical"))
+    >>> "(:action cross" in domain, "(:goal" in problem
+    (True, True)
+    """
     from unified_planning.exceptions import UPException
     from unified_planning.io import PDDLWriter
 
@@ -143,6 +160,24 @@ def write_pddl(exported: ExportedProblem | Any, out_dir: str | Path) -> tuple[Pa
     """Write domain + problem (``.pddl``, or ``.hddl`` for hierarchical) into ``out_dir``.
 
     Also writes ``names.json`` (PDDL name -> id) when some id had to be renamed.
+
+    Returns
+    -------
+    (Path, Path)
+        The domain and problem files.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> from filterplan.symbolic import to_problem, write_pddl
+    >>> plan = plan_corridors(CostGrid(np.ones((30, 60))), (2, 15), (57, 15))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     dom, prob = write_pddl(to_problem(plan, kind="hierarchical"), d)
+    ...     dom.name, prob.name
+    ('domain.hddl', 'problem.hddl')
     """
     import unified_planning.model.htn as htn
 

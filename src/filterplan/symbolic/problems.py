@@ -117,7 +117,22 @@ _TIME_RESOLUTION = 1000
 
 
 class ExportedProblem(BaseModel):
-    """A unified-planning problem built from a corridor plan, with its name maps."""
+    """A unified-planning problem built from a corridor plan, with its name maps.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> from filterplan.symbolic import to_problem
+    >>> ex = to_problem(plan, kind="classical")
+    >>> ex.kind, ex.num_sequences, ex.start, ex.goal
+    ('classical', 2, 'rstart', 'rgoal')
+    """
 
     model_config = ConfigDict(arbitrary_types_allowed=True, frozen=True)
 
@@ -420,8 +435,19 @@ def to_problem(
     ``methods`` (hierarchical): "sequences", "recursive" or "auto" (sequences when the plan has
     at most ``max_sequence_methods``); ``durations`` (temporal): "seconds" (real) or "units".
 
-    >>> ex = to_problem(plan)                                # doctest: +SKIP
-    >>> ex.problem.action("cross")                           # doctest: +SKIP
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> from filterplan.symbolic import to_problem
+    >>> ex = to_problem(plan, kind="temporal")
+    >>> ex.problem.action("cross").name, ex.cost_scale == plan.cost_scale
+    ('cross', True)
     """
     prof, kind = _check_options(kind, profile, methods, durations, robot, plan)
     # model_copy(update=...) keeps the cached views (crossings, corridor): drop them.

@@ -1,0 +1,116 @@
+"""Docstring examples run as doctests; the API reference (mkdocs + mkdocstrings) builds.
+
+Every public name of the top level has a docstring with a runnable example (``>>>`` lines
+that are not all skipped), except the names listed in ``NO_EXAMPLE_YET`` with the reason.
+"""
+
+from __future__ import annotations
+
+import doctest
+import importlib
+import inspect
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import filterplan
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: modules whose examples run here (each must have at least one)
+DOCTEST_MODULES = [
+    "filterplan",
+    "filterplan._lazy",
+    "filterplan.resources",
+    "filterplan.errors",
+    "filterplan.maps.grid",
+    "filterplan.margins",
+    "filterplan.maps",
+    "filterplan.maps.io",
+    "filterplan.maps.generate",
+    "filterplan.navigation",
+    "filterplan.navigation.dijkstra",
+    "filterplan.navigation.paths",
+    "filterplan.navigation.warm",
+    "filterplan.corridors",
+    "filterplan.corridors.parts",
+    "filterplan.corridors.model",
+    "filterplan.corridors.routes",
+    "filterplan.corridors.update",
+    "filterplan.corridors.plan",
+    "filterplan.corridors.geojson",
+    "filterplan.corridors.nav2_route",
+    "filterplan.symbolic",
+    "filterplan.symbolic.problems",
+    "filterplan.symbolic.pddl",
+    "filterplan.symbolic.anml",
+    "filterplan.symbolic.engines",
+    "filterplan.bench",
+]
+
+#: top-level names without a runnable example yet, and why
+NO_EXAMPLE_YET = {
+    # owned by the missions branch, which is rewriting them
+    "run_mission": "manager/missions rewrite",
+    "MissionResult": "manager/missions rewrite",
+    "load_scenario": "manager/missions rewrite",
+    "Scenario": "manager/missions rewrite",
+}
+
+FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
+
+
+@pytest.mark.parametrize("name", DOCTEST_MODULES)
+def test_examples_run(name):
+    module = importlib.import_module(name)
+    finder = doctest.DocTestFinder(exclude_empty=True)
+    tests = finder.find(module, name)
+    runner = doctest.DocTestRunner(optionflags=FLAGS)
+    out: list[str] = []
+    for t in tests:
+        runner.run(t, out=out.append)
+    result = runner.summarize(verbose=False)
+    assert result.attempted > 0, f"{name} has no example"
+    assert result.failed == 0, "".join(out)
+
+
+def _runnable_example(doc: str) -> bool:
+    lines = [ln.strip() for ln in doc.splitlines() if ln.strip().startswith(">>>")]
+    return any("doctest: +SKIP" not in ln for ln in lines)
+
+
+def test_every_public_name_has_an_example():
+    missing = []
+    for name in filterplan.__all__:
+        value = getattr(filterplan, name)
+        if not (inspect.isclass(value) or inspect.isfunction(value)) or name in NO_EXAMPLE_YET:
+            continue
+        if not _runnable_example(inspect.getdoc(value) or ""):
+            missing.append(name)
+    assert not missing, f"no runnable example in the docstring of: {', '.join(sorted(missing))}"
+
+
+def test_examples_allowlist_is_current():
+    assert set(NO_EXAMPLE_YET) <= set(filterplan.__all__)
+
+
+def test_api_reference_builds(tmp_path):
+    pytest.importorskip("mkdocstrings")
+    site = tmp_path / "site"
+    r = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-d", str(site)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    page = (site / "api" / "corridors" / "index.html").read_text()
+    # rendered from the docstrings: signature, numpydoc sections, the example
+    assert "plan_corridors_full" in page and "PlanningResult" in page
+    assert (site / "api" / "index.html").is_file()
+    navigation = (site / "api" / "navigation" / "index.html").read_text()
+    assert "no corner cutting" in navigation
