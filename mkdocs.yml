@@ -31,7 +31,7 @@ exclude_docs: |
   notebooks/
 validation:
   # the guides link into the repository (src/, ../shared): those are not pages of the site
-  omitted_files: warn
+  omitted_files: info
   absolute_links: info
   unrecognized_links: info
   anchors: info
