@@ -12,20 +12,26 @@ import pytest
 
 from filterplan.corridors.plan import plan_corridors_full
 from filterplan.errors import InputError
-from filterplan.manager.build import CorridorContext, RegionSpec, build_plan_graph
-from filterplan.manager.executor import World
+from filterplan.manager.build import CorridorContext, build_plan_graph
 from filterplan.manager.export import (
     BT_ACTION_ID,
     behavior_tree_from_xml,
     to_behavior_tree_xml,
 )
+from filterplan.manager.regions import UncertainRegion
+from filterplan.manager.simulation import World
 from filterplan.maps.grid import CostGrid
 
 py_trees = pytest.importorskip("py_trees")
 
+
+def region(name: str, rect: tuple[int, int, int, int], p: float = 0.5) -> UncertainRegion:
+    return UncertainRegion(name=name, rect=rect, p_blocked=p)
+
+
 START, GOAL = (7, 20), (73, 20)
-GATE = RegionSpec("gate", (55, 5, 58, 10), 0.2)  # top rail, right of the rung
-SOUTH = RegionSpec("south", (55, 31, 58, 36), 0.2)  # bottom rail, right of the rung
+GATE = region("gate", (55, 5, 58, 10), 0.2)  # top rail, right of the rung
+SOUTH = region("south", (55, 31, 58, 36), 0.2)  # bottom rail, right of the rung
 
 
 def ladder() -> CostGrid:
@@ -36,6 +42,11 @@ def ladder() -> CostGrid:
     cost[5:36, 71:76] = 1.0
     cost[5:36, 38:43] = 1.0
     return CostGrid(cost)
+
+
+def sequences(ctx: CorridorContext) -> list[list[tuple[str, int]]]:
+    """The plan's near-optimal sequences as (corridor, direction) lists, cheapest first."""
+    return [list(zip(s.corridors, s.directions, strict=True)) for s in ctx.plan.sequences()]
 
 
 @pytest.fixture(scope="module")
@@ -129,7 +140,7 @@ def test_xml_structure(exported):
     assert {p.get("name") for p in model.findall("input_port")} >= {"corridor", "direction"}
     # the tree's runs (one outcome per Fallback) are exactly the near-optimal sequences
     runs = {tuple(r) for r in _runs(bt[0])}
-    assert runs == {tuple(s) for s in ctx.sequences} and len(runs) == 4
+    assert runs == {tuple(s) for s in sequences(ctx)} and len(runs) == 4
 
 
 def _runs(el: ET.Element) -> list[list[tuple[str, int]]]:
@@ -164,7 +175,7 @@ def test_tree_ticked_against_the_world(exported, gate, south, expect):
     status = tick(root, sim)
     crossed = [c for k, c in sim.log if k == "crossed"]
     blocked = [c for k, c in sim.log if k == "blocked"]
-    nominal = [f"{'-' if d < 0 else ''}{c}" for c, d in ctx.sequences[0]]
+    nominal = [f"{'-' if d < 0 else ''}{c}" for c, d in sequences(ctx)[0]]
     if expect == "fails":
         assert status == py_trees.common.Status.FAILURE and sim.place != sim.goal
         return
@@ -207,7 +218,7 @@ def test_py_trees_own_xml_parser_reads_the_export(exported, tmp_path):
     path.write_text(xml)
     root = parser.parse_behaviour_tree_xml(str(path), node_registry={"Action": PortsCorridor})
     assert tick(root, sim) == py_trees.common.Status.SUCCESS and sim.place == sim.goal
-    assert ("blocked", ctx.sequences[0][1][0]) in sim.log
+    assert ("blocked", sequences(ctx)[0][1][0]) in sim.log
 
 
 def test_bad_behavior_tree_xml():

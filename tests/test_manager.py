@@ -14,13 +14,18 @@ from filterplan.errors import InputError
 from filterplan.manager.build import (
     REACH_GOAL,
     CorridorContext,
-    RegionSpec,
     ScheduledSurvey,
     build_plan_graph,
 )
 from filterplan.manager.export import to_dot
 from filterplan.manager.model import PlanGraph, PlanInvariantError
+from filterplan.manager.regions import UncertainRegion
 from filterplan.maps.grid import CostGrid
+
+
+def region(name: str, rect: tuple[int, int, int, int], p: float = 0.5) -> UncertainRegion:
+    return UncertainRegion(name=name, rect=rect, p_blocked=p)
+
 
 START, GOAL = (7, 20), (73, 20)
 
@@ -124,11 +129,11 @@ def test_survey_influences_the_choices_whose_branches_cross_it(rung, p, all_kind
     grid, res = rung
     plan = res.plan
     top = on_right_rail(plan, top=True)
-    region = RegionSpec("gate", (55, 5, 58, 10), p)
-    ctx = CorridorContext.from_result(res, grid, [region])
+    gate = region("gate", (55, 5, 58, 10), p)
+    ctx = CorridorContext.from_result(res, grid, [gate])
     assert ctx.blocks == {"gate": {top}}
     survey = ScheduledSurvey("gate", "uav", 0.0, 20.0, 15.0, 5.0)
-    pg = build_plan_graph(ctx, surveys=[survey], regions=[region])
+    pg = build_plan_graph(ctx, surveys=[survey], regions=[gate])
     task = "UAV::Survey(gate)"
     assert pg.node(task)["robot"] == "uav"
     edges = {(v, d["relation"], d["option"]) for _, v, d in pg.g.out_edges(task, data=True)}
@@ -204,29 +209,49 @@ def test_invariants_are_checked():
 def test_plan_without_sequences_is_refused(rung):
     grid, res = rung
     empty = res.plan.model_copy(update={"sequence_bound_units": 0})
-    with pytest.raises(InputError, match="no near-optimal sequence"):
+    with pytest.raises(InputError, match="no near-optimal corridor sequence"):
         build_plan_graph(empty)
-    with pytest.raises(InputError, match="max_sequences"):
-        build_plan_graph(res.plan, max_sequences=0)
     with pytest.raises(InputError, match="unknown region"):
         build_plan_graph(res.plan, surveys=[ScheduledSurvey("nowhere", "uav", 0, 1)])
 
 
-def test_max_sequences_keeps_the_cheapest(rung):
+def test_every_sequence_stays_a_choice_without_listing_them():
+    """The automaton keeps all sequences: exactly the plan's, however many (no cap)."""
+    from filterplan.corridors.enumeration import Crossing
+    from filterplan.manager.automaton import sequence_automaton
+
+    # a chain of 40 diamonds: 2^40 sequences, a few dozen states
+    xs = []
+    for k in range(40):
+        xs += [
+            Crossing(f"a{k}", 1, f"p{k}", f"p{k + 1}", 1),
+            Crossing(f"b{k}", 1, f"p{k}", f"p{k + 1}", 2),
+        ]
+    auto = sequence_automaton(xs, "p0", "p40", budget=60)
+    # within budget 60 at most 20 of the 40 steps may take the dearer b
+    from math import comb
+
+    assert auto.count() == sum(comb(40, j) for j in range(21))
+    assert len(auto.transitions) < 40 * 22
+    full = sequence_automaton(xs, "p0", "p40", budget=80)
+    assert full.count() == 2**40 and len(full.transitions) == 41
+
+
+def test_plan_graph_chains_are_the_plans_sequences(rung):
     grid, res = rung
-    pg = build_plan_graph(res.plan, max_sequences=2)
-    best = {tuple(zip(s.corridors, s.directions, strict=True)) for s in res.plan.k_best(2)}
-    assert chains(pg) == best
+    pg = build_plan_graph(res.plan)
+    seqs = {tuple(zip(s.corridors, s.directions, strict=True)) for s in res.plan.sequences()}
+    assert chains(pg) == seqs and len(seqs) == res.plan.num_sequences
 
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_dot_export_like_figure_5(rung):
     grid, res = rung
     plan = res.plan
-    region = RegionSpec("gate", (55, 5, 58, 10), 0.3)
-    ctx = CorridorContext.from_result(res, grid, [region])
+    gate = region("gate", (55, 5, 58, 10), 0.3)
+    ctx = CorridorContext.from_result(res, grid, [gate])
     assert ctx.blocks == {"gate": {on_right_rail(plan, top=True)}}
-    pg = build_plan_graph(ctx, surveys=[ScheduledSurvey("gate", "uav", 0, 20)], regions=[region])
+    pg = build_plan_graph(ctx, surveys=[ScheduledSurvey("gate", "uav", 0, 20)], regions=[gate])
     dot = to_dot(pg)
     assert dot.startswith("digraph plan {") and dot.rstrip().endswith("}")
     assert dot.count("⊗") == len(pg.choices()) == 3

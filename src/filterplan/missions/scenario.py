@@ -25,6 +25,7 @@ from pydantic import (
 )
 
 from filterplan.errors import InputError
+from filterplan.manager.regions import NAME_PATTERN, UncertainRegion, int_list
 
 if TYPE_CHECKING:  # pragma: no cover
     from filterplan.corridors.model import CorridorPlan
@@ -51,20 +52,8 @@ DEFAULT_SENSING_RANGE = 2.0
 #: Seconds a UAV spends over a region to survey it, flight excluded.
 DEFAULT_SURVEY_TIME = 5.0
 
-_NAME = r"^[A-Za-z][A-Za-z0-9_-]*$"
+_NAME = NAME_PATTERN
 Cell = tuple[int, int]
-
-
-def _int_list(value: Any, n: int, what: str) -> Any:
-    """A list of ``n`` integers, checked before pydantic (one message, not one per item)."""
-    ok = isinstance(value, list | tuple) and len(value) == n
-    ok = ok and all(
-        not isinstance(v, bool) and isinstance(v, int | float) and float(v).is_integer()
-        for v in value
-    )
-    if not ok:
-        raise ValueError(f"must be {what}, got {value!r}")
-    return tuple(int(v) for v in value)
 
 
 def pydantic_error_line(exc: ValidationError, source: str) -> str:
@@ -116,11 +105,22 @@ class Robot(_Model):
     sensing_range: float = Field(
         default=DEFAULT_SENSING_RANGE, ge=0, description="rover only: metres it sees ahead"
     )
+    flight_budget: float | None = Field(
+        default=None,
+        gt=0,
+        description="uav only: seconds of flight and survey in all (default unlimited)",
+    )
+    miss_rate: float = Field(
+        default=0.0,
+        ge=0,
+        le=1,
+        description="uav only: chance that a survey of a blocked region reports it free",
+    )
 
     @field_validator("start", mode="before")
     @classmethod
     def _cell(cls, value: Any) -> Any:
-        return _int_list(value, 2, "[x, y] (two integers, a cell)")
+        return int_list(value, 2, "[x, y] (two integers, a cell)")
 
     @model_validator(mode="after")
     def _fields_of_kind(self) -> Robot:
@@ -130,11 +130,17 @@ class Robot(_Model):
                 raise ValueError("a uav needs speed (m/s)")
             if "sensing_range" in given:
                 raise ValueError("sensing_range applies to rovers only")
+            if self.flight_budget is not None and not math.isfinite(self.flight_budget):
+                raise ValueError(
+                    "flight_budget must be a finite number of seconds (leave it "
+                    "out for an unlimited budget)"
+                )
         else:
             if "speed" in given:
                 raise ValueError("speed applies to uavs only (a rover's speed is the terrain's)")
-            if "survey_time" in given:
-                raise ValueError("survey_time applies to uavs only")
+            for name in ("survey_time", "flight_budget", "miss_rate"):
+                if name in given:
+                    raise ValueError(f"{name} applies to uavs only")
         return self
 
 
@@ -147,41 +153,7 @@ class Goal(_Model):
     @field_validator("at", mode="before")
     @classmethod
     def _cell(cls, value: Any) -> Any:
-        return _int_list(value, 2, "[x, y] (two integers, a cell)")
-
-
-class UncertainRegion(_Model):
-    """A rectangle whose traversability is unknown before the mission, blocked with p_blocked."""
-
-    name: str = Field(pattern=_NAME)
-    rect: tuple[int, int, int, int] = Field(description="[x0, y0, x1, y1), cells")
-    p_blocked: float = Field(default=0.5, ge=0, le=1)
-
-    @field_validator("rect", mode="before")
-    @classmethod
-    def _four(cls, value: Any) -> Any:
-        return _int_list(value, 4, "[x0, y0, x1, y1] (four integers, cells)")
-
-    @field_validator("rect")
-    @classmethod
-    def _non_empty(cls, rect: tuple[int, int, int, int]) -> tuple[int, int, int, int]:
-        x0, y0, x1, y1 = rect
-        if x1 <= x0 or y1 <= y0:
-            raise ValueError(f"rect {list(rect)} is empty: it needs x0 < x1 and y0 < y1")
-        return rect
-
-    @property
-    def centre(self) -> tuple[float, float]:
-        """Centre of the rect in cell coordinates (x, y), fractional."""
-        x0, y0, x1, y1 = self.rect
-        return ((x0 + x1 - 1) / 2.0, (y0 + y1 - 1) / 2.0)
-
-    def mask(self, shape: tuple[int, int]) -> np.ndarray:
-        """The rect as a boolean (H, W) mask."""
-        m = np.zeros(shape, dtype=bool)
-        x0, y0, x1, y1 = self.rect
-        m[y0:y1, x0:x1] = True
-        return m
+        return int_list(value, 2, "[x, y] (two integers, a cell)")
 
 
 class Scenario(_Model):
@@ -384,6 +356,19 @@ class Scenario(_Model):
     def uavs(self) -> dict[str, Robot]:
         """The UAVs by name, in file order."""
         return {n: r for n, r in self.robots.items() if r.kind == "uav"}
+
+    def uav_specs(self) -> dict[str, Any]:
+        """The UAVs as the simulator and the planners see them (``UavSpec`` by name)."""
+        from filterplan.manager.simulation import UavSpec
+
+        out = {}
+        for n, r in self.uavs.items():
+            assert r.speed is not None  # validated for uavs
+            budget = math.inf if r.flight_budget is None else float(r.flight_budget)
+            out[n] = UavSpec(
+                tuple(r.start), float(r.speed), float(r.survey_time), budget, float(r.miss_rate)
+            )
+        return out
 
     @cached_property
     def region(self) -> dict[str, UncertainRegion]:
