@@ -57,8 +57,8 @@ from .symbolic.engines import solve as solve
 from .symbolic.engines import top_k as top_k
 
 # missions (through their packages: the modules inside are being reorganised)
-from .manager import MissionResult as MissionResult
-from .manager import run_mission as run_mission
+from .missions import MissionResult as MissionResult
+from .missions import run_mission as run_mission
 from .missions import Scenario as Scenario
 from .missions import load_scenario as load_scenario
 

@@ -145,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
             r = run_mission(scen, strategy=strategy, seed=seed)
             rows.append(r)
             plot_mission(r, out / f"mission_{name}_{strategy}.png", scenario=scen)
-        print(f"world: {rows[0].blocked}")
+        print(f"world: {rows[0].world}")
         print(f"{'':<22}{'filter':>10}{'moveto':>10}")
         for field in (
             "success",
