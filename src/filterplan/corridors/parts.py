@@ -19,8 +19,9 @@ True
 
 from __future__ import annotations
 
+import inspect
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -113,8 +114,15 @@ def labels_decode(code: list[int], shape: tuple[int, int]) -> np.ndarray:
     return (np.repeat(arr[:, 0], arr[:, 1]) - 1).astype(np.int32).reshape(shape)
 
 
+def _short_description(schema: dict[str, Any], cls: type) -> None:
+    # the plan file schema (docs/plan-schema.json) describes each part by the first paragraph
+    # of its docstring: the examples below it are for people reading the code
+    if cls.__doc__:
+        schema["description"] = inspect.cleandoc(cls.__doc__).split("\n\n")[0]
+
+
 class _Model(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", json_schema_extra=_short_description)
 
 
 class EndRegion(_Model):
