@@ -68,9 +68,21 @@ def update_plan(plan: CorridorPlan, blocked: np.ndarray, grid: CostGrid) -> Corr
 
     NoPathError when no sequence stays within the bound (replan with a larger margin).
 
-    >>> later = plan.update(blocked, grid)  # doctest: +SKIP
-    >>> later.num_sequences <= plan.num_sequences  # doctest: +SKIP
-    True
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> from filterplan.corridors import update_plan
+    >>> blocked = np.zeros(grid.shape, bool)
+    >>> blocked[:12, 30] = True                      # the northern way turns out blocked
+    >>> later = update_plan(plan, blocked, grid)
+    >>> later.num_sequences
+    1
     """
     from filterplan.navigation import navigation_function
 
@@ -88,7 +100,7 @@ def update_plan(plan: CorridorPlan, blocked: np.ndarray, grid: CostGrid) -> Corr
         raise NoPathError("the blockage leaves no way to the goal inside the plan's region")
     usable = np.isfinite(cost) & np.isfinite(g) & np.isfinite(h)
     topo, _ = _topology(plan)
-    from filterplan.corridors.model import labels_decode
+    from filterplan.corridors.parts import labels_decode
 
     shape = (plan.map.height, plan.map.width)
     part = plan.corridor_partition()
@@ -144,7 +156,7 @@ def _recounted(plan, topo, costs, optimum_units, h, optimal) -> CorridorPlan:
 
 
 def _rewritten(plan, counted: Counted, kept: list[int], h, optimal) -> CorridorPlan:
-    from filterplan.corridors.model import Connection, labels_decode, labels_encode
+    from filterplan.corridors.parts import Connection, labels_decode, labels_encode
 
     scale = plan.cost_scale
     total = counted.counts.total

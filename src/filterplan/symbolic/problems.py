@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import re
 from fractions import Fraction
-from pathlib import Path
 from typing import Any, Literal
 
 import unified_planning.model.htn as htn
@@ -37,7 +36,6 @@ __all__ = [
     "NAME_PATTERN",
     "ExportedProblem",
     "to_problem",
-    "export_demo",
     "pddl_names",
 ]
 
@@ -119,7 +117,22 @@ _TIME_RESOLUTION = 1000
 
 
 class ExportedProblem(BaseModel):
-    """A unified-planning problem built from a corridor plan, with its name maps."""
+    """A unified-planning problem built from a corridor plan, with its name maps.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> from filterplan.symbolic import to_problem
+    >>> ex = to_problem(plan, kind="classical")
+    >>> ex.kind, ex.num_sequences, ex.start, ex.goal
+    ('classical', 2, 'rstart', 'rgoal')
+    """
 
     model_config = ConfigDict(arbitrary_types_allowed=True, frozen=True)
 
@@ -422,8 +435,19 @@ def to_problem(
     ``methods`` (hierarchical): "sequences", "recursive" or "auto" (sequences when the plan has
     at most ``max_sequence_methods``); ``durations`` (temporal): "seconds" (real) or "units".
 
-    >>> ex = to_problem(plan)                                # doctest: +SKIP
-    >>> ex.problem.action("cross")                           # doctest: +SKIP
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60))
+    >>> cost[12:28, 25:35] = np.inf                  # a block: one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> from filterplan.symbolic import to_problem
+    >>> ex = to_problem(plan, kind="temporal")
+    >>> ex.problem.action("cross").name, ex.cost_scale == plan.cost_scale
+    ('cross', True)
     """
     prof, kind = _check_options(kind, profile, methods, durations, robot, plan)
     # model_copy(update=...) keeps the cached views (crossings, corridor): drop them.
@@ -456,7 +480,7 @@ def to_problem(
 
     return ExportedProblem(
         problem=problem,
-        kind=kind,  # type: ignore[arg-type]
+        kind=kind,
         profile=prof.name,
         robot=robot,
         start=enc.pname[plan.start_region],
@@ -466,7 +490,7 @@ def to_problem(
         place_of={v: k for k, v in enc.pname.items()},
         renamed={k: v for k, v in {**enc.cname, **enc.pname}.items() if k != v},
         cost_units=units,
-        methods=used_methods,  # type: ignore[arg-type]
+        methods=used_methods,
         num_sequences=plan.num_sequences,
         sequence_bound_units=_bound_units(plan, scale),
         action=prof.action,
@@ -529,87 +553,3 @@ def _add_methods(problem: Any, enc: _Encoding, methods: str, act: Any) -> None:
         m.set_ordered(s1, s2)
         problem.add_method(m)
     problem.task_network.add_subtask(reach, enc.rover, goal)
-
-
-def export_demo(
-    out_dir: str | Path = "domains/demo", *, margin: str = "10%", save_plan: bool = False
-) -> dict[str, Any]:
-    """Plan the default outdoor map (default start and goal) and write its three exports.
-
-    Writes classical/ and temporal/ (PDDL), hierarchical/ (HDDL) and README.md, plus plan.json
-    with ``save_plan``; returns a summary holding the plan itself under "plan".
-    """
-    from filterplan.corridors.plan import plan_corridors
-    from filterplan.maps.generate import DEFAULT_GOAL, DEFAULT_START, load_default_map
-
-    out = Path(out_dir)
-    plan = plan_corridors(load_default_map(), DEFAULT_START, DEFAULT_GOAL, margin)
-    out.mkdir(parents=True, exist_ok=True)
-    if save_plan:
-        plan.save(out / "plan.json")
-    from filterplan.symbolic.anml import write_anml
-    from filterplan.symbolic.pddl import write_pddl
-
-    files = {k: [str(p) for p in write_pddl(to_problem(plan, k), out / k)] for k in KINDS}
-    for prof in ("plansys2", "rosplan"):
-        files[prof] = [str(p) for p in write_pddl(to_problem(plan, profile=prof), out / prof)]
-    files["anml"] = [str(write_anml(to_problem(plan), out / "anml"))]
-    best = plan.best()
-    summary = {
-        "plan": plan,
-        "files": files,
-        "num_sequences": plan.num_sequences,
-        "corridors": len(plan.corridors),
-        "end_regions": len(plan.end_regions),
-        "best": best.corridors if best else [],
-        "best_cost_units": plan.best_cost_units,
-        "sequence_bound_units": plan.sequence_bound_units,
-        "cost_scale": plan.cost_scale,
-    }
-    from filterplan.files import atomic_write
-
-    atomic_write(out / "README.md", _demo_readme(summary, margin))
-    return summary
-
-
-def _demo_readme(s: dict[str, Any], margin: str) -> str:
-    methods = "one method per sequence" if s["num_sequences"] <= 20 else "recursive methods"
-    return f"""# Demo plan as planning problems
-
-Generated by `filterplan.symbolic.problems.export_demo("domains/demo")`
-(`python -m filterplan.symbolic.problems domains/demo`): the corridor plan of the default
-outdoor map (`domains/outdoor`, default start and goal, margin {margin}). Do not edit by hand.
-
-- `classical/`: PDDL with action costs (`:action-costs`), one lifted action
-  `cross(?r ?c ?from ?to)`; costs `crossing_cost(?c ?from)` in plan units (they depend on
-  the direction), {s["cost_scale"]:g} units per second.
-- `temporal/`: PDDL 2.1, durative `cross` lasting `crossing_time(?c ?from)`, the crossing's
-  cost in seconds; the robot's place is `robot_at` (`at` is also PDDL 2.1's `(at start ...)`).
-- `hierarchical/`: HDDL, task `reach(?r ?p)`, {methods}.
-- `plansys2/`, `rosplan/`: the temporal problem for PlanSys2 and ROSPlan (profiles
-  `plansys2`, `rosplan`: durative actions only, negative conditions compiled away,
-  ROSPlan's `goto_waypoint ?v ?from ?to` with the corridor as fourth parameter).
-- `anml/`: the classical problem in ANML, costs kept as a `total_cost` accumulator.
-
-Every PDDL file passes VAL's Parser with no error and no warning (tests/test_symbolic_profiles.py).
-
-The plan has {s["corridors"]} corridors, {s["end_regions"]} end regions and \
-{s["num_sequences"]} near-optimal sequences; the best costs {s["best_cost_units"]} units and \
-plans costing more than {s["sequence_bound_units"]} units are outside the margin.
-Best sequence: {" ".join(s["best"])}.
-
-Solve with `filterplan solve domains/demo/classical --planner fast-downward-opt`
-(see docs/symbolic.md for the engines and their times).
-"""
-
-
-if __name__ == "__main__":  # pragma: no cover
-    import json
-    import sys
-
-    # this module runs as __main__: use the importable one, whose classes the writers know
-    from filterplan.symbolic.problems import export_demo as _export
-
-    info = _export(*sys.argv[1:2])
-    info.pop("plan")
-    print(json.dumps(info, indent=1))
