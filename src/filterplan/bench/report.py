@@ -45,7 +45,7 @@ def _f(v: Any, nd: int = 1) -> str:
 
 
 def _figures(d: Path, fig_dir: Path, prefix: str) -> list[str]:
-    out = []
+    out: list[str] = []
     src = d / "figures"
     if not src.is_dir():
         return out
