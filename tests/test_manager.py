@@ -273,3 +273,21 @@ def test_dot_export_like_figure_5(rung):
     # backward crossings are written like figure 5's Corr::Exec(-a24)
     assert any(f"Corr::Exec(-{c.id})" in dot for c in plan.corridors if BACKWARD in c.directions)
     assert all(d in (FORWARD, BACKWARD) for c in plan.corridors for d in c.directions)
+
+
+def test_a_region_with_a_free_way_round_still_costs_when_seen_late():
+    """On open ground a way round a small region known in advance may cost nothing (equal-cost
+    paths), but a rover that sees it only from close by detours: the survey has a value."""
+    from filterplan.corridors import plan_corridors
+    from filterplan.manager.regions import UncertainRegion
+    from filterplan.manager.routing import crossing_hits
+    from filterplan.maps import CostGrid
+
+    g = CostGrid(np.ones((30, 70)))
+    plan = plan_corridors(g, (2, 5), (66, 25), margin="10%")
+    cells = np.asarray(plan.route(plan.best(), g).cells)
+    x, y = (int(v) for v in cells[len(cells) // 2])
+    reg = UncertainRegion(name="p", rect=(x - 1, y - 1, x + 2, y + 2), p_blocked=0.5)
+    (hit,) = crossing_hits(plan, g, [reg])[("c1", 1)]
+    assert hit.blocked_cost == pytest.approx(plan.corridor["c1"].cost_of(1))
+    assert hit.late_cost > hit.blocked_cost + 0.1

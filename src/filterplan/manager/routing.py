@@ -199,7 +199,7 @@ def crossing_hits(
             for r in meets:
                 cost_r, _ = _tube_way(grid, tube, a, b, masks[r.name])
                 extra = cost_r - base
-                if extra <= 1e-9:
+                if extra <= 1e-9 and not r.contains(cells).any():
                     continue  # blocking it changes nothing on this crossing
                 seen = np.flatnonzero(r.distance(cells) <= reach)
                 share = float(along[seen[0]] / base) if seen.size and base > 0 else 1.0
@@ -210,6 +210,10 @@ def crossing_hits(
                     rest, _ = _tube_way(grid, tube, at, b, masks[r.name])
                     late = float(along[seen[0]]) + rest
                 late_extra = max(extra, late - base) if math.isfinite(late) else extra
+                if late_extra <= 1e-9:
+                    # a way round known in advance may cost nothing (ties on the grid), yet a
+                    # region on the way seen only from close by means a detour: late_cost
+                    continue
                 cost = float(c.cost_of(d))
                 hit = Hit(r.name, share, cost + extra, cost + late_extra)
                 found.setdefault((c.id, d), []).append(hit)
