@@ -48,6 +48,8 @@ DOCTEST_MODULES = [
     "filterplan.symbolic.anml",
     "filterplan.symbolic.engines",
     "filterplan.bench",
+    "filterplan.manager",
+    "filterplan.missions",
 ]
 
 #: top-level names without a runnable example yet, and why

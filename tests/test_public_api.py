@@ -20,9 +20,6 @@ import filterplan
 from filterplan._lazy import stub_table
 
 SRC = Path(filterplan.__file__).resolve().parent
-# packages still on the former three-list form: rewritten on the missions branch, converted
-# to stubs by the lead once that lands (see docs/architecture.md)
-PENDING = {"filterplan.manager", "filterplan.missions"}
 
 
 def _packages() -> list[str]:
@@ -35,7 +32,7 @@ def _packages() -> list[str]:
     return out
 
 
-STUBBED = [p for p in _packages() if p not in PENDING]
+STUBBED = _packages()
 
 
 def _stub(package: str) -> Path:
@@ -71,7 +68,7 @@ def test_every_listed_name_resolves_to_its_module(package):
             assert value.__module__ == module, (name, value.__module__)
         # and public in that module too
         mod_all = getattr(importlib.import_module(module), "__all__", None)
-        if mod_all is not None and not module.endswith(("filterplan.manager", "missions")):
+        if mod_all is not None:
             assert name in mod_all, f"{name} is not in {module}.__all__"
 
 

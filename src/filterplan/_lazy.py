@@ -34,7 +34,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["attach_stub", "lazy_exports", "stub_table"]
+__all__ = ["attach_stub", "stub_table"]
 
 
 def stub_table(package: str, stub: str | Path) -> dict[str, str]:
@@ -112,25 +112,3 @@ def attach_stub(
 
     return __getattr__, __dir__, names
 
-
-def lazy_exports(
-    package: str, exports: dict[str, str], names: list[str]
-) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
-    """The former three-list form (a table, ``__all__`` and a ``TYPE_CHECKING`` block).
-
-    Kept only for the packages still being rewritten elsewhere (``manager``, ``missions``);
-    new code uses :func:`attach_stub`.
-    """
-
-    def __getattr__(name: str) -> Any:
-        module = exports.get(name)
-        if module is None:
-            raise AttributeError(f"module {package!r} has no attribute {name!r}")
-        value = getattr(importlib.import_module(module), name)
-        setattr(sys.modules[package], name, value)
-        return value
-
-    def __dir__() -> list[str]:
-        return list(names)
-
-    return __getattr__, __dir__

@@ -1,0 +1,32 @@
+"""Whole missions: scenarios, strategies, surveys, contingency plans, the task filter (lazy)."""
+
+from ..manager.regions import UncertainRegion as UncertainRegion
+from .contingency import Branch as Branch
+from .contingency import ContingencyPlan as ContingencyPlan
+from .contingency import contingency_plan as contingency_plan
+from .plot import plot_mission as plot_mission
+from .run import Mission as Mission
+from .run import MissionPlan as MissionPlan
+from .run import MissionResult as MissionResult
+from .run import prepare_mission as prepare_mission
+from .run import run_mission as run_mission
+from .scenario import Goal as Goal
+from .scenario import Robot as Robot
+from .scenario import Scenario as Scenario
+from .scenario import corridor_cells as corridor_cells
+from .scenario import crossroads_raster as crossroads_raster
+from .scenario import load_scenario as load_scenario
+from .scenario import uncertain_corridors as uncertain_corridors
+from .strategies import run_moveto as run_moveto
+from .survey import CrossingSpec as CrossingSpec
+from .survey import SurveyProblem as SurveyProblem
+from .survey import SurveySpec as SurveySpec
+from .survey import TaskAction as TaskAction
+from .survey import TaskPlan as TaskPlan
+from .survey import build_survey_problem as build_survey_problem
+from .survey import solve_survey as solve_survey
+from .task_filter import ChoiceNode as ChoiceNode
+from .task_filter import ChoiceTree as ChoiceTree
+from .task_filter import TreePlan as TreePlan
+from .task_filter import build_choice_tree as build_choice_tree
+from .task_filter import task_alternatives as task_alternatives
