@@ -215,6 +215,7 @@ def plan(
     from filterplan.limits import check_margin, check_plan_range, check_stage_memory
 
     grid = _load(map, classes, resolution, max_cells)
+    s, g = grid.check_cell(start, "start"), grid.check_cell(goal, "goal")
     check_margin(margin, _optimum_lower_bound(grid, start, goal))
     # every output checked (not an input, its folder exists, a figure suffix) before planning
     outs = Outputs()
@@ -226,7 +227,7 @@ def plan(
     check_stage_memory(grid.cost.size, "plan")
     t0 = time.perf_counter()
     res = plan_corridors_full(
-        grid, start, goal, margin, min_hole_area=min_hole_area, significance=significance
+        grid, s, g, margin, min_hole_area=min_hole_area, significance=significance
     )
     elapsed = time.perf_counter() - t0
     p = res.plan
@@ -362,11 +363,12 @@ def _report(exc: BaseException) -> int:
 
 def _click_exceptions() -> Any:
     """The exception classes typer raises: its own copy of click's (typer >= 0.2x), or click's."""
+    import importlib
+
     try:
-        from typer._click import exceptions
+        return importlib.import_module("typer._click.exceptions")
     except ImportError:
-        from click import exceptions
-    return exceptions
+        return importlib.import_module("click.exceptions")
 
 
 def _silence_stdout() -> None:

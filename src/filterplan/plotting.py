@@ -206,11 +206,11 @@ def draw_topology(ax, plan) -> list[Any]:
     ax.set_xlim(min(xs) - pad, max(xs) + pad)
     ax.set_ylim(min(ys) - pad, max(ys) + pad)
     ax.set_aspect("equal")
-    items = [(regions[r.id], r.id, "#dde6f5") for r in plan.end_regions]
+    items: list[tuple[Any, str, str]] = [(regions[r.id], r.id, "#dde6f5") for r in plan.end_regions]
     for c in plan.corridors:
-        a, b = np.asarray(regions[c.entry]), np.asarray(regions[c.exit])
+        pa, pb = np.asarray(regions[c.entry]), np.asarray(regions[c.exit])
         cost = c.cost if 1 in c.directions else c.backward_cost
-        items.append(((a + b) / 2, f"{c.id} {cost:.0f}s", "#fbe3d6"))
+        items.append(((pa + pb) / 2, f"{c.id} {cost:.0f}s", "#fbe3d6"))
     labels = place_labels(ax, items, fontsize=6.5)
     ax.set_title(
         f"Topological plan: {plan.num_sequences} sequences over {len(plan.corridors)} corridors"

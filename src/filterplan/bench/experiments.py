@@ -318,6 +318,7 @@ class Alternatives(Experiment):
 
     def plan(self, *, quick: bool, seeds: int) -> Plan:
         """Maps x queries x methods."""
+        maps: list[tuple[str, int] | tuple[str, int, str]]
         if quick:
             maps = [("crossroads-32", 1), ("rmtst01", 1)]
         else:
@@ -470,6 +471,7 @@ def stability_task(
     )
     if res is not None:
         best = res.plan.best()
+        cells: np.ndarray | list[tuple[int, int]]
         try:
             cells = sequence_path(pgrid, res, best).cells
         except FilterplanError:

@@ -206,8 +206,9 @@ def run_experiment(
     """
     import pandas as pd
 
-    from filterplan.bench.experiments import get_experiment
+    from filterplan.bench.experiments import Experiment, get_experiment
 
+    exp: Experiment
     if family is not None:
         if name != "missions":
             raise InputError("--family goes with the missions experiment only")
@@ -293,7 +294,7 @@ def _meta(name: str, quick: bool, seeds: int, plan: Any) -> dict[str, Any]:
     import platform
     from importlib.metadata import PackageNotFoundError, version
 
-    vers = {}
+    vers: dict[str, str | None] = {}
     for pkg in ("filterplan", "numpy", "scipy", "networkx", "dask", "distributed", "pandas"):
         try:
             vers[pkg] = version(pkg)

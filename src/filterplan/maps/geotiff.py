@@ -228,7 +228,7 @@ def georeference_tags(grid: Any) -> list[tuple[int, str, int, Any, bool]]:
         c, s = math.cos(grid.yaw), math.sin(grid.yaw)
         # columns along (cos, sin), rows along (sin, -cos): down the rotated map
         tx, ty = ox - h * res * s, oy + h * res * c  # the top-left corner
-        matrix = (res * c, res * s, 0.0, tx, res * s, -res * c, 0.0, ty)
+        matrix: tuple[float, ...] = (res * c, res * s, 0.0, tx, res * s, -res * c, 0.0, ty)
         matrix += (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
         tags.append((_TRANSFORMATION, "d", 16, matrix, True))
     keys = [(_MODEL_TYPE, 0, 1, _PROJECTED), (_RASTER_TYPE, 0, 1, _PIXEL_IS_AREA)]
