@@ -24,6 +24,7 @@ DOCTEST_MODULES = [
     "filterplan",
     "filterplan._lazy",
     "filterplan.resources",
+    "filterplan.files",
     "filterplan.errors",
     "filterplan.maps.grid",
     "filterplan.margins",

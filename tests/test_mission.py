@@ -29,7 +29,8 @@ SEEDS = range(4)
 
 
 def _needs_shared(path: Path) -> bool:
-    return "shared/data" in path.read_text()
+    # files in the external data folder are written data:<path> (filterplan.files)
+    return "data:" in path.read_text()
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from filterplan.errors import InputError
+from filterplan.files import locate_data_path
 from filterplan.maps.io import load_map
 from filterplan.missions.scenario import (
     CROSSROADS_CLASSES,
@@ -29,9 +30,18 @@ def crossroads():
     return sc, sc.plan()
 
 
+def _files(sc: Scenario) -> tuple[Path, Path | None]:
+    """The scenario's map and class table, found as the scenario finds them (``data:`` paths
+    in the external data folder)."""
+    here = sc.base_dir / "scenario.yaml"
+    classes = None if sc.classes is None else locate_data_path(sc.classes, here)
+    return locate_data_path(sc.map, here), classes
+
+
 def _check_uncertain_cells(sc: Scenario) -> None:
     grid = sc.load_grid()
-    raw = load_map(sc.map_path, classes=sc.classes_path, resolution=sc.resolution)
+    map_file, classes = _files(sc)
+    raw = load_map(map_file, classes=classes, resolution=sc.resolution)
     for region in sc.uncertain:
         x0, y0, x1, y1 = region.rect
         assert grid.unknown_mask[y0:y1, x0:x1].all()
@@ -116,7 +126,9 @@ def test_outdoor_scenario_patch_on_the_best_route():
 def test_dfki_scenario_blocked_cells_inside_the_rect(shared_data):
     sc = load_scenario(SCENARIOS / "dfki.yaml")
     track = shared_data / "dfki_test_track"
-    assert sc.map_path == (track / "terrain.tif").resolve()
+    # a data: path, in the external data folder: found from an installed wheel too
+    assert sc.map == "data:dfki_test_track/terrain.tif"
+    assert _files(sc) == (track / "terrain.tif", track / "terrain_classes.txt")
     _check_uncertain_cells(sc)
     free = load_map(track / "terrain.tif", resolution=0.1)
     blocked = load_map(track / "terrain-blocked.tif", resolution=0.1)
@@ -189,6 +201,32 @@ def test_relative_paths_are_relative_to_the_file(tmp_path):
     sc = load_scenario(_write(tmp_path / "sub", data))
     assert sc.map_path == (tmp_path / "maps" / "crossroads.png").resolve()
     assert sc.load_grid().shape == (100, 160)
+
+
+def test_data_paths_are_in_the_external_data_folder(tmp_path, monkeypatch):
+    data_folder = tmp_path / "external"
+    (data_folder / "maps").mkdir(parents=True)
+    for f in ("crossroads.png", "crossroads_classes.txt"):
+        (data_folder / "maps" / f).write_bytes((SCENARIOS / f).read_bytes())
+    data = {**_base(), "map": "data:maps/crossroads.png", "classes": "data:maps/crossroads_classes.txt"}
+    path = _write(tmp_path, data)
+    monkeypatch.setenv("FILTERPLAN_DATA", str(data_folder))
+    assert load_scenario(path).load_grid().shape == (100, 160)
+    # a missing file, a wrong or absent folder, a path out of the folder: one line each
+    monkeypatch.setenv("FILTERPLAN_DATA", str(tmp_path))
+    with pytest.raises(InputError, match=r"^s.yaml: map: 'data:maps/crossroads.png' not found in the external data folder .*FILTERPLAN_DATA"):
+        load_scenario(path)
+    monkeypatch.setenv("FILTERPLAN_DATA", str(tmp_path / "nope"))
+    with pytest.raises(InputError, match=r"^s.yaml: map: 'data:maps/crossroads.png': FILTERPLAN_DATA=.*nope is not a folder$"):
+        load_scenario(path)
+    monkeypatch.delenv("FILTERPLAN_DATA")
+    monkeypatch.setattr("filterplan.files.data_dir", lambda: None)
+    with pytest.raises(InputError, match=r"^s.yaml: map: .* is in the external data folder, which is not here: set FILTERPLAN_DATA"):
+        load_scenario(path)
+    monkeypatch.setenv("FILTERPLAN_DATA", str(data_folder))
+    for bad in ("data:../maps/crossroads.png", "data:/maps/crossroads.png", "data:"):
+        with pytest.raises(InputError, match=r"write data:<path inside the external data folder>"):
+            load_scenario(_write(tmp_path, {**data, "map": bad}))
 
 
 def _set(path: str, value: object):

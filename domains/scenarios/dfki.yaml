@@ -1,10 +1,11 @@
 # The DFKI outdoor test track (shared data, 0.1 m/cell) with the bottom lane of unknown state:
 # terrain-blocked.tif is terrain.tif with cells x 273..435, y 314..331 made obstacles, all
-# inside the rect below.
+# inside the rect below. "data:" paths are in the external data folder ($FILTERPLAN_DATA, else
+# ../shared/data; filterplan.files.locate_data_path), found from a checkout or an installed wheel.
 name: dfki-bottom-lane
 description: DFKI test track, the bottom lane may be blocked (compare terrain-blocked.tif)
-map: ../../../shared/data/dfki_test_track/terrain.tif
-classes: ../../../shared/data/dfki_test_track/terrain_classes.txt
+map: data:dfki_test_track/terrain.tif
+classes: data:dfki_test_track/terrain_classes.txt
 resolution: 0.1
 margin: 15%
 robots:

@@ -4,7 +4,10 @@
   :func:`read_bytes` also caps the size. Every file read this way is remembered (per command,
   see :func:`tracking_inputs`) so that no output can overwrite an input.
 - **Paths inside data files** (:func:`resolve_data_path`) are resolved against their file, ``..``
-  allowed, and checked for the expected suffix and kind before anything is read. While such a
+  allowed, and checked for the expected suffix and kind before anything is read. A path written
+  ``data:<path>`` is in the external data folder instead (:func:`locate_data_path`:
+  ``$FILTERPLAN_DATA``, else ``../shared/data``, see :mod:`filterplan.resources`), so a packaged
+  scenario can name the DFKI track from an installed wheel as well as from a checkout. While such a
   file is read (:func:`referenced`), readers quote its content through :func:`shown`, which then
   withholds it: an error must not become a way to read arbitrary files.
 - **YAML** (:func:`load_yaml`): size capped, nesting and alias expansion bounded before the
@@ -31,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from filterplan.errors import InputError
+from filterplan.resources import DATA_ENV, data_dir
 
 __all__ = [
     "MAX_YAML_BYTES",
@@ -39,6 +43,8 @@ __all__ = [
     "read_bytes",
     "read_text",
     "resolve_data_path",
+    "locate_data_path",
+    "EXTERNAL_DATA_PREFIX",
     "referenced",
     "shown",
     "load_yaml",
@@ -50,6 +56,9 @@ __all__ = [
     "mark_interrupted",
     "interrupted",
 ]
+
+#: A path inside a data file that starts with this is in the external data folder.
+EXTERNAL_DATA_PREFIX = "data:"
 
 #: YAML documents (scenarios, ROS map metadata) are small; bigger files are refused unread.
 MAX_YAML_BYTES = 1 << 20
@@ -174,27 +183,80 @@ def resolve_data_path(
     what: str,
 ) -> Path:
     """The file a data file names in ``field``: relative to the folder of ``base`` (``..``
-    allowed), with one of ``suffixes`` (lower case, e.g. ``(".map",)``; empty: any) and a
-    regular, readable file. The named file's content is not read here."""
+    allowed) or, written ``data:<path>``, in the external data folder; with one of ``suffixes``
+    (lower case, e.g. ``(".map",)``; empty: any) and a regular, readable file. The named file's
+    content is not read here.
+
+    Examples
+    --------
+    >>> from filterplan.files import resolve_data_path
+    >>> from filterplan.resources import domain_path
+    >>> scenario = domain_path("scenarios", "outdoor.yaml")
+    >>> resolve_data_path("../outdoor/outdoor.png", scenario, "map", (".png",), "map").name
+    'outdoor.png'
+    """
     source = Path(base).name
-    if not isinstance(value, str) or not value.strip():
-        raise InputError(f"{source}: {field}: must be a file name, got {value!r}")
-    if "\x00" in value:
-        raise InputError(f"{source}: {field}: file name contains a NUL byte")
-    rel = Path(value)
-    p = rel if rel.is_absolute() else Path(base).parent / rel
+    p = locate_data_path(value, base, field)
     if suffixes and not any(p.name.lower().endswith(s) for s in suffixes):
         raise InputError(
             f"{source}: {field}: {value!r} is not a {what} file (its name must end in "
             f"{', '.join(suffixes)})"
         )
     if not os.path.exists(p):  # a dangling symlink too
+        if value.startswith(EXTERNAL_DATA_PREFIX):
+            raise InputError(
+                f"{source}: {field}: {value!r} not found in the external data folder "
+                f"({p}; {DATA_ENV} names that folder)"
+            )
         raise InputError(f"{source}: {field}: file {p} not found")
     try:
         check_input_file(p, what)
     except InputError as e:
         raise InputError(f"{source}: {field}: {e}") from None
     return p
+
+
+def locate_data_path(value: Any, base: str | os.PathLike[str], field: str = "path") -> Path:
+    """Where a path written in the data file ``base`` points, before any check of the file.
+
+    A relative path is taken from the folder of ``base``; ``data:<path>`` from the external
+    data folder (:func:`filterplan.resources.data_dir`: ``$FILTERPLAN_DATA``, else
+    ``../shared/data``), and when there is none the :class:`InputError` says to set
+    ``FILTERPLAN_DATA``. :func:`resolve_data_path` also checks the file.
+
+    Examples
+    --------
+    >>> from unittest import mock
+    >>> from filterplan.files import locate_data_path
+    >>> locate_data_path("maps/a.png", "/srv/scenarios/s.yaml").as_posix()
+    '/srv/scenarios/maps/a.png'
+    >>> with mock.patch.dict("os.environ", {"FILTERPLAN_DATA": "/"}):
+    ...     locate_data_path("data:dfki_test_track/terrain.tif", "s.yaml").as_posix()
+    '/dfki_test_track/terrain.tif'
+    """
+    source = Path(base).name
+    if not isinstance(value, str) or not value.strip():
+        raise InputError(f"{source}: {field}: must be a file name, got {value!r}")
+    if "\x00" in value:
+        raise InputError(f"{source}: {field}: file name contains a NUL byte")
+    if value.startswith(EXTERNAL_DATA_PREFIX):
+        rel = Path(value[len(EXTERNAL_DATA_PREFIX) :])
+        if rel.is_absolute() or not rel.parts or ".." in rel.parts:
+            raise InputError(
+                f"{source}: {field}: {value!r}: write data:<path inside the external data folder>"
+            )
+        try:
+            folder = data_dir()
+        except InputError as e:  # FILTERPLAN_DATA set but wrong
+            raise InputError(f"{source}: {field}: {value!r}: {e}") from None
+        if folder is None:
+            raise InputError(
+                f"{source}: {field}: {value!r} is in the external data folder, which is not "
+                f"here: set {DATA_ENV} to it (default ../shared/data)"
+            )
+        return folder / rel
+    rel = Path(value)
+    return rel if rel.is_absolute() else Path(base).parent / rel
 
 
 @contextlib.contextmanager
