@@ -40,6 +40,8 @@ NEEDED = (
     "filterplan/_domains/scenarios/outdoor.yaml",
     "filterplan/_domains/scenarios/crossroads.yaml",
     "filterplan/_domains/scenarios/crossroads.png",
+    "filterplan/_domains/scenarios/dfki.yaml",
+    "filterplan/_domains/scenarios/families/default.yaml",
 )
 
 
@@ -145,6 +147,52 @@ def test_wrong_data_folder_is_one_line_exit_2(venv, tmp_path):
     assert r.returncode == 2
     assert r.stderr.strip() == f"error: {DATA_ENV}={tmp_path / 'nowhere'} is not a folder"
     assert not (tmp_path / "out").exists()
+
+
+_DFKI = (
+    "import sys\n"
+    "from filterplan.errors import InputError\n"
+    "from filterplan.missions import load_scenario\n"
+    "from filterplan.resources import domain_path\n"
+    "try:\n"
+    "    sc = load_scenario(domain_path('scenarios', 'dfki.yaml'))\n"
+    "except InputError as e:\n"
+    "    sys.exit(f'error: {e}')\n"
+    "print(sc.load_grid().shape)\n"
+)
+
+
+def test_packaged_scenario_finds_the_external_data(venv, tmp_path):
+    # dfki.yaml names its map data:dfki_test_track/terrain.tif: the external data folder, not
+    # a path beside the checkout, so the installed copy finds it through FILTERPLAN_DATA
+    python = str(venv / "bin" / "python")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    r = _run([python, "-c", _DFKI], cwd=tmp_path, env=_clean_env(**{DATA_ENV: str(empty)}))
+    assert r.returncode == 1
+    assert r.stderr.strip().startswith("error: dfki.yaml: map: 'data:dfki_test_track/terrain.tif'")
+    assert r.stderr.strip().endswith(f"{DATA_ENV} names that folder)"), r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    shared = data_dir()
+    if shared is None or not (shared / "dfki_test_track" / "terrain.tif").is_file():
+        pytest.skip("no external data here")
+    r = _run([python, "-c", _DFKI], cwd=tmp_path, env=_clean_env(**{DATA_ENV: str(shared)}))
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert r.stdout.strip() == "(341, 1000)"
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="missions/family.py finds DEFAULT_FAMILY through the repository layout "
+    "(parents[3] / 'domains'); resources.domain_path fixes it (missions branch)",
+)
+def test_default_family_is_found_from_the_wheel(venv, tmp_path):
+    code = (
+        "from filterplan.missions.family import DEFAULT_FAMILY, load_family\n"
+        "print(load_family(DEFAULT_FAMILY).name)\n"
+    )
+    r = _run([str(venv / "bin" / "python"), "-c", code], cwd=tmp_path, env=_clean_env())
+    assert r.returncode == 0, r.stderr[-3000:]
 
 
 def test_demo_runs_from_another_folder(venv, tmp_path):
