@@ -3,7 +3,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test lint format bench notebooks docs clean
+.PHONY: venv demo domains test lint format bench notebooks docs clean
 
 $(STAMP): pyproject.toml integrations/up/pyproject.toml integrations/ros2/pyproject.toml integrations/bt/pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -17,6 +17,10 @@ venv: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/python -m filterplan.demo --out demo-output
+
+# the demo plan's PDDL/HDDL/ANML exports people browse (checked by tests/test_symbolic.py)
+domains: $(STAMP)
+	$(BIN)/python -m filterplan.symbolic.demo domains/demo
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -364,3 +364,33 @@ def test_shipped_demo_files_parse_and_solve():
         assert problem.action("cross") is not None
     res = solve(read_problem(demo / "classical"), "fast-downward-opt", timeout=120)
     assert res.status == "solved_optimally" and res.valid is True
+
+
+@pytest.mark.slow
+def test_shipped_demo_files_are_a_fresh_export(tmp_path):
+    # domains/demo and the numbers docs/symbolic.md gives for it are those of the current
+    # planner: regenerate with `make domains` when this fails
+    import re
+
+    from filterplan.symbolic.demo import export_demo
+
+    demo = ROOT / "domains" / "demo"
+    info = export_demo(tmp_path / "demo")
+    fresh = sorted(p.relative_to(tmp_path / "demo") for p in (tmp_path / "demo").rglob("*.*"))
+    shipped = sorted(p.relative_to(demo) for p in demo.rglob("*.*"))
+    assert shipped == fresh
+    stale = [str(p) for p in fresh if (demo / p).read_text() != (tmp_path / "demo" / p).read_text()]
+    assert not stale, f"domains/demo is stale (run `make domains`): {stale}"
+    doc = (ROOT / "docs" / "symbolic.md").read_text()
+    summary = (
+        f"{info['corridors']} corridors, {info['end_regions']} end regions, "
+        f"{info['num_sequences']} sequences, best {info['best_cost_units']} units = "
+        f"{info['best_cost_units'] / info['cost_scale']:.1f} s, "
+        f"bound {info['sequence_bound_units']} units"
+    )
+    assert summary in re.sub(r"\s+", " ", doc), summary
+    plan = info["plan"]
+    listed = "; the sequences " + ", ".join(
+        f"`{' '.join(s.corridors)}` {s.cost_units}" for s in plan.sequences()
+    )
+    assert listed in re.sub(r"\s+", " ", doc), listed

@@ -2,7 +2,7 @@
  (:domain corridors-domain)
  (:objects
    rover - robot
-   r1 r2 r3 r4 rgoal rstart - place
+   r1 r2 r3 rgoal rstart - place
    c1 c2 c3 c4 c5 c6 c7 - corridor
  )
  (:init
@@ -12,23 +12,23 @@
               (leave_to c2 r2)
               (enter_from c3 r1)
               (leave_to c3 r2)
-              (enter_from c4 r2)
-              (leave_to c4 r3)
-              (enter_from c5 r3)
-              (leave_to c5 r4)
+              (enter_from c4 r1)
+              (leave_to c4 rgoal)
+              (enter_from c5 r2)
+              (leave_to c5 r3)
               (enter_from c6 r3)
-              (leave_to c6 r4)
-              (enter_from c7 r4)
+              (leave_to c6 rgoal)
+              (enter_from c7 r3)
               (leave_to c7 rgoal)
               (at rover rstart)
               (visited rstart)
-              (= (crossing_cost c1 rstart) 836)
-              (= (crossing_cost c2 r1) 567)
-              (= (crossing_cost c3 r1) 820)
-              (= (crossing_cost c4 r2) 18)
-              (= (crossing_cost c5 r3) 658)
-              (= (crossing_cost c6 r3) 435)
-              (= (crossing_cost c7 r4) 824)
+              (= (crossing_cost c1 rstart) 1239)
+              (= (crossing_cost c2 r1) 13)
+              (= (crossing_cost c3 r1) 266)
+              (= (crossing_cost c4 r1) 1540)
+              (= (crossing_cost c5 r2) 87)
+              (= (crossing_cost c6 r3) 1341)
+              (= (crossing_cost c7 r3) 1565)
               (= (total-cost) 0)
  )
  (:goal (and 

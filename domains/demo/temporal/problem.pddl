@@ -2,7 +2,7 @@
  (:domain corridors-domain)
  (:objects
    rover - robot
-   r1 r2 r3 r4 rgoal rstart - place
+   r1 r2 r3 rgoal rstart - place
    c1 c2 c3 c4 c5 c6 c7 - corridor
  )
  (:init
@@ -12,24 +12,24 @@
               (leave_to c2 r2)
               (enter_from c3 r1)
               (leave_to c3 r2)
-              (enter_from c4 r2)
-              (leave_to c4 r3)
-              (enter_from c5 r3)
-              (leave_to c5 r4)
+              (enter_from c4 r1)
+              (leave_to c4 rgoal)
+              (enter_from c5 r2)
+              (leave_to c5 r3)
               (enter_from c6 r3)
-              (leave_to c6 r4)
-              (enter_from c7 r4)
+              (leave_to c6 rgoal)
+              (enter_from c7 r3)
               (leave_to c7 rgoal)
               (robot_at rover rstart)
               (visited rstart)
               (idle rover)
-              (= (crossing_time c1 rstart) 83.6)
-              (= (crossing_time c2 r1) 56.7)
-              (= (crossing_time c3 r1) 82)
-              (= (crossing_time c4 r2) 1.8)
-              (= (crossing_time c5 r3) 65.8)
-              (= (crossing_time c6 r3) 43.5)
-              (= (crossing_time c7 r4) 82.4)
+              (= (crossing_time c1 rstart) 123.9)
+              (= (crossing_time c2 r1) 1.3)
+              (= (crossing_time c3 r1) 26.6)
+              (= (crossing_time c4 r1) 154)
+              (= (crossing_time c5 r2) 8.7)
+              (= (crossing_time c6 r3) 134.1)
+              (= (crossing_time c7 r3) 156.5)
  )
  (:goal (and 
            (robot_at rover rgoal)

@@ -527,9 +527,13 @@ def _add_methods(problem: Any, enc: _Encoding, methods: str, act: Any) -> None:
             m.set_task(reach, m.r, m.p)
             m.add_precondition(at(m.r, start))
             m.add_precondition(Equals(m.p, goal))
+            # subtask names given here: unified-planning's default (_t<n>) counts every
+            # subtask made in the process, so the same plan would not export the same file twice
             subs = [
-                m.add_subtask(act, m.r, corrs[cid], places[a], places[b])
-                for cid, a, b in zip(seq.corridors, seq.places, seq.places[1:], strict=False)
+                m.add_subtask(act, m.r, corrs[cid], places[a], places[b], ident=f"s{i}")
+                for i, (cid, a, b) in enumerate(
+                    zip(seq.corridors, seq.places, seq.places[1:], strict=False), 1
+                )
             ]
             if len(subs) > 1:
                 m.set_ordered(*subs)
@@ -548,8 +552,8 @@ def _add_methods(problem: Any, enc: _Encoding, methods: str, act: Any) -> None:
         m.add_precondition(at(m.r, frm))
         m.add_precondition(enc.link(m.c, frm, m.to))
         m.add_precondition(Not(visited(m.to)))
-        s1 = m.add_subtask(act, m.r, m.c, frm, m.to)
-        s2 = m.add_subtask(reach, m.r, m.p)
+        s1 = m.add_subtask(act, m.r, m.c, frm, m.to, ident="s1")
+        s2 = m.add_subtask(reach, m.r, m.p, ident="s2")
         m.set_ordered(s1, s2)
         problem.add_method(m)
-    problem.task_network.add_subtask(reach, enc.rover, goal)
+    problem.task_network.add_subtask(reach, enc.rover, goal, ident="s0")
