@@ -117,3 +117,29 @@ def test_api_reference_builds(tmp_path):
     assert (site / "api" / "index.html").is_file()
     navigation = (site / "api" / "navigation" / "index.html").read_text()
     assert "no corner cutting" in navigation
+
+
+def test_architecture_names_every_module():
+    # docs/architecture.md: each package's row names its modules, and only modules that exist;
+    # each top-level module is named somewhere on the page
+    import re
+
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    src = Path(filterplan.__file__).resolve().parent
+    problems = []
+    for init in sorted(src.glob("*/__init__.py")):
+        pkg = init.parent
+        rows = [ln for ln in text.splitlines() if f"| `filterplan.{pkg.name}` |" in ln]
+        if len(rows) != 1:
+            problems.append(f"{pkg.name}: {len(rows)} table rows")
+            continue
+        named = set(re.findall(r"`([\w]+\.py)`", rows[0]))
+        there = {p.name for p in pkg.glob("*.py")} - {"__init__.py"}
+        problems += [f"{pkg.name}/{m} is not named" for m in sorted(there - named)]
+        problems += [f"{pkg.name}/{m} is named but does not exist" for m in sorted(named - there)]
+    for mod in sorted(src.glob("*.py")):
+        if mod.name != "__init__.py" and not (
+            f"`{mod.name}`" in text or f"`filterplan.{mod.stem}`" in text
+        ):
+            problems.append(f"{mod.name} is not named")
+    assert not problems, "docs/architecture.md: " + "; ".join(problems)
