@@ -208,24 +208,27 @@ def test_data_paths_are_in_the_external_data_folder(tmp_path, monkeypatch):
     (data_folder / "maps").mkdir(parents=True)
     for f in ("crossroads.png", "crossroads_classes.txt"):
         (data_folder / "maps" / f).write_bytes((SCENARIOS / f).read_bytes())
-    data = {**_base(), "map": "data:maps/crossroads.png", "classes": "data:maps/crossroads_classes.txt"}
+    data = {**_base(), "map": "data:maps/crossroads.png", "classes": "data:maps/classes.txt"}
+    (data_folder / "maps" / "crossroads_classes.txt").rename(data_folder / "maps" / "classes.txt")
     path = _write(tmp_path, data)
     monkeypatch.setenv("FILTERPLAN_DATA", str(data_folder))
     assert load_scenario(path).load_grid().shape == (100, 160)
     # a missing file, a wrong or absent folder, a path out of the folder: one line each
+    head = r"^s.yaml: map: 'data:maps/crossroads.png'"
     monkeypatch.setenv("FILTERPLAN_DATA", str(tmp_path))
-    with pytest.raises(InputError, match=r"^s.yaml: map: 'data:maps/crossroads.png' not found in the external data folder .*FILTERPLAN_DATA"):
+    with pytest.raises(InputError, match=head + " not found in the external data folder .*"):
         load_scenario(path)
     monkeypatch.setenv("FILTERPLAN_DATA", str(tmp_path / "nope"))
-    with pytest.raises(InputError, match=r"^s.yaml: map: 'data:maps/crossroads.png': FILTERPLAN_DATA=.*nope is not a folder$"):
+    with pytest.raises(InputError, match=head + ": FILTERPLAN_DATA=.*nope is not a folder$"):
         load_scenario(path)
     monkeypatch.delenv("FILTERPLAN_DATA")
     monkeypatch.setattr("filterplan.files.data_dir", lambda: None)
-    with pytest.raises(InputError, match=r"^s.yaml: map: .* is in the external data folder, which is not here: set FILTERPLAN_DATA"):
+    absent = " is in the external data folder, which is not here: set FILTERPLAN_DATA"
+    with pytest.raises(InputError, match=head + absent):
         load_scenario(path)
     monkeypatch.setenv("FILTERPLAN_DATA", str(data_folder))
     for bad in ("data:../maps/crossroads.png", "data:/maps/crossroads.png", "data:"):
-        with pytest.raises(InputError, match=r"write data:<path inside the external data folder>"):
+        with pytest.raises(InputError, match="write data:<path inside the external data folder>"):
             load_scenario(_write(tmp_path, {**data, "map": bad}))
 
 

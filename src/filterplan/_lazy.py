@@ -111,4 +111,3 @@ def attach_stub(
         return list(names)
 
     return __getattr__, __dir__, names
-
