@@ -181,11 +181,6 @@ def test_packaged_scenario_finds_the_external_data(venv, tmp_path):
     assert r.stdout.strip() == "(341, 1000)"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="missions/family.py finds DEFAULT_FAMILY through the repository layout "
-    "(parents[3] / 'domains'); resources.domain_path fixes it (missions branch)",
-)
 def test_default_family_is_found_from_the_wheel(venv, tmp_path):
     code = (
         "from filterplan.missions.family import DEFAULT_FAMILY, load_family\n"

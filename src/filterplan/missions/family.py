@@ -41,13 +41,12 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from filterplan.errors import InputError, NoPathError
 from filterplan.manager.regions import UncertainRegion
 from filterplan.manager.simulation import UavSpec
+from filterplan.resources import domain_path
 
 __all__ = ["FamilySpec", "SampledWorld", "load_family", "sample_world_of", "DEFAULT_FAMILY"]
 
 #: the family the bench runs by default
-DEFAULT_FAMILY = (
-    Path(__file__).resolve().parents[3] / "domains" / "scenarios" / "families" / "default.yaml"
-)
+DEFAULT_FAMILY = domain_path("scenarios", "families", "default.yaml")
 _MAX_QUERIES = 60
 
 

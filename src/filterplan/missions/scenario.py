@@ -165,7 +165,10 @@ class Scenario(_Model):
 
     name: str = Field(min_length=1)
     description: str = ""
-    map: str = Field(description="map file, relative to the scenario file")
+    map: str = Field(
+        description="map file, relative to the scenario file, or data:<path> in the external "
+        "data folder ($FILTERPLAN_DATA, else ../shared/data)"
+    )
     classes: str | None = Field(default=None, description="class table for class rasters")
     resolution: float | None = Field(default=None, gt=0, description="metres per cell")
     margin: str | float = Field(default="10%", description="corridor margin: seconds or 'N%'")
@@ -276,11 +279,18 @@ class Scenario(_Model):
 
     @property
     def map_path(self) -> Path:
-        return (self._base_dir / self.map).resolve()
+        from filterplan.files import locate_data_path
+
+        # relative to the scenario file, or data:<path> in the external data folder
+        return locate_data_path(self.map, self._base_dir / self._source, "map").resolve()
 
     @property
     def classes_path(self) -> Path | None:
-        return None if self.classes is None else (self._base_dir / self.classes).resolve()
+        from filterplan.files import locate_data_path
+
+        if self.classes is None:
+            return None
+        return locate_data_path(self.classes, self._base_dir / self._source, "classes").resolve()
 
     def _map_grid(self) -> CostGrid:
         if self._grid is None:
