@@ -123,5 +123,14 @@ def test_bench_runs_every_strategy_paired_with_a_control(tmp_path):
         assert (out / f).is_file(), f
     text = (out / "paired.md").read_text()
     assert "filter - moveto-scout" in text and "control: filter vs moveto" in text
+    # the results page: generated tables and figures, a person's reading after the header
+    from filterplan.bench.report import write_results
+
+    page = write_results(
+        {"family": out}, tmp_path / "docs" / "results.md", commit="abc", reading="## Reading\n\nx"
+    ).read_text()
+    assert page.index("## Reading") < page.index("## Missions on a family")
+    assert "### Targets" in page and "filter faster than moveto-scout" in page
+    assert (tmp_path / "docs" / "figures" / "results-family-family_regret.png").is_file()
     with pytest.raises(InputError, match="--family goes with the missions experiment"):
         run_experiment("stability", tmp_path / "x", family=spec)

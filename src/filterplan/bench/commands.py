@@ -84,6 +84,12 @@ def results(
     stability: Path | None = typer.Option(None, "--stability", help="bench output"),
     out: Path = typer.Option(Path("docs/results.md"), "--out", help="The page to write"),
     commit: str | None = typer.Option(None, "--commit", help="Commit the runs were made on"),
+    reading: Path | None = typer.Option(
+        None,
+        "--reading",
+        help="Markdown with the reading of these runs (written by a person), put after the "
+        "header; the tables and figures stay generated",
+    ),
 ) -> None:
     """Write the results page (docs/results.md) from bench output folders."""
     import subprocess
@@ -104,6 +110,13 @@ def results(
     for k, v in dirs.items():
         if not v.is_dir():
             raise InputError(f"--{k}: {v} is not a bench output folder")
+    text = None
+    if reading is not None:
+        try:
+            text = reading.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            why = exc.__class__.__name__
+            raise InputError(f"--reading: cannot read {reading} ({why})") from None
     if commit is None:
         try:
             commit = subprocess.run(
@@ -117,7 +130,9 @@ def results(
         if meta.is_file():
             data = json.loads(meta.read_text())
             commands[k] = data.get("command") or ""
-    write_results(dirs, out, commit=commit, commands={k: c for k, c in commands.items() if c})
+    write_results(
+        dirs, out, commit=commit, commands={k: c for k, c in commands.items() if c}, reading=text
+    )
     sys.stdout.write(f"{out}\n")
 
 

@@ -186,9 +186,15 @@ def _summary_section(d: Path, fig_dir: Path, prefix: str) -> list[str]:
 
 
 def results_page(
-    dirs: dict[str, Path], *, commit: str, fig_dir: Path | None = None, commands: dict | None = None
+    dirs: dict[str, Path],
+    *,
+    commit: str,
+    fig_dir: Path | None = None,
+    commands: dict | None = None,
+    reading: str | None = None,
 ) -> str:
-    """The markdown page from the given output folders (keys of :data:`EXPERIMENTS`)."""
+    """The markdown page from the given output folders (keys of :data:`EXPERIMENTS`), with a
+    person's ``reading`` of the runs (markdown) after the header when given."""
     unknown = set(dirs) - set(EXPERIMENTS)
     if unknown:
         raise InputError(f"unknown results {sorted(unknown)}; valid: {', '.join(EXPERIMENTS)}")
@@ -201,6 +207,8 @@ def results_page(
         f"`{commit}`. The machine is a shared 2-core one: times of runs are wall-clock there.",
         "",
     ]
+    if reading:
+        lines += [reading.strip(), ""]
     for key, title in EXPERIMENTS.items():
         d = dirs.get(key)
         lines += [f"## {title}", ""]
@@ -227,10 +235,17 @@ def results_page(
 
 
 def write_results(
-    dirs: dict[str, Path], out: Path, *, commit: str, commands: dict | None = None
+    dirs: dict[str, Path],
+    out: Path,
+    *,
+    commit: str,
+    commands: dict | None = None,
+    reading: str | None = None,
 ) -> Path:
     """Write the page to ``out`` (figures beside it, in ``figures/``)."""
     out = Path(out)
-    text = results_page(dirs, commit=commit, fig_dir=out.parent / "figures", commands=commands)
+    text = results_page(
+        dirs, commit=commit, fig_dir=out.parent / "figures", commands=commands, reading=reading
+    )
     out.write_text(text)
     return out
