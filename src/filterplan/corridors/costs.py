@@ -98,7 +98,9 @@ def junction_zones(
     return portals, zones
 
 
-def _sides(part: np.ndarray, cut: np.ndarray, k: int, cells: np.ndarray, win) -> tuple:
+def _sides(
+    part: np.ndarray, cut: np.ndarray, k: int, cells: np.ndarray, win: tuple[slice, slice]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """In a window round corridor k's cut: its cells on the a side and on the b side.
 
     The corridor's own cells without the cut fall apart into the two sides; the median, drawn
@@ -250,7 +252,8 @@ class _Clear:
 
     def window(self, win: tuple[slice, slice]) -> tuple[np.ndarray, np.ndarray]:
         """(from the start, to the goal): bool arrays of the window."""
-        return tuple(((m[win] >> self.bit) & 1) == 0 for m in self.maps)  # type: ignore[return-value]
+        start, goal = self.maps
+        return ((start[win] >> self.bit) & 1) == 0, ((goal[win] >> self.bit) & 1) == 0
 
 
 def crossing_regrets(

@@ -349,39 +349,47 @@ def count_sequences(
     def zeros() -> np.ndarray:
         return np.zeros(m, dtype=dtype) if dtype is np.int64 else np.array([0] * m, dtype=object)
 
-    fwd = [None] * n
-    fwd[s0] = zeros()
-    fwd[s0][0] = 1
+    # per state, counts by reduced cost spent (None: no within-slack path to / from it yet)
+    fwd: list[np.ndarray | None] = [None] * n
+    f0 = zeros()
+    f0[0] = 1
+    fwd[s0] = f0
     for a, b, _, r in trans:
-        if fwd[a] is None:
+        fa = fwd[a]
+        if fa is None:
             continue
-        if fwd[b] is None:
-            fwd[b] = zeros()
-        fwd[b][r:] += fwd[a][: m - r]
-    bwd = [None] * n
-    for k, s in enumerate(ex.states):
-        if s[0] == goal:
-            bwd[k] = zeros()
-            bwd[k][0] = 1
+        fb = fwd[b]
+        if fb is None:
+            fb = fwd[b] = zeros()
+        fb[r:] += fa[: m - r]
+    bwd: list[np.ndarray | None] = [None] * n
+    for k, st in enumerate(ex.states):
+        if st[0] == goal:
+            bk = bwd[k] = zeros()
+            bk[0] = 1
     for a, b, _, r in reversed(trans):
-        if bwd[b] is None:
+        bb = bwd[b]
+        if bb is None:
             continue
-        if bwd[a] is None:
-            bwd[a] = zeros()
-        bwd[a][r:] += bwd[b][: m - r]
-    if bwd[s0] is None:
+        ba = bwd[a]
+        if ba is None:
+            ba = bwd[a] = zeros()
+        ba[r:] += bb[: m - r]
+    root = bwd[s0]
+    if root is None:
         return SequenceCounts(total=0, best_cost=None, crossing_usage=usage)
-    total = int(bwd[s0].sum())
-    nz = np.nonzero(bwd[s0])[0]
+    total = int(root.sum())
+    nz = np.nonzero(root)[0]
     best = ex.h[start] + int(nz[0]) if nz.size else None
     cum = [None if x is None else np.cumsum(x) for x in bwd]
     conn: dict[tuple[int, int], int] = {}
     for a, b, i, r in trans:
-        if fwd[a] is None or cum[b] is None:
+        fa, cb = fwd[a], cum[b]
+        if fa is None or cb is None:
             continue
         # sequences through this transition: sum_{x + r + y <= slack} fwd[a][x] * bwd[b][y]
         lim = m - r
-        u = int(np.dot(fwd[a][:lim], cum[b][lim - 1 :: -1])) if lim > 0 else 0
+        u = int(np.dot(fa[:lim], cb[lim - 1 :: -1])) if lim > 0 else 0
         if u:
             usage[i] += u
     # connections: consecutive crossings (arriving at state s, leaving from state s)
@@ -396,15 +404,17 @@ def count_sequences(
         if not outs:
             continue
         for a, i1, r1 in ins:
-            if fwd[a] is None:
+            fa = fwd[a]
+            if fa is None:
                 continue
             for b, i2, r2 in outs:
-                if cum[b] is None:
+                cb = cum[b]
+                if cb is None:
                     continue
                 lim = m - r1 - r2
                 if lim <= 0:
                     continue
-                u = int(np.dot(fwd[a][:lim], cum[b][lim - 1 :: -1]))
+                u = int(np.dot(fa[:lim], cb[lim - 1 :: -1]))
                 if u:
                     conn[(i1, i2)] = conn.get((i1, i2), 0) + u
     return SequenceCounts(total=total, best_cost=best, crossing_usage=usage, connection_usage=conn)

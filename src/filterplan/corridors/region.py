@@ -97,6 +97,8 @@ def navigation_region(
     m = parse_margin(margin)
     start = grid.check_cell(start, "start")
     goal = grid.check_cell(goal, "goal")
+    # (source, stop at, bound): a plain bound, or ``then=(ratio, add)`` past the stop cell
+    sweeps: list[tuple[tuple[int, int], tuple[int, int] | None, float | tuple[float, float]]]
     if m.kind == "sigma":
         to_goal = navigation_function(grid, goal, stop_at=start)
         optimal = float(to_goal[start[1], start[0]])

@@ -170,7 +170,7 @@ def _bridge(cells: np.ndarray, a: tuple, b: tuple) -> np.ndarray | None:
     if a == b:
         return np.asarray([a], dtype=np.int64)
     inside = {(int(x), int(y)) for x, y in cells.tolist()} | {a, b}
-    prev = {a: None}
+    prev: dict[tuple[int, int], tuple[int, int] | None] = {a: None}
     queue = [a]
     for cur in queue:
         if cur == b:
@@ -185,8 +185,10 @@ def _bridge(cells: np.ndarray, a: tuple, b: tuple) -> np.ndarray | None:
     if b not in prev:
         return None
     chain = [b]
-    while prev[chain[-1]] is not None:
-        chain.append(prev[chain[-1]])
+    step = prev[b]
+    while step is not None:
+        chain.append(step)
+        step = prev[step]
     return np.asarray(chain[::-1], dtype=np.int64)
 
 

@@ -33,7 +33,9 @@ def _topology(plan: CorridorPlan) -> tuple[Topology, dict[str, int]]:
     """The plan's end regions and corridors as drafts (region index by id)."""
     ids = {r.id: n for n, r in enumerate(plan.end_regions)}
     regions = [
-        RegionDraft(np.asarray(r.cells, dtype=np.int64).reshape(-1, 2), r.kind, tuple(r.cell))
+        RegionDraft(
+            np.asarray(r.cells, dtype=np.int64).reshape(-1, 2), r.kind, (r.cell[0], r.cell[1])
+        )
         for r in plan.end_regions
     ]
     corrs = [
@@ -150,6 +152,8 @@ def _recounted(plan, topo, costs, optimum_units, h, optimal) -> CorridorPlan:
     if best is None or best > plan.sequence_bound_units:
         raise NoPathError("after the blockage no corridor sequence stays within the plan's bound")
     counts = count_sequences(cs, s, t, plan.sequence_bound_units)
+    # a least-cost sequence within the bound exists (best above), so the count found one
+    assert counts.best_cost is not None
     counted = prune(Counted(topo, costs, counts, int(counts.best_cost), plan.sequence_bound_units))
     kept = [c.pieces[0] for c in counted.topo.corridors]
     return _rewritten(plan, counted, kept, h, optimal)
@@ -160,6 +164,7 @@ def _rewritten(plan, counted: Counted, kept: list[int], h, optimal) -> CorridorP
 
     scale = plan.cost_scale
     total = counted.counts.total
+    assert counted.counts.best_cost is not None  # _recounted's count found a sequence
     old = plan.corridors
 
     def hv(cell) -> float:
