@@ -154,10 +154,6 @@ def _runs(el: ET.Element) -> list[list[tuple[str, int]]]:
     return out
 
 
-@pytest.mark.xfail(
-    reason="route-level plans (issue 10) changed the corridor structure these expectations name; "
-    "to be updated by the owner of this module",
-)
 @pytest.mark.parametrize(
     ("gate", "south", "expect"),
     [
@@ -185,7 +181,8 @@ def test_tree_ticked_against_the_world(exported, gate, south, expect):
     else:
         # the nominal corridor is tried, found blocked, and the Fallback takes the open branch
         assert blocked == [nominal[1]] and crossed[0] == nominal[0]
-        assert nominal[1] not in crossed and len(crossed) == 4
+        labels = [[f"{'-' if d < 0 else ''}{c}" for c, d in s] for s in sequences(ctx)]
+        assert nominal[1] not in crossed and crossed in labels  # one of the plan's sequences
         assert {c.lstrip("-") for c in crossed[1:]}.isdisjoint(sim.blocked)
 
 
