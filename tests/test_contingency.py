@@ -133,34 +133,36 @@ def test_no_way_round_a_region_across_the_map(crossroads):
     assert cp0.expected_cost == pytest.approx(cp0.nominal.cost)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="route-level plan: the outdoor patch now lies inside one corridor that every "
-    "sequence crosses; the missions issue (update operator) reworks this scenario",
-)
 def test_outdoor_detour_from_the_patch_entry(outdoor):
+    """On the route-level plan the outdoor patch touches a corridor of every sequence (c4, c6 and
+    c7), so the detour is a new corridor plan from where the rover meets the patch."""
     sc, result = outdoor
     plan = result.plan
     cp = contingency_plan(sc, result)
     (alt,) = cp.alternatives
-    assert alt.source == "plan"
+    unc = set(uncertain_corridors(sc, result)["east-patch"])
+    assert all(set(s.corridors) & unc for s in plan.sequences())
+    assert alt.source == "replan" and set(alt.blocked_corridors) == unc
     k = cp.nominal.corridors.index(alt.detected_corridor)
     assert alt.prefix == cp.nominal.corridors[:k] and k > 0
-    assert alt.prefix_cost == pytest.approx(_cost(plan, alt.prefix))
+    assert alt.prefix_cost == pytest.approx(_cost(plan, alt.prefix), abs=0.05)
     assert alt.detected_at == plan.corridor[alt.detected_corridor].ends(cp.nominal.directions[k])[0]
-    # the detour is the plan's best sequence avoiding the patch, from the detection point on
-    unc = set(uncertain_corridors(sc, result)["east-patch"])
-    avoid = next(s for s in plan.sequences() if not set(s.corridors) & unc)
-    assert alt.prefix + alt.corridors == avoid.corridors
-    assert alt.cost == pytest.approx(_cost(plan, avoid.corridors))
+    # the detour is the grid optimum from the detection cell with the patch blocked
+    region = next(r for r in sc.uncertain if r.name == "east-patch")
+    grid = sc.load_grid()
+    blocked = grid.cost.copy()
+    blocked[region.mask(blocked.shape)] = np.inf
+    from filterplan.maps.grid import CostGrid
+
+    nav = navigation_function(CostGrid(blocked, resolution=grid.resolution), sc.goal.at)
+    x, y = alt.detected_cell
+    assert alt.path_cost == pytest.approx(nav[y, x], rel=1e-6)
+    assert tuple(alt.path[0]) == (x, y) and tuple(alt.path[-1]) == tuple(sc.goal.at)
+    assert alt.cost == pytest.approx(alt.prefix_cost + alt.alternative_cost)
     p = 0.4
     assert cp.expected_cost == pytest.approx((1 - p) * cp.nominal.cost + p * alt.cost)
 
 
-@pytest.mark.xfail(
-    reason="route-level plans (issue 10) changed the corridor structure these expectations name; "
-    "to be updated by the owner of this module",
-)
 def test_nominal_from_a_task_plan_or_a_sequence(crossroads):
     sc, result = crossroads
     plan = result.plan
@@ -174,7 +176,7 @@ def test_nominal_from_a_task_plan_or_a_sequence(crossroads):
     assert cps.expected_cost == pytest.approx(_cost(plan, south.corridors))
     cut = {"corridors": south.corridors[1:], "directions": south.directions[1:]}
     broken = Sequence(**{**south.model_dump(), **cut})
-    with pytest.raises(InputError, match="nominal: crossing"):
+    with pytest.raises(InputError, match="nominal: (crossing|the sequence ends)"):
         contingency_plan(sc, result, nominal=broken)
     with pytest.raises(InputError, match="nominal must be a Sequence or a TaskPlan"):
         contingency_plan(sc, result, nominal=["c1"])

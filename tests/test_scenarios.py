@@ -104,23 +104,27 @@ def test_corridor_cells_from_a_plan_alone(crossroads):
     assert uncertain_corridors(sc, plan) == uncertain_corridors(sc, result)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="route-level plan: the outdoor patch now lies inside one corridor that every "
-    "sequence crosses; the missions issue (update operator) reworks this scenario",
-)
 def test_outdoor_scenario_patch_on_the_best_route():
+    """The patch lies on the best route; blocked, the plan keeps a way round inside its
+    corridors (the update operator), and that route is the grid optimum with the patch blocked."""
+    from filterplan.navigation import shortest_path
+
     sc = load_scenario(SCENARIOS / "outdoor.yaml")
     assert sc.map_path == (SCENARIOS.parent / "outdoor" / "outdoor.png").resolve()
     assert sc.rover.start == (20, 279) and sc.goal.at == (379, 20)
     _check_uncertain_cells(sc)
     result = sc.plan()
-    unc = uncertain_corridors(sc, result)["east-patch"]
-    assert unc
-    best = result.plan.best()
-    assert best is not None and set(best.corridors) & set(unc)
-    # some other near-optimal sequence avoids the patch
-    assert any(not set(s.corridors) & set(unc) for s in result.plan.sequences())
+    plan, grid = result.plan, sc.load_grid()
+    assert uncertain_corridors(sc, result)["east-patch"]
+    patch = sc.region["east-patch"].mask(grid.shape)
+    cells = np.asarray(plan.route(plan.best(), grid).cells)
+    assert patch[cells[:, 1], cells[:, 0]].any()
+    closed = grid.copy(cost=np.where(patch, np.inf, grid.cost))
+    updated = plan.update(patch, grid)
+    assert updated.num_sequences >= 1 and updated.bound == plan.bound
+    way_round = updated.route(updated.best(), closed)
+    assert way_round.cost == pytest.approx(shortest_path(closed, sc.rover.start, sc.goal.at).cost)
+    assert not patch[tuple(np.asarray(way_round.cells)[:, ::-1].T)].any()
 
 
 def test_dfki_scenario_blocked_cells_inside_the_rect(shared_data):
