@@ -371,3 +371,45 @@ def test_invariants_hold_under_generated_plans_and_worlds(case):
     driven = [e["task"] for e in out.timeline if e["robot"] == "rover"]
     for rec in ex.pg.resolved:
         assert not any(ex.pg.task_of(o) in driven for o in rec.dropped if o in ex.pg.g)
+
+
+def test_worlds_where_the_goal_cannot_be_reached_are_left_out_of_the_expectation():
+    """Region r, when blocked, cuts every way: no option can finish there, so the options are
+    compared on the worlds where the goal can be reached (their plain costs here)."""
+    r = Hit("r", 0.5, math.inf)
+    g = Graph([Edge(("a", 1), "s", "g", 10.0, (r,)), Edge(("b", 1), "s", "g", 14.0, (r,))], "g")
+    opts = [Option("edge", e) for e in g.out["s"]]
+    blind = evaluate(g, "s", opts, belief={"r": 0.5})
+    assert blind[0] > 10.0 and blind[1] > 14.0  # the penalty of the cut-off world
+    q = evaluate(
+        g, "s", opts, belief={"r": 0.5}, reachable=lambda node, blocked: "r" not in blocked
+    )
+    assert q == pytest.approx([10.0, 14.0])
+    # a survey of r has no value there any more: it cannot make the mission faster
+    with_survey = evaluate(
+        g,
+        "s",
+        opts,
+        belief={"r": 0.5},
+        pending=[Pending("r", 1.0)],
+        reachable=lambda node, blocked: "r" not in blocked,
+    )
+    assert with_survey == pytest.approx(q)
+
+
+def test_fallback_reachability_is_four_connected():
+    """Without corner cutting, cells that meet only diagonally (both orthogonal neighbours
+    blocked) do not connect: reachability is 4-connectivity, per set of blocked regions."""
+    from filterplan.manager.regions import UncertainRegion
+    from filterplan.manager.repair import Fallback
+
+    grid = np.ones((3, 3))
+    grid[0, 1] = grid[1, 0] = np.inf  # cell (0, 0) meets the rest only diagonally
+    regions = [
+        UncertainRegion(name="u", rect=(1, 2, 2, 3)),  # cell (1, 2)
+        UncertainRegion(name="v", rect=(2, 1, 3, 2)),  # cell (2, 1)
+    ]
+    fb = Fallback(CostGrid(grid), regions, (2, 2))
+    assert not fb.reachable((0, 0), [])
+    assert fb.reachable((1, 1), []) and fb.reachable((1, 1), ["u"]) and fb.reachable((1, 1), ["v"])
+    assert not fb.reachable((1, 1), ["u", "v"])  # the goal is left with a diagonal neighbour

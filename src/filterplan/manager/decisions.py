@@ -214,19 +214,26 @@ def evaluate(
     here_edges: Sequence[Edge] = (),
     fallback: Callable[[str, frozenset], float] | None = None,
     rng: np.random.Generator | None = None,
+    reachable: Callable[[str, frozenset], bool] | None = None,
 ) -> list[float]:
     """Expected seconds to the goal of each option (see the module's docstring).
 
     ``here``: the rover's node (a place, or a name of its own with ``here_edges`` leaving it
     when it is inside a corridor); ``belief``: region -> P(blocked) now (1 known blocked, 0
     known clear); ``fallback(node, blocked)``: seconds to the goal from a node when the graph
-    has no way left (a replan), inf or None for none.
+    has no way left (a replan), inf or None for none; ``reachable(node, blocked)``: whether the
+    goal can be reached at all from a node with those regions blocked. Given it, the
+    expectation is over the worlds where the goal can be reached (a mission time exists only
+    there): a world where no strategy can finish says nothing about which option is faster,
+    and learning early that it is such a world saved no mission time.
     """
     relevant = set(graph.regions) | {h.region for e in here_edges for h in e.hits}
     relevant |= {p.region for p in pending}
     unknown = sorted(r for r in relevant if 0.0 < float(belief.get(r, 0.0)) < 1.0)
     known = frozenset(r for r, p in belief.items() if float(p) >= 1.0)
     worlds = _worlds(unknown, belief, [p for p in pending if p.region in unknown], rng)
+    if reachable is not None:
+        worlds = _possible(graph, here, here_edges, worlds, known, reachable) or worlds
     base, _ = graph.shortest(known)
     nominal = min(
         [base.get(here, math.inf)]
@@ -241,6 +248,21 @@ def evaluate(
                 graph, here, here_edges, opt, w, known, now, fallback, penalty
             )
         out.append(total / sum(w.weight for w in worlds))
+    return out
+
+
+def _possible(graph, here, here_edges, worlds, known, reachable) -> list[_World]:
+    """The worlds in which the goal can be reached from ``here``: by the graph when it keeps a
+    way with every blocked region of the world known, else by ``reachable`` on the map."""
+    out = []
+    for w in worlds:
+        full = frozenset(known | {r for r, b in w.blocked.items() if b})
+        dist, _ = graph.shortest(full)
+        way = dist.get(here, math.inf)
+        for e in here_edges:
+            way = min(way, e.cost_given(full) + dist.get(e.dst, math.inf))
+        if math.isfinite(way) or reachable(here, full):
+            out.append(w)
     return out
 
 

@@ -289,16 +289,24 @@ class Executor:
             self._graph = ((gen, n_cut), Graph(edges, plan.goal_region))
         return self._graph[1]
 
-    def _fallback_cost(self, node: str, blocked: frozenset) -> float:
+    def _cell_of(self, node: str) -> Cell:
+        """The cell the decision model measures a node from (the rover's for HERE)."""
         from filterplan.manager.routing import anchors
 
+        if node == HERE:
+            return self.cell
         if self._anchors is None or self._anchors[0] != self.ctx.generation:
             self._anchors = (
                 self.ctx.generation,
                 anchors(self.ctx.plan, self.world.grid, self.world.regions),
             )
-        cell = self.cell if node == HERE else self._anchors[1][node]
-        return self.fallback.cost(cell, blocked)
+        return self._anchors[1][node]
+
+    def _fallback_cost(self, node: str, blocked: frozenset) -> float:
+        return self.fallback.cost(self._cell_of(node), blocked)
+
+    def _reachable(self, node: str, blocked: frozenset) -> bool:
+        return self.fallback.reachable(self._cell_of(node), blocked)
 
     # -- the rover: deciding --------------------------------------------------------------
     def _on_rover_decide(self, reason: str) -> None:
@@ -428,6 +436,7 @@ class Executor:
             fallback=self._fallback_cost,
             # the same sampled worlds at every decision: values do not jitter between them
             rng=np.random.default_rng(self.seed),
+            reachable=self._reachable,
         )
         dist, _ = graph.shortest(blocked)
         views, shift = [], math.inf
@@ -1126,6 +1135,7 @@ class Executor:
                 here_edges=here_edges,
                 fallback=self._fallback_cost,
                 rng=np.random.default_rng(self.seed),
+                reachable=self._reachable,
             )
             return min(vals)
 

@@ -132,6 +132,7 @@ class Fallback:
         self.regions = list(regions)
         self.goal = (int(goal[0]), int(goal[1]))
         self._nav: dict[frozenset, np.ndarray] = {}
+        self._labels: dict[frozenset, np.ndarray] = {}
 
     def cost(self, cell: Cell, blocked: Iterable[str]) -> float:
         """Grid cost to the goal from ``cell`` with the ``blocked`` regions as obstacles."""
@@ -144,3 +145,18 @@ class Fallback:
             self._nav[key] = nav
         v = float(nav[int(cell[1]), int(cell[0])])
         return v if math.isfinite(v) else math.inf
+
+    def reachable(self, cell: Cell, blocked: Iterable[str]) -> bool:
+        """Whether the goal can be reached from ``cell`` with the ``blocked`` regions as
+        obstacles: one 4-connected labelling per set (without corner cutting a diagonal step
+        needs both orthogonal neighbours free, so 4-connectivity is exactly reachability)."""
+        from scipy import ndimage
+
+        key = frozenset(blocked)
+        labels = self._labels.get(key)
+        if labels is None:
+            free = np.isfinite(known_grid(self.grid, self.regions, key).cost)
+            labels = ndimage.label(free)[0]
+            self._labels[key] = labels
+        g = labels[self.goal[1], self.goal[0]]
+        return bool(g != 0 and labels[int(cell[1]), int(cell[0])] == g)

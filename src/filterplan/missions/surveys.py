@@ -102,7 +102,9 @@ def _graph(ctx: CorridorContext) -> Graph:
     return Graph(edges, plan.goal_region)
 
 
-def _best(graph: Graph, start: str, belief: dict, pending: list[Pending], fallback) -> float:
+def _best(
+    graph: Graph, start: str, belief: dict, pending: list[Pending], fallback, reachable=None
+) -> float:
     opts = [Option("edge", e) for e in graph.out.get(start, [])]
     opts += [Option("wait", until=p.ready_at) for p in pending]
     if not opts:
@@ -115,6 +117,7 @@ def _best(graph: Graph, start: str, belief: dict, pending: list[Pending], fallba
         pending=pending,
         fallback=fallback,
         rng=np.random.default_rng(_SEED),  # the same worlds for every call
+        reachable=reachable,
     )
     return min(vals)
 
@@ -140,8 +143,11 @@ def survey_values(
     def fallback(node: str, blocked: frozenset) -> float:
         return fb.cost(cells[node], blocked)
 
+    def reachable(node: str, blocked: frozenset) -> bool:
+        return fb.reachable(cells[node], blocked)
+
     belief = {r.name: r.p_blocked for r in sc.regions}
-    base = _best(graph, plan.start_region, belief, [], fallback)
+    base = _best(graph, plan.start_region, belief, [], fallback, reachable)
     out: dict[str, list[tuple[float, float]]] = {}
     for r in sc.regions:
         ts = times.get(r.name, ()) if isinstance(times, dict) else times
@@ -150,9 +156,8 @@ def survey_values(
             continue
         vals = []
         for t in ts:
-            q = _best(
-                graph, plan.start_region, belief, [Pending(r.name, float(t), miss_rate)], fallback
-            )
+            pend = [Pending(r.name, float(t), miss_rate)]
+            q = _best(graph, plan.start_region, belief, pend, fallback, reachable)
             vals.append((float(t), max(0.0, base - q)))
         out[r.name] = vals
     return base, out
