@@ -18,7 +18,7 @@ venv: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/python -m filterplan.demo --out demo-output
 
-# the demo plan's PDDL/HDDL/ANML exports people browse (checked by tests/test_symbolic.py)
+# the demo plan's PDDL/HDDL/ANML exports people browse (checked by tests/symbolic/test_symbolic.py)
 domains: $(STAMP)
 	$(BIN)/python -m filterplan.symbolic.demo domains/demo
 

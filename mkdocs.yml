@@ -1,6 +1,6 @@
 # The documentation site: the guides in docs/ and an API reference built from the docstrings
 # (numpydoc style) by mkdocstrings. `make docs` builds it into site/; make test builds it too
-# (tests/test_docs_build.py), in strict mode: a broken reference fails.
+# (tests/package/test_docs.py::test_api_reference_builds), in strict mode: a broken reference fails.
 site_name: filterplan
 site_description: Planners as filters - near-optimal corridor plans, symbolic export, plan manager
 docs_dir: docs

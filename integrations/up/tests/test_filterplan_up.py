@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "tests" / "symbolic"))
 import filterplan_up  # noqa: E402
 from filterplan_up import add_navigation  # noqa: E402
 from test_symbolic import THREE, TWO, staged  # noqa: E402

@@ -16,7 +16,7 @@ from filterplan.missions.survey import build_survey_problem, solve_survey
 from filterplan.missions.task_filter import build_choice_tree, task_alternatives
 from filterplan.navigation import navigation_function
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "domains" / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "domains" / "scenarios"
 
 
 @pytest.fixture(scope="module")

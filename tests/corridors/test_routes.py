@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_corridors import H, staged_map
 
 from filterplan import CostGrid, plan_corridors
 from filterplan.corridors.routes import tube_mask
 from filterplan.errors import InputError
 from filterplan.navigation import path_cost, shortest_path
-from tests.test_corridors import H, staged_map
 
 
 def test_route_of_each_sequence_is_a_valid_path_in_its_tube():

@@ -11,7 +11,7 @@ from filterplan.errors import InputError, NoPathError
 from filterplan.missions.scenario import load_scenario, uncertain_corridors
 from filterplan.missions.survey import TaskPlan, build_survey_problem, solve_survey
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "domains" / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "domains" / "scenarios"
 # tamer separates dependent happenings by 0.01 s
 EPS = 0.01
 

@@ -22,7 +22,7 @@ from filterplan.missions.run import (
     run_mission,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted((ROOT / "domains" / "scenarios").glob("*.yaml"))
 CROSSROADS = ROOT / "domains" / "scenarios" / "crossroads.yaml"
 SEEDS = range(4)

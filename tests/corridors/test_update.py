@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_corridors import H, staged_map
 
 from filterplan import CorridorPlan, CostGrid, plan_corridors
 from filterplan.errors import InputError, NoPathError
 from filterplan.navigation import shortest_path
-from tests.test_corridors import H, staged_map
 
 
 def _replan(

@@ -17,7 +17,7 @@ import pytest
 
 import filterplan
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 #: modules whose examples run here (each must have at least one)
 DOCTEST_MODULES = [

@@ -21,7 +21,7 @@ from filterplan.missions.scenario import (
     uncertain_corridors,
 )
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "domains" / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "domains" / "scenarios"
 
 
 @pytest.fixture(scope="module")

@@ -24,7 +24,7 @@ from _hostile import (
     yaml_laughs,
 )
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 SCENARIOS = REPO / "domains" / "scenarios"
 SECRET = "SECRET-7f3a-do-not-print"
 # the crossroads map: 160 x 100 cells, two channels round a rock block (plans in about a second)

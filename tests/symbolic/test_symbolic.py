@@ -23,7 +23,7 @@ from filterplan.symbolic.problems import to_problem
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 ROOM_COST, WALL, ROOM, H = 0.05, 20, 12, 31
 TWO = ((3, 8), (23, 28))
 THREE = ((2, 7), (13, 18), (24, 29))

@@ -24,7 +24,7 @@ from filterplan.resources import DATA_ENV, data_dir
 
 pytestmark = pytest.mark.slow
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # what the build reads; src/filterplan/_domains is a link into domains/
 SOURCES = ("src", "domains", "pyproject.toml", "README.md")
 # read at run time, so they must be in the wheel

@@ -32,7 +32,7 @@ START, GOAL = (7, 20), (73, 20)
 
 def ladder(top: float = 1.0) -> CostGrid:
     """Figure 4's situation: two rails joined by a rung crossed both ways (a bidirectional
-    corridor) - the map of tests/test_corridors.py::test_bidirectional_rung."""
+    corridor) - the map of tests/corridors/test_corridors.py::test_bidirectional_rung."""
     cost = np.full((41, 81), np.inf)
     cost[5:10, 5:76] = top  # top rail
     cost[31:36, 5:76] = 1.0  # bottom rail

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-NOTEBOOK = Path(__file__).resolve().parents[1] / "docs" / "notebooks" / "planners.ipynb"
+NOTEBOOK = Path(__file__).resolve().parents[2] / "docs" / "notebooks" / "planners.ipynb"
 SIX = ("tamer", "fast-downward", "symk", "aries", "enhsp", "pyperplan")
 
 

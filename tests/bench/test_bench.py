@@ -336,7 +336,7 @@ def test_same_results_with_one_and_two_workers(tmp_path, clusters, shared_data):
 
 def test_bench_command(tmp_path, clusters, shared_data):
     # The default LocalCluster of worker processes is exercised by the missions notebook
-    # (tests/test_notebooks.py); here an in-process cluster keeps the test fast.
+    # (tests/package/test_notebooks.py); here an in-process cluster keeps the test fast.
     import typer
     from typer.testing import CliRunner
 

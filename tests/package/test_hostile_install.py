@@ -22,7 +22,7 @@ import pytest
 import filterplan
 
 SRC = Path(filterplan.__file__).resolve().parent
-MAP = Path(__file__).resolve().parents[1] / "domains" / "outdoor" / "outdoor.png"
+MAP = Path(__file__).resolve().parents[2] / "domains" / "outdoor" / "outdoor.png"
 KERNEL = "from numba import njit\n\n@njit(cache=True)\ndef twice(x):\n    return 2 * x\n"
 
 

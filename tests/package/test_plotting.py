@@ -11,7 +11,7 @@ import numpy as np  # noqa: E402
 
 from filterplan import CostGrid, plan_corridors  # noqa: E402
 from filterplan.plotting import draw_plan, draw_topology, plot_plan  # noqa: E402
-from tests.test_corridors import H, staged_map  # noqa: E402
+from tests.corridors.test_corridors import H, staged_map  # noqa: E402
 
 
 def _overlaps(texts) -> list[tuple[str, str]]:

@@ -21,7 +21,7 @@ from filterplan.errors import InputError
 from filterplan.maps.grid import CostGrid, parse_cell
 from filterplan.maps.io import load_map
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 CROSSROADS = REPO / "domains" / "scenarios" / "crossroads.png"
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

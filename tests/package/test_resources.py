@@ -9,7 +9,7 @@ import pytest
 from filterplan.errors import InputError
 from filterplan.resources import DATA_ENV, data_dir, data_path, domain_path, source_checkout
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_packaged_domains_are_the_browsable_ones():

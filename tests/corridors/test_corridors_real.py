@@ -157,7 +157,7 @@ def test_schema_file_is_current():
 
     from filterplan import CorridorPlan
 
-    p = Path(__file__).resolve().parents[1] / "docs" / "plan-schema.json"
+    p = Path(__file__).resolve().parents[2] / "docs" / "plan-schema.json"
     assert json.loads(p.read_text()) == json.loads(
         json.dumps(CorridorPlan.model_json_schema(), sort_keys=True)
     )

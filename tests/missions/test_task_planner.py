@@ -14,7 +14,7 @@ from filterplan.missions.run import Mission, prepare_mission
 from filterplan.missions.scenario import load_scenario
 from filterplan.missions.surveys import _goals, plan_surveys, survey_problem
 
-CROSSROADS = Path(__file__).resolve().parents[1] / "domains" / "scenarios" / "crossroads.yaml"
+CROSSROADS = Path(__file__).resolve().parents[2] / "domains" / "scenarios" / "crossroads.yaml"
 
 pytest.importorskip("up_fast_downward")
 
