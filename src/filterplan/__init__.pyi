@@ -1,7 +1,7 @@
 """The public API of filterplan: every name a user calls, listed once (lazy at run time).
 
 Read by type checkers for the types and by ``filterplan._lazy.attach_stub`` for the lazy
-table; ``tests/test_public_api.py`` checks that every name resolves.
+table; ``tests/package/test_public_api.py`` checks that every name resolves.
 """
 
 # ruff: noqa: I001  (grouped by stage, not sorted)

@@ -14,7 +14,7 @@ and its ``__init__.py`` attaches them::
 Type checkers read the stub (so every name is typed where it is defined); at run time the
 same lines become a table name -> module, and ``import filterplan.maps`` imports nothing until
 a name is used. ``from . import sub as sub`` makes a subpackage a lazy attribute.
-``tests/test_public_api.py`` checks that every listed name resolves.
+``tests/package/test_public_api.py`` checks that every listed name resolves.
 
 Examples
 --------

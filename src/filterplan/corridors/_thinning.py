@@ -28,7 +28,7 @@ The lookup table is scikit-image's, not the paper's: at 25 of the 256 neighbourh
 verdict differs from Zhang and Suen's conditions (it is hand-made; scikit-image issue #6175
 asks how it was generated). The table here is built from the paper's conditions plus those 25
 exceptions, written as patterns of our own (scikit-image is BSD-3-Clause licensed; its code is
-not copied). ``tests/test_thinning.py`` compares against scikit-image directly.
+not copied). ``tests/corridors/test_thinning.py`` compares against scikit-image directly.
 """
 
 from __future__ import annotations
