@@ -120,31 +120,19 @@ def test_graph_sees_function_level_and_relative_imports():
     assert g.number_of_edges() > 200
 
 
-# manager/ and missions/ are being rewritten on their own branch (issue "Missions where leaving
-# choices open pays", which removes manager.build <-> manager.executor): a cycle wholly inside
-# them is reported as a warning here, any other cycle fails
-_REWRITTEN_ELSEWHERE = ("filterplan.manager.", "filterplan.missions.")
-
-
 def test_no_import_cycles():
-    import warnings
-
     g = import_graph()
-    bad, pending = [], []
+    bad = []
     for scc in nx.strongly_connected_components(g):
         if len(scc) < 2:
             continue
-        cycle = [a for a, _ in nx.find_cycle(g.subgraph(scc))]
-        inside = all(m.startswith(_REWRITTEN_ELSEWHERE) for m in scc)
-        (pending if inside else bad).append(_describe(g, cycle))
-    for text in pending:
-        warnings.warn(f"import cycle inside manager/missions: {text}", stacklevel=1)
+        bad.append(_describe(g, [a for a, _ in nx.find_cycle(g.subgraph(scc))]))
     assert not bad, "import cycles:\n" + "\n".join(bad)
 
 
 def test_a_cycle_is_caught():
     # the check itself: a function-level import back into a module's importer is a cycle
     g = import_graph()
-    assert nx.is_directed_acyclic_graph(g.subgraph(n for n in g if "manager" not in n))
+    assert nx.is_directed_acyclic_graph(g)
     g.add_edge("filterplan.errors", "filterplan.cli", line="errors.py:1")
     assert not nx.is_directed_acyclic_graph(g)
