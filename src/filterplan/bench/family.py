@@ -113,6 +113,7 @@ def world_task(spec: str, index: int) -> dict[str, Any]:
         }
         return {"rows": [row], "timing": {"world_s": time.perf_counter() - t0}}
     t_sample = time.perf_counter()
+    prep_error: Exception | None
     try:
         mp = prepare_mission(w.mission, plan=w.plan)
     except Exception as exc:  # the survey planner failed: filter cannot run, the others can
@@ -251,7 +252,7 @@ def paired_table(df: Any) -> Any:
     import pandas as pd
 
     wide = _wide(df)
-    rows = []
+    rows: list[dict[str, Any]] = []
     if wide.empty:
         return pd.DataFrame(rows)
     oracle = wide.get("oracle")

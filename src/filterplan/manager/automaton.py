@@ -36,6 +36,8 @@ __all__ = ["Automaton", "sequence_automaton", "MAX_STATES"]
 MAX_STATES = 400_000
 
 Label = tuple[str, int]  # (corridor, direction)
+#: a search state: (place, visited places of its group, budget left in plan units)
+_State = tuple[str, frozenset[str], int]
 
 
 @dataclass
@@ -148,7 +150,7 @@ def sequence_automaton(
     if start == goal:
         return Automaton(0, {0: {}}, {0}, {0: goal})
 
-    def visited_after(place: str, before: frozenset, prev: str) -> frozenset:
+    def visited_after(place: str, before: frozenset[str], prev: str) -> frozenset[str]:
         g = group.get(place, -1)
         if g < 0:
             return frozenset()
@@ -156,10 +158,10 @@ def sequence_automaton(
             return before | {place}
         return frozenset({place})
 
-    GOAL = ("", frozenset(), -1)
-    root_state = (start, visited_after(start, frozenset(), ""), int(budget))
+    GOAL: _State = ("", frozenset(), -1)
+    root_state: _State = (start, visited_after(start, frozenset(), ""), int(budget))
 
-    def children(state: tuple) -> list[tuple[Label, tuple]]:
+    def children(state: _State) -> list[tuple[Label, _State]]:
         p, vis, r = state
         kids = []
         for x in out_of.get(p, ()):
@@ -170,8 +172,8 @@ def sequence_automaton(
             kids.append(((x.corridor, int(x.direction)), nxt))
         return kids
 
-    cls: dict[tuple, int | None] = {GOAL: 0}
-    sig_id: dict[tuple, int] = {(True, ()): 0}
+    cls: dict[_State, int | None] = {GOAL: 0}
+    sig_id: dict[tuple[bool, tuple[tuple[Label, int], ...]], int] = {(True, ()): 0}
     auto = Automaton(root=-1, transitions={0: {}}, accept={0}, place={0: goal})
     stack = [(root_state, children(root_state), 0)]
     explored = 1
@@ -191,7 +193,7 @@ def sequence_automaton(
                 stack.append((nxt, children(nxt), 0))
             continue
         stack.pop()
-        trans = tuple(sorted((lab, cls[t]) for lab, t in kids if cls[t] is not None))
+        trans = tuple(sorted((lab, k) for lab, t in kids if (k := cls[t]) is not None))
         if not trans:
             cls[state] = None  # no completion: a dead state
             continue

@@ -186,11 +186,11 @@ def _worlds(
         rng = rng if rng is not None else np.random.default_rng(0)
         combos = []
         for _ in range(SAMPLED_WORLDS):
-            c = []
+            pick = []
             for opts in outcomes:
                 w = np.array([o[2] for o in opts])
-                c.append(opts[int(rng.choice(len(opts), p=w / w.sum()))])
-            combos.append((1.0 / SAMPLED_WORLDS, tuple(c)))
+                pick.append(opts[int(rng.choice(len(opts), p=w / w.sum()))])
+            combos.append((1.0 / SAMPLED_WORLDS, tuple(pick)))
     out = []
     for weight, c in combos:
         blocked = {r: o[0] for r, o in zip(regions, c, strict=True)}

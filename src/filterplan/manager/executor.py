@@ -122,7 +122,8 @@ class Executor:
         self.contexts = [ctx]
         self.policy = get_policy(policy)
         self.rover = rover
-        self.goal = tuple(goal) if goal is not None else tuple(ctx.plan.goal)
+        g = goal if goal is not None else ctx.plan.goal
+        self.goal: Cell = (g[0], g[1])
         self.margin = margin
         self.sensing_range = float(sensing_range)
         self.uavs = dict(uavs or {})
@@ -135,7 +136,7 @@ class Executor:
         self.cut: set[tuple[int, Label]] = set()  # (generation, crossing) found impassable
         self.fallback = Fallback(world.grid, world.regions, self.goal)
         self.t = 0.0
-        self.cell: Cell = tuple(ctx.plan.start)
+        self.cell: Cell = (ctx.plan.start[0], ctx.plan.start[1])
         self.place: str | None = ctx.plan.start_region
         self.leg: _Leg | None = None
         self.driven: list[Cell] = [self.cell]  # since the crossing under way began
@@ -158,7 +159,7 @@ class Executor:
         #: regions it surveys next, in order (the task planner, made again with what is known)
         self.survey_planner = survey_planner
         self.out = Execution(success=False, mission_time=math.nan, distance=0.0)
-        self.out.trajectories = {rover: [(0.0, *map(float, self.cell))]}
+        self.out.trajectories = {rover: [(0.0, float(self.cell[0]), float(self.cell[1]))]}
         self._uav_init()
         self.done = False
         self._events = 0
@@ -443,6 +444,7 @@ class Executor:
         for o, v in zip(options, values, strict=True):
             if o.kind == "edge":
                 e, route = o.edge, routes[id(o)][1]
+                assert e is not None  # an "edge" option has its edge
                 model = e.cost_given(blocked) + dist.get(e.dst, math.inf)
                 corr = route.cost - model if math.isfinite(model) else 0.0
                 if route.cost <= best_route + 1e-9:
@@ -483,6 +485,7 @@ class Executor:
             return
         self.waits = 0
         seq, route = routes[id(chosen)]
+        assert chosen.edge is not None  # not a wait: an "edge" option
         self._take(chosen.edge, seq, route)
 
     def _update_plan(self, blocked: frozenset) -> bool:
@@ -648,7 +651,9 @@ class Executor:
         back = e.key[0] == "back"
         first, chosen = seq[0], list(seq)
         old = self.leg.seq if self.leg is not None else None
-        same = self.leg is not None and tuple(seq) in (tuple(old), self.leg.chosen)
+        same = (
+            old is not None and self.leg is not None and tuple(seq) in (tuple(old), self.leg.chosen)
+        )
         if same and self.leg is not None and not self._stale(self.leg):
             first = self.leg.seq[0]
             if self.place is not None:
@@ -814,7 +819,8 @@ class Executor:
     def _at_place(self) -> None:
         """At an end region: decide when there is a choice to make, else drive on."""
         graph = self._model()
-        ways = [o.edge for o in self._options(graph, self.place, []) if o.kind == "edge"]
+        assert self.place is not None  # called on arrival, when the rover is at a place
+        ways = [o.edge for o in self._options(graph, self.place, []) if o.edge is not None]
         leg = self.leg
         assert leg is not None
         pending = self.policy.name == "informed" and bool(self._pending())
@@ -1088,8 +1094,10 @@ class Executor:
             )
             pg.relate(parent, tid, "hierarchy")
             pg.relate(prev, pg.event_of(tid, "start"), "signal")
-            if pg.task_of(prev) != parent:
-                pg.relate(tid, pg.task_of(prev), "depends_on")
+            prev_task = pg.task_of(prev)
+            assert prev_task is not None  # prev is the start or the success of a task
+            if prev_task != parent:
+                pg.relate(tid, prev_task, "depends_on")
             prev = pg.event_of(tid, "success")
             st["queue"].append(tid)
         pg.relate(prev, pg.event_of(parent, "success"), "signal")

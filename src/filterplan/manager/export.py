@@ -177,20 +177,26 @@ def to_behavior_tree_xml(
 
     def cheapest_from(start_event: str) -> float:
         t = pg.task_of(start_event)
+        assert t is not None  # an option starts with a task's start event
         return float(pg.node(t).get("cost", 0.0)) + cheapest(pg.event_of(t, "success"))
 
     def from_start(start_event: str) -> list[ET.Element]:
         t = pg.task_of(start_event)
+        assert t is not None  # called on the start event of a task
         d = pg.node(t)
         if d["action"] == "Corr::Exec":
+            # one attribute dict ("from" is a keyword), in the order they are written
             a = ET.Element(
                 "Action",
-                ID=BT_ACTION_ID,
-                name=unique(t),
-                corridor=str(d["corridor"]),
-                direction="forward" if d["direction"] > 0 else "backward",
-                **{"from": str(d["place_from"]), "to": str(d["place_to"])},
-                cost=f"{float(d['cost']):.3f}",
+                {
+                    "ID": BT_ACTION_ID,
+                    "name": unique(t),
+                    "corridor": str(d["corridor"]),
+                    "direction": "forward" if d["direction"] > 0 else "backward",
+                    "from": str(d["place_from"]),
+                    "to": str(d["place_to"]),
+                    "cost": f"{float(d['cost']):.3f}",
+                },
             )
         elif d["action"] == "Rover::Return":
             a = ET.Element("Action", ID=BT_RETURN_ID, name=unique(t), to=str(d["place_to"]))

@@ -78,6 +78,7 @@ def regraft(
             rest = None
         from filterplan.manager.automaton import Automaton
 
+        trans: dict[int, dict[tuple[str, int], int]]
         if dst == ctx.plan.goal_region:
             trans, accept, child = {0: {}}, {0}, 0
         elif rest is None:

@@ -308,7 +308,9 @@ def sample_world_of(spec: FamilySpec, index: int) -> SampledWorld:
     else:
         raise InputError(f"world {index}: no query with a corridor plan on {choice}")
     plan = result.plan
-    route = np.asarray(plan.route(plan.best(), grid).cells, dtype=np.int64)
+    best = plan.best()
+    assert best is not None  # plan_corridors_full found a plan: it has a sequence
+    route = np.asarray(plan.route(best, grid).cells, dtype=np.int64)
     regions, on_route = _patches(spec, plan, route, rng, start, goal, grid.shape)
     steps = np.abs(np.diff(route, axis=0)).sum(axis=1)
     length = float(np.where(steps == 2, math.sqrt(2), 1.0).sum() * grid.resolution)

@@ -127,8 +127,8 @@ class Mission:
         return cls(
             sc.name,
             sc.load_grid(),
-            tuple(sc.rover.start),
-            tuple(sc.goal.at),
+            sc.rover.start,
+            sc.goal.at,
             list(sc.uncertain),
             sc.uav_specs(),
             sc.margin,
@@ -348,7 +348,7 @@ def run_mission(
         ]
     return MissionResult(
         scenario=m.name,
-        strategy=strategy,  # type: ignore[arg-type]
+        strategy=strategy,
         policy=None if pol is None else pol.name,
         seed=seed,
         noise=float(world.noise),

@@ -376,7 +376,7 @@ class Scenario(_Model):
             assert r.speed is not None  # validated for uavs
             budget = math.inf if r.flight_budget is None else float(r.flight_budget)
             out[n] = UavSpec(
-                tuple(r.start), float(r.speed), float(r.survey_time), budget, float(r.miss_rate)
+                r.start, float(r.speed), float(r.survey_time), budget, float(r.miss_rate)
             )
         return out
 

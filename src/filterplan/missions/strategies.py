@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -33,6 +33,14 @@ from filterplan.manager.simulation import Drive, UavSpec, World, drive, flight_t
 __all__ = ["run_moveto", "run_moveto_scout", "run_oracle"]
 
 Cell = tuple[int, int]
+
+
+class _UavState(TypedDict):
+    """A scouting UAV: where it is, the flight budget it has left, its survey under way."""
+
+    pos: tuple[float, float]
+    budget: float
+    busy: tuple[float, str] | None  # (when the survey ends, its region)
 
 
 class _Rover:
@@ -161,7 +169,7 @@ def run_moveto_scout(
     )
     if not r.plan("start"):  # pragma: no cover - plan() raises on the prior map
         return r.out
-    uav = {
+    uav: dict[str, _UavState] = {
         n: {
             "pos": (float(u.start[0]), float(u.start[1])),
             "budget": float(u.flight_budget),

@@ -445,7 +445,7 @@ def _upper_bound(problem: SurveyProblem) -> float | None:
         if route is None:
             continue
         needed = list(dict.fromkeys(r for cs in route for r in cs.regions))
-        for uav in [None] if not needed else problem.uavs:
+        for uav in problem.uavs if needed else [""]:  # one pass when no UAV flies
             done: dict[str, float] = {}
             t, site = 0.0, "base"
             for region in needed:

@@ -134,7 +134,7 @@ def survey_values(
 
     graph = _graph(ctx)
     plan = ctx.plan
-    fb = Fallback(ctx.grid, list(sc.regions), tuple(sc.goal))
+    fb = Fallback(ctx.grid, list(sc.regions), sc.goal)
 
     from filterplan.manager.routing import anchors
 
@@ -314,7 +314,7 @@ def plan_surveys(
     horizon = min(nominal, max(u.flight_budget for u in uavs.values()))
     step = horizon / levels
     miss = float(np.mean([u.miss_rate for u in uavs.values()]))
-    times = {}
+    times: dict[str, Sequence[float]] = {}
     for r in regions:
         # the earliest a result can come, then later and later (a value falls with time)
         t0 = min(
