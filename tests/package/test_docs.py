@@ -51,16 +51,12 @@ DOCTEST_MODULES = [
     "filterplan.bench",
     "filterplan.manager",
     "filterplan.missions",
+    "filterplan.missions.scenario",
+    "filterplan.missions.run",
 ]
 
-#: top-level names without a runnable example yet, and why
-NO_EXAMPLE_YET = {
-    # owned by the missions branch, which is rewriting them
-    "run_mission": "manager/missions rewrite",
-    "MissionResult": "manager/missions rewrite",
-    "load_scenario": "manager/missions rewrite",
-    "Scenario": "manager/missions rewrite",
-}
+#: top-level names without a runnable example yet, and why (name -> reason); none at present
+NO_EXAMPLE_YET: dict[str, str] = {}
 
 FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
 

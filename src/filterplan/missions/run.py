@@ -8,8 +8,9 @@
 The seed draws the world (:meth:`filterplan.manager.simulation.World.sample`: blocked regions,
 survey misses, travel-time noise), so the same seed gives every strategy the same world.
 
->>> r = run_mission("domains/scenarios/crossroads.yaml", "moveto", seed=0)  # doctest: +SKIP
->>> r.world, round(r.mission_time, 1)  # doctest: +SKIP
+>>> from filterplan.resources import domain_path
+>>> r = run_mission(domain_path("scenarios", "crossroads.yaml"), "moveto", seed=0)
+>>> r.world, round(r.mission_time, 1)
 ({'north-channel': False}, 98.4)
 """
 
@@ -70,7 +71,45 @@ SUMMARY_FIELDS = (
 
 
 class MissionResult(BaseModel):
-    """The outcome of one simulated mission."""
+    """The outcome of one simulated mission, as :func:`run_mission` returns it.
+
+    A pydantic model: ``model_dump(mode="json")`` gives every field, :meth:`summary` the
+    report of ``filterplan mission --json``. Times are seconds from the start of the mission,
+    cells (x, y).
+
+    Attributes
+    ----------
+    scenario, strategy, policy, seed, noise
+        What was run: the scenario's name, the strategy, the choice policy (filter only,
+        else None), the seed and the travel-time noise of the world.
+    world : dict of str to bool
+        The world the seed drew: uncertain region -> blocked.
+    success : bool
+        Whether the rover reached the goal.
+    mission_time : float or None
+        Seconds until it did (None when it did not).
+    distance, replans, choices_made, choices_informed, path_switches, turn_backs, surveys
+        What the rover and the UAVs did: metres driven, plans made anew, choices and those a
+        survey result informed, changes of sequence, crossings abandoned, surveys completed.
+    task_planner, scheduled_surveys
+        The survey planner used (filter) and the surveys it scheduled.
+    decisions : list of dict
+        The log: time, kind and reason of each decision, planning notes first.
+    trajectories, times, timeline
+        Per robot its cells and the time of each; the tasks executed.
+
+    Examples
+    --------
+    >>> from filterplan import run_mission
+    >>> from filterplan.resources import domain_path
+    >>> r = run_mission(domain_path("scenarios", "crossroads.yaml"), "oracle", seed=2)
+    >>> r.success, r.strategy, r.world, round(r.mission_time, 1)
+    (True, 'oracle', {'north-channel': True}, 113.4)
+    >>> r.trajectories["rover"][0], r.times["rover"][0]
+    ((8.0, 50.0), 0.0)
+    >>> [d["kind"] for d in r.decisions]
+    ['start', 'goal']
+    """
 
     model_config = ConfigDict(extra="forbid")
 
@@ -275,8 +314,63 @@ def run_mission(
 ) -> MissionResult:
     """Simulate one mission; the seed draws the world, the same for every strategy.
 
-    Without ``prepared`` the scenario's plans (filter) are made once and kept for later seeds.
-    ``world`` overrides the seed's (the bench passes the one it drew).
+    Parameters
+    ----------
+    scenario : Scenario, Mission, str or os.PathLike
+        The mission: a :class:`~filterplan.missions.scenario.Scenario`, a :class:`Mission`
+        or a scenario file (read with :func:`~filterplan.missions.scenario.load_scenario`).
+    strategy : str
+        One of :data:`STRATEGIES`: ``"filter"`` (corridor plan, UAV surveys, plan manager) or
+        a baseline, ``"moveto"``, ``"moveto-scout"``, ``"oracle"``
+        (:mod:`filterplan.missions.strategies`).
+    seed : int
+        Draws the world (blocked regions, survey misses, travel-time noise); >= 0.
+    policy : str
+        The plan manager's choice policy (filter only): a name of
+        :data:`filterplan.manager.policies.POLICIES`.
+    noise : float
+        Spread (sigma) of the world's mean-one lognormal travel-time factors; 0 for none.
+    task_planner : str
+        The survey planner of the filter strategy, one of :data:`TASK_PLANNERS`.
+    prepared : MissionPlan, optional
+        Plans made already (:func:`prepare_mission`). Without it the scenario's plans
+        (filter) are made once and kept for later seeds.
+    world : World, optional
+        Overrides the seed's world (the bench passes the one it drew).
+    check : bool
+        Check the plan graph's invariants after every event (filter).
+
+    Returns
+    -------
+    MissionResult
+        What happened: the world drawn, success, mission time, the log and trajectories.
+
+    Raises
+    ------
+    InputError
+        An unknown strategy, policy or task planner, a bad seed, or a scenario that does not
+        load (one line).
+    NoPathError
+        When the goal cannot be reached on the scenario's map (but for the oracle, whose
+        result then has ``success=False``).
+
+    Examples
+    --------
+    Seed 2 blocks the northern channel of the crossroads: MoveTo drives into it and back,
+    the filter's UAV reports it blocked on the way (the greedy survey planner needs no
+    planning engine), the oracle knew:
+
+    >>> from filterplan import run_mission
+    >>> from filterplan.resources import domain_path
+    >>> crossroads = domain_path("scenarios", "crossroads.yaml")
+    >>> r = run_mission(crossroads, "moveto", seed=2)
+    >>> r.world, r.replans, round(r.mission_time, 1)
+    ({'north-channel': True}, 1, 195.4)
+    >>> r = run_mission(crossroads, "filter", seed=2, task_planner="greedy")
+    >>> r.surveys, round(r.mission_time, 1)
+    (1, 123.4)
+    >>> round(run_mission(crossroads, "oracle", seed=2).mission_time, 1)
+    113.4
     """
     from filterplan.manager.executor import Executor
     from filterplan.manager.policies import get_policy

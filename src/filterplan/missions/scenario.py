@@ -160,7 +160,42 @@ class Scenario(_Model):
     """A mission: map, robots, the rover's goal and the uncertain regions.
 
     Build with :func:`load_scenario` (which also checks every cell against the map) or
-    :meth:`from_dict`; paths are resolved against :attr:`base_dir`.
+    :meth:`from_dict`; paths are resolved against :attr:`base_dir`. A frozen pydantic model
+    (unknown fields are refused); the file format is in ``docs/missions.md``.
+
+    Attributes
+    ----------
+    name, description : str
+        What the mission is called, and a line about it.
+    map, classes, resolution
+        The map file, its class table (class rasters) and metres per cell, as in the file.
+    margin : str or float
+        The corridor margin: seconds or ``"N%"`` of the optimum.
+    robots : dict of str to Robot
+        The robots by name: one rover (the one in ``goal``) and UAVs.
+    goal : Goal
+        Which rover goes where.
+    uncertain : list of UncertainRegion
+        The regions of unknown traversability, with their chance of being blocked.
+
+    Examples
+    --------
+    A scenario from parsed YAML, checked against its map (:meth:`check`); a bad field is one
+    line naming it:
+
+    >>> from filterplan import Scenario
+    >>> from filterplan.files import load_yaml
+    >>> from filterplan.resources import domain_path
+    >>> path = domain_path("scenarios", "crossroads.yaml")
+    >>> data = load_yaml(path, "scenario")
+    >>> data["uncertain"][0]["p_blocked"] = 0.9
+    >>> sc = Scenario.from_dict(data, base_dir=path.parent).check()
+    >>> sc.rover_name, sc.rover.start, list(sc.uavs), sc.uncertain[0].p_blocked
+    ('rover', (8, 50), ['uav'], 0.9)
+    >>> Scenario.from_dict({**data, "margin": "lots"}, source="crossroads.yaml")
+    Traceback (most recent call last):
+    ...
+    filterplan.errors.InputError: crossroads.yaml: margin: margin 'lots' does not parse: ...
     """
 
     name: str = Field(min_length=1)
@@ -418,7 +453,34 @@ class Scenario(_Model):
 
 
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
-    """Read and check a scenario YAML file (map loaded, every cell checked against it)."""
+    """Read and check a scenario YAML file (map loaded, every cell checked against it).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The scenario file (format in ``docs/missions.md``); the paths in it are relative to it.
+
+    Returns
+    -------
+    Scenario
+        The scenario, its map and every cell and rect checked.
+
+    Raises
+    ------
+    InputError
+        One line naming the file and the field: a missing or hostile file (size, nesting and
+        YAML aliases are bounded), an invalid field, a cell off the map or in an obstacle.
+
+    Examples
+    --------
+    >>> from filterplan import load_scenario
+    >>> from filterplan.resources import domain_path
+    >>> sc = load_scenario(domain_path("scenarios", "crossroads.yaml"))
+    >>> sc.name, sc.goal.at, [(r.name, r.p_blocked) for r in sc.uncertain]
+    ('crossroads', (151, 50), [('north-channel', 0.3)])
+    >>> sc.load_grid().shape
+    (100, 160)
+    """
     from filterplan.files import load_yaml
 
     p = Path(path)
