@@ -433,8 +433,8 @@ def run_mission(
             survey_planner=_survey_replanner(prepared),
         )
         ex = executor.run()
-        for note in prepared.notes:
-            ex.decisions.insert(0, {"time": 0.0, "kind": "note", "reason": note})
+        # the planning notes open the log, in the order they were written
+        ex.decisions[:0] = [{"time": 0.0, "kind": "note", "reason": n} for n in prepared.notes]
         planner_used = prepared.task_planner
         scheduled = [
             {"region": s.region, "uav": s.uav, "start": s.start, "end": s.end}
