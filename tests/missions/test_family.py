@@ -4,6 +4,7 @@ the spec's ranges, and the bench runs every strategy on each world, paired, with
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -72,6 +73,34 @@ def test_bad_nested_fields(tmp_path):
         load_family(_write(tmp_path, data))
     with pytest.raises(InputError, match="not found"):
         load_family(tmp_path / "nowhere.yaml")
+
+
+def _laughs(levels: int = 9, fan: int = 9) -> str:
+    """'Billion laughs': each level aliases the previous one ``fan`` times (about 600 bytes)."""
+    lines = [f"l0: &l0 [{', '.join(['lol'] * fan)}]"]
+    lines += [f"l{i}: &l{i} [{', '.join([f'*l{i - 1}'] * fan)}]" for i in range(1, levels + 1)]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (_laughs(), "expands to more than 100000 nodes"),
+        ("a: " + "[" * 5000 + "]" * 5000 + "\n", "not valid YAML"),
+        ("a: " + "x" * (2 << 20) + "\n", "larger than the limit of 1 MiB"),
+    ],
+    ids=["billion-laughs", "deep-nesting", "huge"],
+)
+def test_hostile_family_specs_are_refused_in_one_line(tmp_path, text, message):
+    # read with the limited YAML loader of filterplan.files, as scenarios are
+    p = tmp_path / "family.yaml"
+    p.write_text(text + yaml.safe_dump(SMALL))
+    t0 = time.perf_counter()
+    with pytest.raises(InputError) as exc:
+        load_family(p)
+    assert time.perf_counter() - t0 < 5.0
+    said = str(exc.value)
+    assert said.startswith("family.yaml") and message in said and "\n" not in said
 
 
 def test_worlds_are_drawn_deterministically_within_the_ranges(tmp_path):

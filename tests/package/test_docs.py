@@ -53,6 +53,7 @@ DOCTEST_MODULES = [
     "filterplan.missions",
     "filterplan.missions.scenario",
     "filterplan.missions.run",
+    "filterplan.missions.family",
 ]
 
 #: top-level names without a runnable example yet, and why (name -> reason); none at present

@@ -20,10 +20,16 @@ index only:
    probability ``unlimited``), ``miss_rate``;
 6. the travel-time ``noise`` (lognormal sigma); the world's own seed.
 
->>> spec = load_family("domains/scenarios/families/default.yaml")  # doctest: +SKIP
+>>> spec = load_family(DEFAULT_FAMILY)
+>>> spec.name, spec.worlds, spec.patches.count
+('default', 320, (1, 10))
+
+World 0 of the default family is on the DFKI track: it needs the external data (without it,
+world 0 is another world, drawn on the maps that are there):
+
 >>> w = sample_world_of(spec, 0)  # doctest: +SKIP
 >>> w.mission.name, len(w.mission.regions)  # doctest: +SKIP
-('dfki-w0', 4)
+('dfki-w0', 10)
 """
 
 from __future__ import annotations
@@ -175,22 +181,12 @@ class FamilySpec(_Model):
 
 def load_family(path: str | os.PathLike[str]) -> FamilySpec:
     """Read and validate a family spec; InputError with one line naming the field if bad."""
-    import yaml
-
+    from filterplan.files import load_yaml
     from filterplan.missions.scenario import pydantic_error_line
 
     p = Path(path)
-    if not p.is_file():
-        raise InputError(f"family spec not found: {p}")
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read family spec {p}: {exc}") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or "invalid YAML"
-        raise InputError(f"{p.name}{where}: {problem}") from None
+    # size, nesting and alias expansion bounded, as for scenarios: a hostile spec is one line
+    data = load_yaml(p, "family spec")
     if not isinstance(data, dict):
         raise InputError(f"{p.name}: a family spec must be a mapping of fields")
     try:
