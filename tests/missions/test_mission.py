@@ -101,7 +101,8 @@ def test_crossroads_survey_result_turns_the_rover_back(prepared):
     f2 = run_mission(None, "filter", clear, prepared=mp)
     m2 = run_mission(None, "moveto", clear, prepared=mp)
     assert f2.mission_time == pytest.approx(m2.mission_time, rel=0.005)  # it did not wait
-    # a blind policy takes the sure southern channel either way
+    # a blind policy heads for the northern channel either way (the cheapest at map costs) and,
+    # in the blocked world, turns back inside it once the survey has reported it blocked
     for seed in (blocked, clear):
         c = run_mission(None, "filter", seed, "cheapest", prepared=mp)
         assert c.choices_informed == 0
