@@ -1,4 +1,5 @@
-"""The planner-comparison notebooks run top to bottom (small settings) and are stored stripped."""
+"""The planner-comparison notebooks run top to bottom (small settings in the tests) and are
+committed either stripped or executed at full size."""
 
 from __future__ import annotations
 
@@ -10,7 +11,9 @@ NOTEBOOKS = Path(__file__).resolve().parents[2] / "docs" / "notebooks"
 NAMES = ("alternatives", "stability", "missions")
 
 
-def test_notebooks_are_stored_without_outputs():
+def test_notebooks_are_stored_stripped_or_run_at_full_size():
+    """A committed notebook is either without outputs or executed top to bottom at full size
+    (``make notebooks``): never a quick run, a partial run or one that failed."""
     import nbformat
 
     for name in NAMES:
@@ -18,9 +21,16 @@ def test_notebooks_are_stored_without_outputs():
         nbformat.validate(nb)
         code = [c for c in nb.cells if c.cell_type == "code"]
         assert code, name
-        assert all(not c.outputs and c.execution_count is None for c in code), name
         # the parameter cell: QUICK unless FILTERPLAN_NOTEBOOK_FULL=1
         assert "QUICK" in code[0].source and "FILTERPLAN_NOTEBOOK_FULL" in code[0].source
+        if all(not c.outputs and c.execution_count is None for c in code):
+            continue
+        counts = [c.execution_count for c in code]
+        assert None not in counts and counts == sorted(counts), f"{name}: a partial run"
+        outputs = [o for c in code for o in c.outputs]
+        assert not [o for o in outputs if o.output_type == "error"], f"{name}: a cell failed"
+        assert "QUICK = False" in "".join(o.get("text", "") for o in code[0].outputs), name
+        assert any("image/png" in o.get("data", {}) for o in outputs), f"{name}: no figure"
 
 
 @pytest.mark.slow
