@@ -135,10 +135,27 @@ def _cut_by(blocked, part, usable, topo: Topology) -> list[int]:
         band = (part[box] == k) & usable[box]
         lab, _ = ndimage.label(band)  # 4-connected: a diagonal squeeze is no way round
         y0, x0 = box[0].start, box[1].start
-        ends = [lab[p[1] - y0, p[0] - x0] for p in (c.cells[0], c.cells[-1])]
+        ends = [
+            _end_label(lab, part[box] == k, (p[1] - y0, p[0] - x0))
+            for p in (c.cells[0], c.cells[-1])
+        ]
         if ends[0] == 0 or ends[0] != ends[1]:
             out.append(k)
     return out
+
+
+def _end_label(lab: np.ndarray, own: np.ndarray, end: tuple[int, int]) -> int:
+    """The component label at a corridor's end (row, col in the box): a median may end in its
+    end region, outside the corridor's own cells and even outside their box, so its nearest own
+    cell counts; when that one is blocked, the nearest own cell still passable."""
+    for cells in (np.argwhere(own), np.argwhere(lab > 0)):
+        if not len(cells):
+            return 0
+        k = int(np.argmin(((cells - np.asarray(end)) ** 2).sum(axis=1)))
+        v = int(lab[cells[k, 0], cells[k, 1]])
+        if v:
+            return v
+    return 0
 
 
 def _recounted(plan, topo, costs, optimum_units, h, optimal) -> CorridorPlan:

@@ -149,6 +149,7 @@ class Executor:
         self._graph: tuple[tuple[int, int], Graph] | None = None
         self._grid_cache: tuple[frozenset, Any] | None = None
         self._routes: dict[tuple, Any] = {}
+        self._carrying: Any = None  # the rest of the route under way, when an option's route
         self._checked: frozenset = frozenset()
         self._anchors: tuple[int, dict[str, Cell]] | None = None
         self.arrived_by: str | None = None  # the corridor the rover reached its place by
@@ -556,7 +557,7 @@ class Executor:
                 while len(self._routes) > 256:
                     self._routes.pop(next(iter(self._routes)))
             if self._routes[key] is not None:
-                return seq, self._routes[key]
+                return seq, self._carry_on(seq, self._routes[key], grid, back)
             # blockages together cut a crossing each alone leaves open: find it, leave it out
             cut = next(
                 (
@@ -573,6 +574,26 @@ class Executor:
                 "cut", f"no way through {_label(seq[cut])} any more", crossing=_label(seq[cut])
             )
         return seq, None  # pragma: no cover - each round leaves a crossing out
+
+    def _carry_on(self, seq: list[Label], route: Any, grid: Any, back: bool) -> Any:
+        """The rest of the route under way instead of ``route`` when ``seq`` is what is left of
+        the sequence being driven and the rest is cheaper: a route from here through the
+        remaining corridors alone may not use the cells of those already crossed (or of a
+        junction the route skipped) that the route under way runs through."""
+        from filterplan.navigation.paths import GridPath
+
+        leg = self.leg
+        if back or leg is None or not len(leg.cells) or self._stale(leg):
+            return route
+        chosen = tuple(leg.chosen)
+        if not any(tuple(seq) == chosen[i:] for i in range(len(chosen))):
+            return route
+        cost = float(route_cost(grid, leg.cells)[-1])
+        if cost >= route.cost - 1e-9:
+            return route
+        cells = [(int(x), int(y)) for x, y in leg.cells.tolist()]
+        self._carrying = GridPath(cells=cells, cost=cost)
+        return self._carrying
 
     def _route(self, seq: list[Label], grid: Any, back: bool) -> Any:
         """The route of ``seq`` from the rover's cell. Turning back means driving back the way
@@ -648,7 +669,9 @@ class Executor:
         back = e.key[0] == "back"
         first, chosen = seq[0], list(seq)
         old = self.leg.seq if self.leg is not None else None
-        same = self.leg is not None and tuple(seq) in (tuple(old), self.leg.chosen)
+        same = self.leg is not None and (
+            tuple(seq) in (tuple(old), self.leg.chosen) or route is self._carrying
+        )
         if same and self.leg is not None and not self._stale(self.leg):
             first = self.leg.seq[0]
             if self.place is not None:
