@@ -81,3 +81,20 @@ def test_update_from_a_plan_file_and_bad_inputs(tmp_path):
         plan.update(np.zeros((3, 3), bool), grid)
     with pytest.raises(InputError, match="CostGrid"):
         plan.update(blocked, "grid")
+
+
+@pytest.mark.parametrize("index", [164, 230])
+def test_update_where_a_median_ends_outside_its_corridors_cells(shared_data, index):
+    """Worlds of the default mission family (rmtst01, DFKI) whose plans have corridors with a
+    median that ends outside the box of their own cells: updating for a blocked patch once
+    raised IndexError there; now it gives a plan (or says in one line that none is left)."""
+    from filterplan.missions.family import DEFAULT_FAMILY, load_family, sample_world_of
+
+    w = sample_world_of(load_family(DEFAULT_FAMILY), index)
+    plan, grid = w.plan.plan, w.mission.grid
+    for r in w.mission.regions:
+        try:
+            up = plan.update(r.mask(grid.shape), grid)
+        except (InputError, NoPathError):
+            continue
+        assert up.num_sequences >= 1 and up.bound == plan.bound
