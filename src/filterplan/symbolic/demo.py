@@ -82,7 +82,8 @@ outdoor map (`domains/outdoor`, default start and goal, margin {margin}). Do not
   ROSPlan's `goto_waypoint ?v ?from ?to` with the corridor as fourth parameter).
 - `anml/`: the classical problem in ANML, costs kept as a `total_cost` accumulator.
 
-Every PDDL file passes VAL's Parser with no error and no warning (tests/symbolic/test_symbolic_profiles.py).
+Every PDDL file passes VAL's Parser with no error and no warning
+(tests/symbolic/test_symbolic_profiles.py).
 
 The plan has {s["corridors"]} corridors, {s["end_regions"]} end regions and \
 {s["num_sequences"]} near-optimal sequences; the best costs {s["best_cost_units"]} units and \
