@@ -290,6 +290,11 @@ def main(argv: list[str] | None = None) -> int:
         if not os.environ.get("FILTERPLAN_DEBUG"):
             # library warnings are for developers; a user gets results or one error line
             warnings.simplefilter("ignore")
+            # and so are asyncio's logs: the futures of an interrupted Dask run, collected
+            # while it unwinds, each log "exception was never retrieved" with a traceback
+            import logging
+
+            logging.getLogger("asyncio").disabled = True
         try:
             # not standalone: usage errors come here and are reported on one line like ours
             code = app(args=argv, prog_name="filterplan", standalone_mode=False)
