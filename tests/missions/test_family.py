@@ -163,3 +163,17 @@ def test_bench_runs_every_strategy_paired_with_a_control(tmp_path):
     assert (tmp_path / "docs" / "figures" / "results-family-family_regret.png").is_file()
     with pytest.raises(InputError, match="--family goes with the missions experiment"):
         run_experiment("stability", tmp_path / "x", family=spec)
+
+
+def test_filter_finishes_where_a_replan_starts_inside_a_short_corridor(shared_data):
+    """World 215 of the default family (DFKI): after a replan the rover stands in a 2.5 s
+    corridor whose cross-cut lies between it and the junction; its routes on must be allowed
+    that corridor's cells (it gave up after 25 replans there), and it then drives the optimum."""
+    from filterplan.missions.run import prepare_mission, run_mission
+
+    w = sample_world_of(load_family(DEFAULT_FAMILY), 215)
+    world = w.mission.world(w.world_seed, w.noise)
+    mp = prepare_mission(w.mission, plan=w.plan)
+    r = run_mission(w.mission, "filter", 215, prepared=mp, world=world, check=False)
+    oracle = run_mission(w.mission, "oracle", 215, world=world)
+    assert r.success and r.mission_time == pytest.approx(oracle.mission_time, rel=0.01)

@@ -609,7 +609,15 @@ class Executor:
         if plan.corridor[cid].ends(d)[1] != plan.goal_region:
             raise NoPathError("the sequence does not reach the goal")  # no way on from there
         if not back:
-            return plan.route(seq, grid, start=self.cell)
+            try:
+                return plan.route(seq, grid, start=self.cell)
+            except NoPathError:
+                came = self.arrived_by
+                if came is None or came not in plan.corridor or any(c == came for c, _ in seq):
+                    raise
+                # the rover may still stand in the corridor it came by (a short one whose
+                # cross-cut runs between it and the rest of the junction): its cells are room too
+                return plan.route([(came, 1), *seq], grid, start=self.cell)
         cells = np.asarray(self.driven[::-1], dtype=np.int64).reshape(-1, 2)
         # back to where the rover left the zone of the end region it came from
         cid, d = seq[0]
