@@ -32,6 +32,8 @@ def region_mask(n: int) -> np.ndarray:
     cost = blob_terrain(n, seed=0, coverage=0.12)
     start, goal = corner_cells(cost)
     grid = CostGrid(cost)
+    # exactly the call plan_corridors makes (corridors/plan.py): small holes are filled later,
+    # by the significance rule (route_choices), not here
     reg = navigation_region(grid, start, goal, "10%", min_hole_area=0)
     path = np.asarray(extract_path(grid, reg.to_goal, start).cells)
     return route_choices(reg.mask, path_length(path)).mask
