@@ -286,24 +286,28 @@ def main(argv: list[str] | None = None) -> int:
 
     from filterplan.files import interrupted, tracking_inputs
 
-    with _signals_as_exits(), tracking_inputs(), warnings.catch_warnings():
-        if not os.environ.get("FILTERPLAN_DEBUG"):
-            # library warnings are for developers; a user gets results or one error line
-            warnings.simplefilter("ignore")
-            # and so are asyncio's logs: the futures of an interrupted Dask run, collected
-            # while it unwinds, each log "exception was never retrieved" with a traceback
-            import logging
+    try:
+        with _signals_as_exits(), tracking_inputs(), warnings.catch_warnings():
+            if not os.environ.get("FILTERPLAN_DEBUG"):
+                # library warnings are for developers; a user gets results or one error line
+                warnings.simplefilter("ignore")
+                # and so are asyncio's logs: the futures of an interrupted Dask run, collected
+                # while it unwinds, each log "exception was never retrieved" with a traceback
+                import logging
 
-            logging.getLogger("asyncio").disabled = True
-        try:
+                logging.getLogger("asyncio").disabled = True
             # not standalone: usage errors come here and are reported on one line like ours
             code = app(args=argv, prog_name="filterplan", standalone_mode=False)
-        except BaseException as exc:  # noqa: BLE001 - every error ends as one line
-            try:
-                return _report(exc)
-            except BaseException:  # noqa: BLE001 - even a failing report stays one line
-                sys.stderr.write(f"error: {type(exc).__name__}\n")
-                return 2
+    except BaseException as exc:  # noqa: BLE001 - every error ends as one line
+        # (an interrupt that lands while the command's context unwinds comes here too: an
+        # escaping KeyboardInterrupt would make Python end by SIGINT instead of exit code 130)
+        try:
+            return _report(exc)
+        except KeyboardInterrupt:  # a second Ctrl-C while the first is reported
+            return 130
+        except BaseException:  # noqa: BLE001 - even a failing report stays one line
+            sys.stderr.write(f"error: {type(exc).__name__}\n")
+            return 2
     if code == 130 or interrupted():  # typer turns KeyboardInterrupt into Exit(130)
         return _report(KeyboardInterrupt())
     return code if isinstance(code, int) else 0
@@ -425,5 +429,21 @@ class _signals_as_exits:
             sys.unraisablehook = self._hook
 
 
+def run() -> None:
+    """The ``filterplan`` command: :func:`main`, then exit with its code.
+
+    Once an interrupt has been reported, a later SIGINT (a second Ctrl-C while Dask's threads
+    and processes shut down) is ignored: Python would otherwise end by the signal itself, and
+    the exit code would not be 130.
+    """
+    import signal
+    import threading
+
+    code = main()
+    if code == 130 and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()

@@ -167,3 +167,25 @@ def test_console_script_help_and_light_import():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.stdout.strip() == "[]", r.stdout
+
+
+def test_run_exits_with_main_code_and_ignores_a_late_ctrl_c(monkeypatch):
+    import signal
+
+    import filterplan.cli as cli_module
+
+    old = signal.getsignal(signal.SIGINT)
+    try:
+        monkeypatch.setattr(cli_module, "main", lambda: 130)
+        with pytest.raises(SystemExit) as info:
+            cli_module.run()
+        assert info.value.code == 130
+        # a second Ctrl-C while libraries shut down must not end the process by the signal
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+        signal.signal(signal.SIGINT, old)
+        monkeypatch.setattr(cli_module, "main", lambda: 0)
+        with pytest.raises(SystemExit) as info:
+            cli_module.run()
+        assert info.value.code == 0 and signal.getsignal(signal.SIGINT) is old
+    finally:
+        signal.signal(signal.SIGINT, old)
