@@ -50,3 +50,46 @@ def test_routes_optimal_first_valid_and_contained_across_margins():
             smaller = routes
     # measured: all but one route of one forest map (docs/corridors.md)
     assert contained >= 0.95 * total, (contained, total)
+
+
+def _free_cell(rng, grid: CostGrid) -> tuple[int, int]:
+    import numpy as np
+
+    ys, xs = np.nonzero(np.isfinite(grid.cost))
+    k = int(rng.integers(len(xs)))
+    return int(xs[k]), int(ys[k])
+
+
+@pytest.mark.slow
+def test_every_sequence_has_a_route_from_any_start_to_any_goal():
+    """Start and goal anywhere (not only in corners): near each other, beside a junction,
+    at a corridor's end. Every plan is made (no internal error), every sequence has a route
+    and the first route is the independent grid optimum."""
+    import numpy as np
+
+    from filterplan.errors import NoPathError
+
+    rng = np.random.default_rng(7)
+    cases = 0
+    for trial in range(120):
+        kind = ("blob", "forest")[trial % 2]
+        grid = _grid(kind, int(rng.choice([48, 96, 140])), trial, float(rng.choice([0.05, 0.1])))
+        start = _free_cell(rng, grid)
+        goal = _free_cell(rng, grid) if trial % 4 else (start[0] + 1, start[1] + 1)
+        if not (0 <= goal[0] < grid.width and 0 <= goal[1] < grid.height) or not np.isfinite(
+            grid.cost[goal[1], goal[0]]
+        ):
+            continue
+        try:
+            optimum = shortest_path(grid, start, goal).cost
+        except NoPathError:
+            continue
+        for margin in ("2%", "10%", "25%"):
+            plan = plan_corridors(grid, start, goal, margin)
+            routes = [plan.route(s, grid) for s in plan.sequences(limit=10)]
+            case = (kind, grid.shape, trial, start, goal, margin)
+            assert routes and routes[0].cost == pytest.approx(optimum, rel=1e-3), case
+            for r in routes:
+                assert r.cells[0] == start and r.cells[-1] == goal, case
+            cases += 1
+    assert cases >= 200

@@ -223,3 +223,35 @@ def test_usage_counts_match_the_enumerated_sequences(shared_data):
     assert got == dict(links)
     for c in plan.corridors:
         assert c.redundancy == sum(c.id in s.corridors for s in seqs)
+
+
+@pytest.mark.slow
+def test_gppc_queries_every_sequence_has_a_route_and_the_first_is_optimal(shared_data):
+    """Queries of the GPPC scenario files (nobody here chose them), evenly through each file,
+    and the mission family's world 10 (AcrosstheCape, the goal's spur ran past the cross-cut
+    of its corridor, so that the optimum's corridor got no crossing and the one sequence left
+    had no route)."""
+    from filterplan.corridors.plan import plan_corridors
+    from filterplan.maps.movingai import read_movingai_map, read_scenarios
+
+    d = shared_data / "movingai"
+    cape = read_movingai_map(d / "AcrosstheCape.map")
+    queries = [(cape, (13, 352), (467, 340), "13.69%")]
+    for name in ("AcrosstheCape", "rmtst01"):
+        grid = cape if name == "AcrosstheCape" else read_movingai_map(d / f"{name}.map")
+        scen = read_scenarios(d / f"{name}.map.scen")
+        for q in scen[:: max(1, len(scen) // 10)]:
+            queries += [(grid, q.start, q.goal, m) for m in ("5%", "20%")]
+    checked = 0
+    for grid, start, goal, margin in queries:
+        try:
+            optimum = shortest_path(grid, start, goal).cost
+        except NoPathError:
+            continue
+        plan = plan_corridors(grid, start, goal, margin)
+        routes = [plan.route(s, grid) for s in plan.sequences(limit=10)]
+        case = (grid.shape, start, goal, margin)
+        assert routes[0].cost == pytest.approx(optimum, rel=1e-3), case
+        assert all(r.cells[0] == start and r.cells[-1] == goal for r in routes), case
+        checked += 1
+    assert checked >= 30

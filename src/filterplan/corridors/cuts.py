@@ -125,12 +125,18 @@ def cross_cuts(
     border: BorderDistance,
     part: np.ndarray,
     skip: set[int] | None = None,
+    anchors: dict[int, list[tuple[tuple[int, int], bool]]] | None = None,
 ) -> np.ndarray:
     """(H, W) int32: index of the corridor whose cross-cut each cell is, -1 elsewhere.
 
     ``medians``: (n, 2) cells (x, y) per corridor; ``border``: distances to the border of
     the region the skeleton was drawn in; ``part``: the corridor each cell belongs to (-1
     outside); corridors in ``skip`` get no cut. A cut stays in its corridor's cells.
+    ``anchors``: per corridor, cells (x, y) that must stay on one end's side of its cut, with
+    whether that end is the median's first (the start and the goal: their end region's spur can
+    run far into the corridor's cells, and a cut across it would leave the cell beyond its own
+    end, so that no path could cross the corridor to reach it). The cut is then moved along the
+    median, away from the middle as little as needed.
 
     A corridor between a hole (rows 1-2) and the map's lower edge:
 
@@ -140,6 +146,13 @@ def cross_cuts(
     >>> cut = cross_cuts(med, skel, BorderDistance(m), np.where(m, 0, -1))
     >>> np.nonzero(cut[:, 5] == 0)[0].tolist()
     [3, 4, 5, 6, 7, 8]
+
+    With the goal at (4, 5), on the median's first end: the cut moves past it.
+
+    >>> cut = cross_cuts(med, skel, BorderDistance(m), np.where(m, 0, -1), None,
+    ...                  {0: [((4, 5), True)]})
+    >>> int(np.nonzero(cut[5] == 0)[0][0]) > 4
+    True
     """
     hh, ww = part.shape
     sides = _sides(part >= 0)
@@ -148,11 +161,71 @@ def cross_cuts(
         if skip and k in skip:
             continue
         on = cells[skel[cells[:, 1], cells[:, 0]]]
-        mid = (on if len(on) else cells)[len(on if len(on) else cells) // 2]
-        line = _cut_line(border, sides, part == k, mid)
-        ok = (line[:, 0] >= 0) & (line[:, 1] >= 0) & (line[:, 0] < ww) & (line[:, 1] < hh)
-        line = line[ok]
-        line = line[part[line[:, 1], line[:, 0]] == k]  # never across another corridor
+        on = on if len(on) else cells
+        own = part == k
+        line = _clipped(_cut_line(border, sides, own, on[len(on) // 2]), part, k)
+        if anchors and anchors.get(k):
+            line = _anchored(line, border, sides, part, own, k, on, anchors[k])
         free = cut[line[:, 1], line[:, 0]] < 0
         cut[line[free, 1], line[free, 0]] = k
     return cut
+
+
+def _clipped(line: np.ndarray, part: np.ndarray, k: int) -> np.ndarray:
+    """The cells of ``line`` on the map and in corridor k's own cells (never across another)."""
+    hh, ww = part.shape
+    ok = (line[:, 0] >= 0) & (line[:, 1] >= 0) & (line[:, 0] < ww) & (line[:, 1] < hh)
+    line = line[ok]
+    return line[part[line[:, 1], line[:, 0]] == k]
+
+
+def _anchored(
+    line: np.ndarray,
+    border: BorderDistance,
+    sides: np.ndarray,
+    part: np.ndarray,
+    own: np.ndarray,
+    k: int,
+    on: np.ndarray,
+    anchors: list[tuple[tuple[int, int], bool]],
+) -> np.ndarray:
+    """The cut of corridor k nearest the middle of its median that keeps every anchor on its
+    end's side (at most 64 positions tried); the middle one if none does (the crossing is then
+    not measured)."""
+    from scipy import ndimage
+
+    found = ndimage.find_objects(own.astype(np.int8))
+    if not found or found[0] is None:
+        return line
+    box = found[0]
+    y0, x0 = box[0].start, box[1].start
+    mid, step = len(on) // 2, max(1, len(on) // 64)
+    for j in sorted(range(len(on) % step // 2, len(on), step), key=lambda j: (abs(j - mid), j)):
+        cand = line if j == mid else _clipped(_cut_line(border, sides, own, on[j]), part, k)
+        if _keeps(own[box], cand - (x0, y0), on - (x0, y0), anchors, (x0, y0)):
+            return cand
+    return line
+
+
+def _keeps(own, line, med, anchors, origin) -> bool:
+    """Whether ``line`` splits ``own`` with the median's first cells on one side, its last on
+    the other, and each anchor on the side of its end (cells relative to ``own``'s box)."""
+    from scipy import ndimage
+
+    free = own.copy()
+    free[line[:, 1], line[:, 0]] = False
+    lab, _ = ndimage.label(free)
+    inside = (med[:, 0] >= 0) & (med[:, 1] >= 0) & (med[:, 0] < own.shape[1])
+    med = med[inside & (med[:, 1] < own.shape[0])]
+    on_med = lab[med[:, 1], med[:, 0]]
+    first = next((v for v in on_med if v), 0)
+    last = next((v for v in on_med[::-1] if v), 0)
+    if not first or not last or first == last:
+        return False
+    for (x, y), at_first in anchors:
+        ax, ay = x - origin[0], y - origin[1]
+        if not (0 <= ay < lab.shape[0] and 0 <= ax < lab.shape[1]) or not own[ay, ax]:
+            continue  # not in this corridor's cells: its end region keeps it
+        if lab[ay, ax] != (first if at_first else last):
+            return False
+    return True

@@ -30,7 +30,13 @@ from filterplan.corridors.skeleton import (
     medial_skeleton,
     skeleton_graph,
 )
-from filterplan.corridors.topology import corridor_topology, monotonic_tolerance, numbered
+from filterplan.corridors.topology import (
+    Topology,
+    corridor_topology,
+    joined,
+    monotonic_tolerance,
+    numbered,
+)
 from filterplan.errors import InputError
 from filterplan.limits import check_plan_range
 from filterplan.maps.grid import CostGrid
@@ -194,7 +200,7 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     sg = skeleton_graph(skel, dist, [start, goal])
 
     tol = monotonic_tolerance(grid, usable, opts.monotonic_tolerance)
-    topo = corridor_topology(sg, grid, usable, h, start, goal, tol)
+    topo = joined(corridor_topology(sg, grid, usable, h, start, goal, tol), grid, path)
     if opts.simplify:
         topo = contract_short(topo, dist)
     topo = numbered(topo)
@@ -202,7 +208,7 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     medians = [c.cells for c in topo.corridors]
     part = voronoi_partition(near, medians, choices.mask, skel)
     ends = [(c.a, c.b) for c in topo.corridors]
-    cut = cross_cuts(medians, skel, border, part, bridges(ends))
+    cut = cross_cuts(medians, skel, border, part, bridges(ends), _anchors(topo, start, goal))
     regrets = crossing_regrets(
         grid, usable, part, cut, topo, reg.from_start, h, reg.optimal, reg.margin_s
     )
@@ -216,6 +222,18 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
         grid, reg, start, goal, counted, portals, skel, near, dist, choices, cut, scale, options
     )
     return PlanningResult(plan=plan, region=reg, skeleton=skel, corridor_of_cell=partition)
+
+
+def _anchors(topo: Topology, start: Cell, goal: Cell) -> dict[int, list[tuple[Cell, bool]]]:
+    """Per corridor at the start's or the goal's region: that cell, and whether it is at the
+    corridor's first end (a); its cross-cut must leave the cell on that end's side."""
+    cells = {topo.start: start, topo.goal: goal}
+    out: dict[int, list[tuple[Cell, bool]]] = {}
+    for k, c in enumerate(topo.corridors):
+        for r, at_a in ((c.a, True), (c.b, False)):
+            if r in cells:
+                out.setdefault(k, []).append((cells[r], at_a))
+    return out
 
 
 def warm_up() -> None:

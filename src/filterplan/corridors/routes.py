@@ -103,12 +103,25 @@ def sequence_route(
     mask[g[1], g[0]] = True
     ys, xs = np.nonzero(mask)
     y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
-    sub = np.where(mask[y0:y1, x0:x1], grid.cost[y0:y1, x0:x1], np.inf)
-    if not np.isfinite(sub[s[1] - y0, s[0] - x0]):
+    # one cell more each way: a diagonal step may pass a free corner outside the tube
+    y0, x0 = max(0, y0 - 1), max(0, x0 - 1)
+    y1, x1 = min(grid.height, y1 + 1), min(grid.width, x1 + 1)
+    room, cost = mask[y0:y1, x0:x1], grid.cost[y0:y1, x0:x1]
+    if not np.isfinite(cost[s[1] - y0, s[0] - x0]):
         raise InputError(f"start {s} is inside an obstacle")
+    # free cells outside the tube are dear, not walls: the no-corner-cutting rule is the map's
+    # (at a small margin the tube can be one diagonal chain wide); a route on one is no route
+    sub = np.where(room, cost, np.where(np.isfinite(cost), _OUTSIDE, np.inf))
     window = CostGrid(sub, resolution=grid.resolution)
     try:
         path = shortest_path(window, (s[0] - x0, s[1] - y0), (g[0] - x0, g[1] - y0))
     except NoPathError:
-        raise NoPathError(f"no path from {s} to the goal inside the sequence's corridors") from None
-    return GridPath(cells=[(x + int(x0), y + int(y0)) for x, y in path.cells], cost=path.cost)
+        path = None
+    cells = [] if path is None else [(x + int(x0), y + int(y0)) for x, y in path.cells]
+    if path is None or not all(mask[y, x] for x, y in cells):
+        raise NoPathError(f"no path from {s} to the goal inside the sequence's corridors")
+    return GridPath(cells=cells, cost=path.cost)
+
+
+#: cost (s/m) of a free cell outside a sequence's tube: never on a route, but not a wall
+_OUTSIDE = 1e9  # the largest passable cost a CostGrid takes

@@ -22,6 +22,7 @@ __all__ = [
     "CorridorDraft",
     "Topology",
     "corridor_topology",
+    "joined",
     "monotonic_tolerance",
     "numbered",
 ]
@@ -80,7 +81,13 @@ def _end_regions(
     si = gi = None
     for cells in sg.clusters:
         cs = {tuple(c) for c in cells.tolist()}
-        if start in cs:
+        if start in cs and goal in cs:
+            # a few cells apart: the goal is a region of its own, joined by `joined`
+            rest = cells[(cells[:, 0] != goal[0]) | (cells[:, 1] != goal[1])]
+            si, gi = len(regions), len(regions) + 1
+            regions.append(RegionDraft(rest, "start", start))
+            regions.append(RegionDraft(np.array([goal]), "goal", goal))
+        elif start in cs:
             si = len(regions)
             regions.append(RegionDraft(cells, "start", start))
         elif goal in cs:
@@ -132,6 +139,30 @@ def corridor_topology(
                 corrs.append(CorridorDraft(a, b, piece, cost, length))
             a, prev = b, k
     return Topology(regions, corrs, si, gi)
+
+
+def joined(topo: Topology, grid: CostGrid, path: np.ndarray) -> Topology:
+    """The topology, with the optimal path (cells (x, y), start to goal) as a corridor of its
+    own if no chain of corridors joins the start and the goal (they are then a few cells apart:
+    the skeleton branch between their clusters is too short to be a corridor).
+
+    >>> topo = joined(Topology([start_region, goal_region], [], 0, 1), grid, path)  # doctest: +SKIP
+    >>> len(topo.corridors)  # doctest: +SKIP
+    1
+    """
+    reach, todo = {topo.start}, [topo.start]
+    while todo:
+        r = todo.pop()
+        for c in topo.corridors:
+            for x, y in ((c.a, c.b), (c.b, c.a)):
+                if x == r and y not in reach:
+                    reach.add(y)
+                    todo.append(y)
+    if topo.goal in reach or len(path) < 2:
+        return topo
+    cost, length = median_cost(grid, path)
+    direct = CorridorDraft(topo.start, topo.goal, path, cost, length)
+    return Topology(topo.regions, [*topo.corridors, direct], topo.start, topo.goal)
 
 
 def numbered(topo: Topology) -> Topology:
