@@ -301,9 +301,15 @@ def plan_surveys(
     *,
     engine: str = "fast-downward-opt",
     levels: int = LEVELS,
-    timeout: float = 60.0,
+    timeout: float = 600.0,
 ) -> SurveyPlan:
-    """Which regions the UAVs survey, in which order: see the module's docstring."""
+    """Which regions the UAVs survey, in which order: see the module's docstring.
+
+    ``timeout`` (seconds per planner call) is a safeguard, not a search budget: an optimal
+    planner that runs out of time would plan no surveys, so a mission's outcome would depend
+    on how busy the machine is (the hardest mission of the default family takes 19 s on an
+    idle machine and ran past the former 60 s on a loaded one).
+    """
     if engine not in ENGINES:
         raise InputError(f"unknown survey planner {engine!r}; valid: {', '.join(ENGINES)}")
     uavs = sc.uavs
