@@ -24,7 +24,7 @@ import numpy as np
 def region_mask(n: int) -> np.ndarray:
     """The route-choice mask ``plan_corridors`` thins on an n x n blob map (10 % margin)."""
     from filterplan import CostGrid
-    from filterplan.corridors.region import navigation_region
+    from filterplan.corridors.region import plan_region
     from filterplan.corridors.significance import path_length, route_choices
     from filterplan.maps.synthetic import blob_terrain, corner_cells
     from filterplan.navigation import extract_path
@@ -32,9 +32,7 @@ def region_mask(n: int) -> np.ndarray:
     cost = blob_terrain(n, seed=0, coverage=0.12)
     start, goal = corner_cells(cost)
     grid = CostGrid(cost)
-    # exactly the call plan_corridors makes (corridors/plan.py): small holes are filled later,
-    # by the significance rule (route_choices), not here
-    reg = navigation_region(grid, start, goal, "10%", min_hole_area=0)
+    reg = plan_region(grid, start, goal, "10%")  # the region plan_corridors thins
     path = np.asarray(extract_path(grid, reg.to_goal, start).cells)
     return route_choices(reg.mask, path_length(path)).mask
 

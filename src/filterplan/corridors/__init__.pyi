@@ -21,6 +21,7 @@ from .plan import plan_corridors_full as plan_corridors_full
 from .plan import warm_up as warm_up
 from .region import NavigationRegion as NavigationRegion
 from .region import navigation_region as navigation_region
+from .region import plan_region as plan_region
 from .routes import sequence_route as sequence_route
 from .routes import tube_mask as tube_mask
 from .update import update_plan as update_plan

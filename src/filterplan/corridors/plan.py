@@ -21,7 +21,7 @@ from filterplan.corridors.cuts import bridges, cross_cuts
 from filterplan.corridors.enumeration import paused_gc
 from filterplan.corridors.model import CorridorPlan, choose_cost_scale
 from filterplan.corridors.partition import nearest_skeleton, voronoi_partition
-from filterplan.corridors.region import NavigationRegion, navigation_region
+from filterplan.corridors.region import NavigationRegion, plan_region
 from filterplan.corridors.significance import DEFAULT_SIGNIFICANCE, path_length, route_choices
 from filterplan.corridors.simplify import contract_short, count, merge_to_fixed_point, prune
 from filterplan.corridors.skeleton import (
@@ -173,7 +173,7 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     """The pipeline, stage by stage (each stage's module says how it works)."""
     from filterplan.navigation import extract_path
 
-    reg = navigation_region(grid, start, goal, margin, min_hole_area=0)
+    reg = plan_region(grid, start, goal, margin)
     check_plan_range(reg.optimal, reg.margin_s)  # what integer plan units can represent
     scale = opts.cost_scale if opts.cost_scale is not None else choose_cost_scale(reg.margin_s)
     options = opts.model_dump()

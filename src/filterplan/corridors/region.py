@@ -22,6 +22,7 @@ __all__ = [
     "parse_margin",
     "NavigationRegion",
     "navigation_region",
+    "plan_region",
     "path_cost_sigma",
     "DEFAULT_MIN_HOLE_AREA",
 ]
@@ -81,6 +82,27 @@ def fill_small_holes(mask: np.ndarray, min_hole_area: int) -> np.ndarray:
     small[0] = False
     small[border] = False
     return mask | small[holes]
+
+
+def plan_region(
+    grid: CostGrid,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    margin: str | float | Margin = "10%",
+) -> NavigationRegion:
+    """The navigation region a corridor plan is made in: every hole kept.
+
+    Which holes are route choices is the significance rule's decision
+    (:func:`filterplan.corridors.significance.route_choices`), made on this region; a hole
+    filled here by its area alone would never reach it.
+
+    >>> import numpy as np
+    >>> cost = np.ones((20, 30)); cost[9:11, 14:16] = np.inf      # a 2 x 2 rock
+    >>> reg = plan_region(CostGrid(cost), (1, 10), (28, 10), "20%")
+    >>> bool(reg.mask[9:11, 14:16].any())                           # kept as a hole
+    False
+    """
+    return navigation_region(grid, start, goal, margin, min_hole_area=0)
 
 
 def navigation_region(
