@@ -491,75 +491,36 @@ def homotopy_classes(
 
 
 # -- corridor plan ---------------------------------------------------------------------------
-def sequence_path(grid: CostGrid, result: Any, sequence: Any, *, pad: int = 2) -> GridPath:
-    """The optimal grid path that stays in the cells of a sequence's corridors.
+def sequence_path(grid: CostGrid, result: Any, sequence: Any) -> GridPath:
+    """The path a corridor sequence stands for: its route (:meth:`CorridorPlan.route`, the
+    cheapest path that crosses no cut of a corridor outside the sequence), its cost
+    re-evaluated on ``grid``. NoPathError if the sequence has no route.
 
-    Allowed cells: the region cells whose corridor (``result.corridor_of_cell``, see
-    :func:`~filterplan.bench.metrics.corridor_labels`) is one of the
-    sequence's, plus, round every end region the sequence visits, a disc of the local corridor
-    half-width + ``pad`` cells (the partition can give a sliver of a junction to a third
-    corridor). If that does not join start and goal (a partition that leaves cells of the
-    sequence unlabelled), the region cells within the corridors' widest half-width + ``pad``
-    of the sequence's medians are used instead. NoPathError if neither works.
+    >>> sequence_path(grid, res, res.plan.best()).cost  # doctest: +SKIP
+    1318.4
     """
-    path, _ = _sequence_path(grid, result, sequence, pad)
-    return path
-
-
-def _sequence_path(grid: CostGrid, result: Any, sequence: Any, pad: int) -> tuple[GridPath, bool]:
-    from filterplan.bench.metrics import corridor_labels
-
-    plan = result.plan
-    index = {c.id: n for n, c in enumerate(plan.corridors)}
-    ids = [index[c] for c in sequence.corridors]
-    mask = result.region.mask
-    dist = ndimage.distance_transform_edt(mask)
-    h, w = grid.shape
-    yy, xx = np.ogrid[:h, :w]
-    ends = np.zeros(grid.shape, dtype=bool)
-    for rid in sequence.places:
-        x, y = plan.end_region[rid].cell
-        r = float(dist[y, x]) + pad
-        ends |= ((xx - x) ** 2 + (yy - y) ** 2 <= r * r) & mask
-    for x, y in (plan.start, plan.goal):
-        ends[y, x] = True
-
-    def solve(allowed: np.ndarray) -> GridPath:
-        sub = CostGrid(np.where(allowed, grid.cost, np.inf), resolution=grid.resolution)
-        return _exact(grid, shortest_path(sub, plan.start, plan.goal).cells)
-
-    try:
-        labels, _ = corridor_labels(result)
-        return solve((np.isin(labels, ids) & mask) | ends), False
-    except NoPathError:
-        pass
-    medians = np.concatenate([np.asarray(plan.corridor[c].median) for c in sequence.corridors])
-    free = np.ones(grid.shape, dtype=bool)
-    free[medians[:, 1], medians[:, 0]] = False
-    half = max(max(plan.corridor[c].width) for c in sequence.corridors) / 2 / grid.resolution
-    near = ndimage.distance_transform_edt(free) <= half + pad
-    return solve((near & mask) | ends), True
+    return _exact(grid, result.plan.route(sequence, grid).cells)
 
 
 def corridor_paths(
     grid: CostGrid, start: Any, goal: Any, *, margin: str | float = "10%", k: int = 10
 ) -> AlternativeSet:
-    """The k cheapest corridor sequences, each realised by :func:`sequence_path`.
+    """The k cheapest corridor sequences, each by the route it stands for
+    (:func:`sequence_path`).
 
-    Sequences that cannot be realised are counted in ``info["unrealised"]``, those realised by
-    the median fallback in ``info["fallback"]``; identical realisations are kept once.
+    Sequences without a route are counted in ``info["unrealised"]`` (none is expected: the
+    corridor tests check that every sequence has one); identical routes are kept once.
     """
     from filterplan.corridors.plan import plan_corridors_full
 
     res = plan_corridors_full(grid, start, goal, margin)
-    paths, seen, unrealised, fallback = [], set(), 0, 0
+    paths, seen, unrealised = [], set(), 0
     for seq in res.plan.sequences(limit=k):
         try:
-            p, fell_back = _sequence_path(grid, res, seq, 2)
+            p = sequence_path(grid, res, seq)
         except NoPathError:
             unrealised += 1
             continue
-        fallback += fell_back
         key = tuple(p.cells)
         if key not in seen:
             seen.add(key)
@@ -570,7 +531,6 @@ def corridor_paths(
         info={
             "sequences": res.plan.num_sequences,
             "unrealised": unrealised,
-            "fallback": fallback,
             "best_sequence_cost": res.plan.best_cost,
             "optimal_cost": res.plan.optimal_cost,
         },

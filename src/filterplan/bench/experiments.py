@@ -279,7 +279,6 @@ def alternatives_task(
         decision_edges_coarse=coarse["decision_edges"],
         sequences=alts.info.get("sequences", math.nan),
         unrealised=alts.info.get("unrealised", math.nan),
-        fallback=alts.info.get("fallback", math.nan),
         holes=alts.info.get("holes", math.nan),
     )
     paths = [

@@ -211,20 +211,25 @@ def _through(grid, usable, part, cut, k, c, g, h, bound, clear) -> tuple[float, 
     return out[0], out[1]
 
 
-def _clear_of_own_cut(grid, cut, g, h, cut_ids) -> dict[int, _Clear]:
+def _clear_of_own_cut(grid, cut, g, h, cut_ids, bound) -> dict[int, _Clear]:
     """Per corridor with a cut: where the optimal path from the start, and the one to the
-    goal, do not cross that cut (bit sets along the two shortest-path trees, 62 cuts a pass)."""
+    goal, do not cross that cut (bit sets along the two shortest-path trees, 62 cuts a pass).
+
+    Only the region's cells (g + h <= bound) are read, and every cell of an optimal path from
+    the start (to the goal) to a region cell is a region cell too, so the trees are walked on
+    the region alone (a small tolerance keeps ties at its edge in)."""
     from filterplan.corridors._kernels import path_bits
     from filterplan.navigation import half_steps
 
     half_orth, half_diag = half_steps(grid.resolution)
     cost = np.ascontiguousarray(grid.cost, dtype=np.float64).ravel()
     flat = cut.ravel()
+    total = (np.asarray(g, dtype=np.float64) + np.asarray(h, dtype=np.float64)).ravel()
+    inside = np.flatnonzero(total <= bound + 1e-9 * max(1.0, abs(bound)))
     trees = []
     for dist in (g, h):
         d = np.ascontiguousarray(dist, dtype=np.float64).ravel()
-        fin = np.flatnonzero(np.isfinite(d))
-        trees.append((d, fin[np.argsort(d[fin], kind="stable")]))
+        trees.append((d, inside[np.argsort(d[inside], kind="stable")]))
     out: dict[int, _Clear] = {}
     for at in range(0, len(cut_ids), 62):
         chunk = cut_ids[at : at + 62]
@@ -282,7 +287,7 @@ def crossing_regrets(
     bound = optimal + margin_s
     boxes = ndimage.find_objects(cut + 1) if cut.size else []
     cut_ids = [k for k in range(len(topo.corridors)) if k < len(boxes) and boxes[k] is not None]
-    clear = _clear_of_own_cut(grid, cut, g, h, cut_ids)
+    clear = _clear_of_own_cut(grid, cut, g, h, cut_ids, bound)
     through: list[tuple[float, float] | None] = [None] * len(topo.corridors)
     for k in cut_ids:
         c = topo.corridors[k]

@@ -150,14 +150,16 @@ def joined(topo: Topology, grid: CostGrid, path: np.ndarray) -> Topology:
     >>> len(topo.corridors)  # doctest: +SKIP
     1
     """
+    nbrs: dict[int, list[int]] = {}
+    for c in topo.corridors:
+        nbrs.setdefault(c.a, []).append(c.b)
+        nbrs.setdefault(c.b, []).append(c.a)
     reach, todo = {topo.start}, [topo.start]
     while todo:
-        r = todo.pop()
-        for c in topo.corridors:
-            for x, y in ((c.a, c.b), (c.b, c.a)):
-                if x == r and y not in reach:
-                    reach.add(y)
-                    todo.append(y)
+        for y in nbrs.get(todo.pop(), ()):
+            if y not in reach:
+                reach.add(y)
+                todo.append(y)
     if topo.goal in reach or len(path) < 2:
         return topo
     cost, length = median_cost(grid, path)
