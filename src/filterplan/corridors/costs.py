@@ -37,6 +37,21 @@ __all__ = [
 ZONE_MARGIN = 2.0
 
 
+def _near(mask: np.ndarray) -> np.ndarray:
+    """``mask`` grown by one cell in all eight directions (a separable 3 x 3 dilation).
+
+    >>> _near(np.eye(3, dtype=bool)[:1]).astype(int).tolist()
+    [[1, 1, 0]]
+    """
+    rows = mask.copy()
+    rows[1:] |= mask[:-1]
+    rows[:-1] |= mask[1:]
+    out = rows.copy()
+    out[:, 1:] |= rows[:, :-1]
+    out[:, :-1] |= rows[:, 1:]
+    return out
+
+
 @dataclass(frozen=True)
 class Zone:
     """An end region's junction disc: where routes switch from one corridor to the next."""
@@ -191,10 +206,16 @@ def _through(grid, usable, part, cut, k, c, g, h, bound, clear) -> tuple[float, 
 
     def sweep(keep_off: np.ndarray, seeds_ok: np.ndarray, value: np.ndarray, limit) -> np.ndarray:
         room = ok & ~keep_off
-        seeds = np.argwhere(room & seeds_ok & ~on_cut & np.isfinite(value))
+        # where the value is already exact, only the cells next to the others matter: they
+        # seed the sweep, the rest are final and need no expansion (walls here; a diagonal
+        # step's corners are next to its end, so they stay open)
+        exact = room & seeds_ok & ~on_cut & np.isfinite(value)
+        edge = exact & _near(room & ~exact)
+        seeds = np.argwhere(edge)
         if len(seeds) == 0:
             return np.full(q.size, np.inf)
-        sub = CostGrid(np.where(room, grid.cost[win], np.inf), resolution=grid.resolution)
+        open_ = room & ~(exact & ~edge)
+        sub = CostGrid(np.where(open_, grid.cost[win], np.inf), resolution=grid.resolution)
         init = value[seeds[:, 0], seeds[:, 1]]
         keep = init <= limit
         if not keep.any():
