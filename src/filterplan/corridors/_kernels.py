@@ -98,9 +98,10 @@ def geodesic_nearest(skel, mask):  # pragma: no cover - compiled
 def path_bits(cost, dist, order, mark, w, half_orth, half_diag):  # pragma: no cover - compiled
     """For every cell, the OR of ``mark`` over the cells of its optimal path to the source.
 
-    ``dist`` is a navigation function (flat), ``order`` its finite cells by increasing value,
-    ``mark`` one int64 bit set per cell (0 for none). Each cell takes its parent's bits (the
-    neighbour its optimal value comes from) and adds its own.
+    ``dist`` is a navigation function (flat), ``order`` the cells to walk by increasing value
+    (each one's optimal path to the source among them), ``mark`` one int64 bit set per cell of
+    ``order`` (aligned with it; 0 for none). Each cell takes its parent's bits (the neighbour
+    its optimal value comes from) and adds its own; cells not in ``order`` get 0.
     """
     n = cost.shape[0]
     h = n // w
@@ -132,5 +133,5 @@ def path_bits(cost, dist, order, mark, w, half_orth, half_diag):  # pragma: no c
                 if dist[v] + step < best:
                     best = dist[v] + step
                     parent = v
-        bits[u] = mark[u] | (bits[parent] if parent >= 0 else 0)
+        bits[u] = mark[i] | (bits[parent] if parent >= 0 else 0)
     return bits

@@ -14,6 +14,7 @@ optimal route has regret 0 (docs/corridors.md).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -232,9 +233,10 @@ def _through(grid, usable, part, cut, k, c, g, h, bound, clear) -> tuple[float, 
     return out[0], out[1]
 
 
-def _clear_of_own_cut(grid, cut, g, h, cut_ids, bound) -> dict[int, _Clear]:
+def _clear_of_own_cut(grid, cut, g, h, cut_ids, bound) -> Iterator[tuple[int, _Clear]]:
     """Per corridor with a cut: where the optimal path from the start, and the one to the
-    goal, do not cross that cut (bit sets along the two shortest-path trees, 62 cuts a pass).
+    goal, do not cross that cut (bit sets along the two shortest-path trees, 62 cuts a pass,
+    yielded pass by pass so that only one pass's bit maps are alive at a time).
 
     Only the region's cells (g + h <= bound) are read, and every cell of an optimal path from
     the start (to the goal) to a region cell is a region cell too, so the trees are walked on
@@ -251,20 +253,19 @@ def _clear_of_own_cut(grid, cut, g, h, cut_ids, bound) -> dict[int, _Clear]:
     for dist in (g, h):
         d = np.ascontiguousarray(dist, dtype=np.float64).ravel()
         trees.append((d, inside[np.argsort(d[inside], kind="stable")]))
-    out: dict[int, _Clear] = {}
+    labels = [flat[order] + 1 for _, order in trees]  # 0: on no cut
     for at in range(0, len(cut_ids), 62):
         chunk = cut_ids[at : at + 62]
         lut = np.zeros(int(flat.max()) + 2 if flat.size else 1, dtype=np.int64)
         for bit, k in enumerate(chunk):
-            lut[k] = 1 << bit
-        mark = np.where(flat >= 0, lut[np.maximum(flat, 0)], 0).astype(np.int64)
+            lut[k + 1] = 1 << bit
         bits = [
-            path_bits(cost, d, order, mark, grid.width, half_orth, half_diag) for d, order in trees
+            path_bits(cost, d, order, lut[lab], grid.width, half_orth, half_diag)
+            for (d, order), lab in zip(trees, labels, strict=True)
         ]
-        maps = tuple(b.reshape(grid.shape) for b in bits)
+        maps = (bits[0].reshape(grid.shape), bits[1].reshape(grid.shape))
         for bit, k in enumerate(chunk):
-            out[k] = _Clear(maps, bit)
-    return out
+            yield k, _Clear(maps, bit)
 
 
 class _Clear:
@@ -308,11 +309,9 @@ def crossing_regrets(
     bound = optimal + margin_s
     boxes = ndimage.find_objects(cut + 1) if cut.size else []
     cut_ids = [k for k in range(len(topo.corridors)) if k < len(boxes) and boxes[k] is not None]
-    clear = _clear_of_own_cut(grid, cut, g, h, cut_ids, bound)
     through: list[tuple[float, float] | None] = [None] * len(topo.corridors)
-    for k in cut_ids:
-        c = topo.corridors[k]
-        through[k] = _through(grid, usable, part, cut, k, c, g, h, bound, clear[k])
+    for k, clear in _clear_of_own_cut(grid, cut, g, h, cut_ids, bound):
+        through[k] = _through(grid, usable, part, cut, k, topo.corridors[k], g, h, bound, clear)
     best = dict.fromkeys(range(len(topo.regions)), math.inf)
     best[topo.start] = optimal
     for c, t in zip(topo.corridors, through, strict=True):
