@@ -399,7 +399,7 @@ def targets(maps: list[dict], rss: list[dict]) -> list[str]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="1024² and the real maps, margin 10 %")
+    ap.add_argument("--quick", action="store_true", help="1024² and the real maps, margin 10 %%")
     ap.add_argument("--json", type=Path, help="also write the raw results to this file")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
