@@ -165,11 +165,12 @@ def _bridge_regrets(topo: Topology, k: int, margin_s: float) -> tuple[float, flo
     return (0.0, never) if c.a in reach else (never, 0.0)
 
 
-def _through(grid, usable, part, cut, k, c, g, h, bound, clear) -> tuple[float, float] | None:
+def _through(grid, usable, part, box, cut, k, c, g, h, bound, clear) -> tuple[float, float] | None:
     """Best cost of a path from the start that crosses corridor k's cut a -> b (and b -> a),
     then goes on to the goal; +inf past ``bound``; None if the cut has no two sides.
 
-    ``clear`` says where the optimal path from the start (to the goal) does not cross this
+    ``box``: the bounding box of the corridor's own cells (None: it has none). ``clear``
+    says where the optimal path from the start (to the goal) does not cross this
     cut: there g (h) is also the best cost of a path that keeps to that side. In a
     window round the corridor, the best cost to every cut cell from one side is a Dijkstra
     seeded with g at those cells, kept off the other side; the best cost on from the cut to the
@@ -179,10 +180,8 @@ def _through(grid, usable, part, cut, k, c, g, h, bound, clear) -> tuple[float, 
     from filterplan.navigation import navigation_function
 
     hh, ww = grid.shape
-    found = ndimage.find_objects((part == k).astype(np.int8))
-    if not found or found[0] is None:
+    if box is None:
         return None  # a corridor left without cells of its own (all its median's neighbours')
-    box = found[0]
     py = 10 + (box[0].stop - box[0].start) // 20
     px = 10 + (box[1].stop - box[1].start) // 20
     win = (
@@ -252,7 +251,8 @@ def _clear_of_own_cut(grid, cut, g, h, cut_ids, bound) -> Iterator[tuple[int, _C
     trees = []
     for dist in (g, h):
         d = np.ascontiguousarray(dist, dtype=np.float64).ravel()
-        trees.append((d, inside[np.argsort(d[inside], kind="stable")]))
+        # any order by value will do: a parent's value is strictly less than its child's
+        trees.append((d, inside[np.argsort(d[inside])]))
     labels = [flat[order] + 1 for _, order in trees]  # 0: on no cut
     for at in range(0, len(cut_ids), 62):
         chunk = cut_ids[at : at + 62]
@@ -310,8 +310,11 @@ def crossing_regrets(
     boxes = ndimage.find_objects(cut + 1) if cut.size else []
     cut_ids = [k for k in range(len(topo.corridors)) if k < len(boxes) and boxes[k] is not None]
     through: list[tuple[float, float] | None] = [None] * len(topo.corridors)
+    own_boxes = ndimage.find_objects(part + 1)  # each corridor's cells, all in one pass
     for k, clear in _clear_of_own_cut(grid, cut, g, h, cut_ids, bound):
-        through[k] = _through(grid, usable, part, cut, k, topo.corridors[k], g, h, bound, clear)
+        box = own_boxes[k] if k < len(own_boxes) else None
+        c = topo.corridors[k]
+        through[k] = _through(grid, usable, part, box, cut, k, c, g, h, bound, clear)
     best = dict.fromkeys(range(len(topo.regions)), math.inf)
     best[topo.start] = optimal
     for c, t in zip(topo.corridors, through, strict=True):
