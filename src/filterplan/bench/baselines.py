@@ -496,8 +496,14 @@ def sequence_path(grid: CostGrid, result: Any, sequence: Any) -> GridPath:
     cheapest path that crosses no cut of a corridor outside the sequence), its cost
     re-evaluated on ``grid``. NoPathError if the sequence has no route.
 
-    >>> sequence_path(grid, res, res.plan.best()).cost  # doctest: +SKIP
-    1318.4
+    >>> import numpy as np
+    >>> from filterplan.corridors.plan import plan_corridors_full
+    >>> cost = np.ones((40, 60)); cost[12:28, 25:35] = np.inf   # one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> res = plan_corridors_full(grid, (2, 20), (57, 20), "30%")
+    >>> paths = [sequence_path(grid, res, s) for s in res.plan.sequences()]
+    >>> sorted(p.cells[len(p.cells) // 2][1] < 20 for p in paths)   # one north, one south
+    [False, True]
     """
     return _exact(grid, result.plan.route(sequence, grid).cells)
 

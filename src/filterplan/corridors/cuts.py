@@ -207,7 +207,13 @@ def _anchored(
     return line
 
 
-def _keeps(own, line, med, anchors, origin) -> bool:
+def _keeps(
+    own: np.ndarray,
+    line: np.ndarray,
+    med: np.ndarray,
+    anchors: list[tuple[tuple[int, int], bool]],
+    origin: tuple[int, int],
+) -> bool:
     """Whether ``line`` splits ``own`` with the median's first cells on one side, its last on
     the other, and each anchor on the side of its end (cells relative to ``own``'s box)."""
     from scipy import ndimage
