@@ -2,7 +2,8 @@
 
 Each is called through a small Python function of the stage that needs it: the geodesic
 nearest-skeleton sweep by :mod:`filterplan.corridors.partition`, the cuts an optimal path
-crosses by :mod:`filterplan.corridors.costs`.
+crosses by :mod:`filterplan.corridors.costs`, a sequence's route through its cuts in order by
+:mod:`filterplan.corridors.routes`.
 """
 
 from __future__ import annotations
@@ -10,7 +11,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["geodesic_nearest", "path_bits"]
+from filterplan.navigation._kernels import _heap_grow, _heap_new, _heap_pop, _heap_push
+
+__all__ = ["geodesic_nearest", "path_bits", "cut_route"]
 
 
 @njit(cache=True, nogil=True)
@@ -135,3 +138,96 @@ def path_bits(cost, dist, order, mark, w, half_orth, half_diag):  # pragma: no c
                     parent = v
         bits[u] = mark[i] | (bits[parent] if parent >= 0 else 0)
     return bits
+
+
+@njit(cache=True, nogil=True)
+def cut_route(
+    cost, room, lay, w, start, seed_layers, goal, half_orth, half_diag
+):  # pragma: no cover - compiled
+    """The cheapest path from ``start`` to ``goal`` that crosses a sequence's cuts in order.
+
+    States are (layer, cell): layer k means the first k cuts are behind. ``room`` (flat bool)
+    holds the cells a route may stand on, ``lay`` (flat int32) is k on the cells of the k-th
+    cut, -1 elsewhere: stepping onto cut k from layer k enters layer k + 1, whose routes may
+    stand on cut k but on no other; ``soft + k`` marks cells of cut k that any layer may also
+    stand on without crossing (``soft`` = 2**20); ``cost`` (flat, inf = obstacle) decides
+    corners (no corner cutting, the map's rule). ``seed_layers`` are the layers the start
+    begins in. Returns the path's cells as flat indices (start first) and its cost; empty and
+    inf when there is none.
+    """
+    n = cost.shape[0]
+    h = n // w
+    nlay = seed_layers.shape[0]
+    dist = np.full(n * nlay, np.inf)
+    pred = np.full(n * nlay, -1, dtype=np.int64)
+    keys, nodes = _heap_new(64)
+    size = 0
+    for k in range(nlay):
+        if seed_layers[k]:
+            dist[k * n + start] = 0.0
+            _heap_push(keys, nodes, size, 0.0, k * n + start)
+            size += 1
+    target = (nlay - 1) * n + goal
+    while size > 0:
+        d = keys[0]
+        s = nodes[0]
+        size = _heap_pop(keys, nodes, size)
+        if d != dist[s]:
+            continue
+        if s == target:
+            break
+        layer = s // n
+        u = s - layer * n
+        y = u // w
+        x = u - y * w
+        if size + 8 > keys.shape[0]:
+            keys, nodes = _heap_grow(keys, nodes)
+        for dy in (-1, 0, 1):
+            yy = y + dy
+            if yy < 0 or yy >= h:
+                continue
+            for dx in (-1, 0, 1):
+                xx = x + dx
+                if (dx == 0 and dy == 0) or xx < 0 or xx >= w:
+                    continue
+                v = yy * w + xx
+                if not room[v]:
+                    continue
+                nl = layer
+                c = lay[v]
+                soft = c >= 1048576
+                if soft:
+                    c -= 1048576
+                if c == layer:
+                    nl = layer + 1
+                    if nl >= nlay:
+                        nl = layer  # every cut crossed: standing on a soft one is no crossing
+                        if not soft:
+                            continue
+                elif c >= 0 and c != layer - 1 and not soft:
+                    continue
+                if dx != 0 and dy != 0:
+                    if not (cost[y * w + xx] < np.inf and cost[yy * w + x] < np.inf):
+                        continue
+                    nd = d + (cost[u] + cost[v]) * half_diag
+                else:
+                    nd = d + (cost[u] + cost[v]) * half_orth
+                t = nl * n + v
+                if nd < dist[t]:
+                    dist[t] = nd
+                    pred[t] = s
+                    _heap_push(keys, nodes, size, nd, t)
+                    size += 1
+    if not dist[target] < np.inf:
+        return np.empty(0, dtype=np.int64), np.inf
+    m = 0
+    s = target
+    while s >= 0:
+        m += 1
+        s = pred[s]
+    out = np.empty(m, dtype=np.int64)
+    s = target
+    for i in range(m - 1, -1, -1):
+        out[i] = s % n
+        s = pred[s]
+    return out, dist[target]

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from filterplan.corridors.cuts import Cuts
 from filterplan.corridors.enumeration import SequenceCounts
 from filterplan.corridors.geometry import boundaries, width_profile
 from filterplan.corridors.model import (
@@ -233,7 +234,7 @@ def assemble(
     near: np.ndarray,
     dist: SkeletonDistance,
     choices: RouteChoices,
-    cut: np.ndarray,
+    cuts: Cuts,
     scale: float,
     options: dict,
 ) -> tuple[CorridorPlan, np.ndarray]:
@@ -274,7 +275,8 @@ def assemble(
         connections=_connections(counts, by_k, flip),
         region_rle=rle_encode(reg.mask),
         corridor_cells=labels_encode(partition),
-        cuts=labels_encode(_final_cuts(cut, topo, order)),
+        cuts=labels_encode(_final_cuts(cuts.own, topo, order)),
+        cut_stubs=labels_encode(_final_cuts(cuts.stubs, topo, order)),
         route_choices=_choice_info(choices, grid.resolution),
         options=options,
     )

@@ -13,11 +13,13 @@ ends, stretches every route takes) get no cut.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from filterplan.corridors.skeleton import BorderDistance
 
-__all__ = ["cross_cuts", "bridges", "line_cells"]
+__all__ = ["Cuts", "cut_maps", "cross_cuts", "bridges", "line_cells"]
 
 
 def bridges(ends: list[tuple[int, int]]) -> set[int]:
@@ -119,6 +121,15 @@ def _cut_line(
     return np.concatenate([line_cells(p1, mid), beyond[:stop]])
 
 
+class Cuts(NamedTuple):
+    """A plan's cross-cuts: ``own`` (int32 (H, W), the corridor whose cut runs through each of
+    its own cells, -1 elsewhere) and ``stubs`` (the same for the cells of a cut's line that lie
+    in other corridors' cells, between its own cells and the border it runs to)."""
+
+    own: np.ndarray
+    stubs: np.ndarray
+
+
 def cross_cuts(
     medians: list[np.ndarray],
     skel: np.ndarray,
@@ -129,9 +140,35 @@ def cross_cuts(
 ) -> np.ndarray:
     """(H, W) int32: index of the corridor whose cross-cut each cell is, -1 elsewhere.
 
+    The own-cell part of :func:`cut_maps` (same arguments).
+
+    >>> m = np.ones((9, 11), bool); m[1:3, 2:9] = False
+    >>> skel = np.zeros_like(m); skel[5, :] = True
+    >>> med = [np.array([[x, 5] for x in range(11)])]
+    >>> cut = cross_cuts(med, skel, BorderDistance(m), np.where(m, 0, -1))
+    >>> np.nonzero(cut[:, 5] == 0)[0].tolist()
+    [3, 4, 5, 6, 7, 8]
+    """
+    return cut_maps(medians, skel, border, part, skip, anchors).own
+
+
+def cut_maps(
+    medians: list[np.ndarray],
+    skel: np.ndarray,
+    border: BorderDistance,
+    part: np.ndarray,
+    skip: set[int] | None = None,
+    anchors: dict[int, list[tuple[tuple[int, int], bool]]] | None = None,
+) -> Cuts:
+    """Each corridor's cross-cut: its own cells (``own``) and its *stubs* (``stubs``).
+
     ``medians``: (n, 2) cells (x, y) per corridor; ``border``: distances to the border of
     the region the skeleton was drawn in; ``part``: the corridor each cell belongs to (-1
-    outside); corridors in ``skip`` get no cut. A cut stays in its corridor's cells.
+    outside); corridors in ``skip`` get no cut. The line runs from border to border; the part in
+    the corridor's own cells is its cut, the rest its stubs: where a neighbour's cells come
+    between the corridor and the border, a route that slipped round the cut's end through them
+    would stand for this corridor without crossing it, so a route of a sequence that uses
+    neither must not pass a stub (:mod:`filterplan.corridors.routes`).
     ``anchors``: per corridor, cells (x, y) that must stay on one end's side of its cut, with
     whether that end is the median's first (the start and the goal: their end region's spur can
     run far into the corridor's cells, and a cut across it would leave the cell beyond its own
@@ -143,32 +180,47 @@ def cross_cuts(
     >>> m = np.ones((9, 11), bool); m[1:3, 2:9] = False
     >>> skel = np.zeros_like(m); skel[5, :] = True
     >>> med = [np.array([[x, 5] for x in range(11)])]
-    >>> cut = cross_cuts(med, skel, BorderDistance(m), np.where(m, 0, -1))
-    >>> np.nonzero(cut[:, 5] == 0)[0].tolist()
+    >>> cuts = cut_maps(med, skel, BorderDistance(m), np.where(m, 0, -1))
+    >>> np.nonzero(cuts.own[:, 5] == 0)[0].tolist()
     [3, 4, 5, 6, 7, 8]
 
     With the goal at (4, 5), on the median's first end: the cut moves past it.
 
-    >>> cut = cross_cuts(med, skel, BorderDistance(m), np.where(m, 0, -1), None,
-    ...                  {0: [((4, 5), True)]})
-    >>> int(np.nonzero(cut[5] == 0)[0][0]) > 4
+    >>> cuts = cut_maps(med, skel, BorderDistance(m), np.where(m, 0, -1), None,
+    ...                 {0: [((4, 5), True)]})
+    >>> int(np.nonzero(cuts.own[5] == 0)[0][0]) > 4
     True
     """
     hh, ww = part.shape
     sides = _sides(part >= 0)
     cut = np.full((hh, ww), -1, dtype=np.int32)
+    lines: list[tuple[int, np.ndarray]] = []
     for k, cells in enumerate(medians):
         if skip and k in skip:
             continue
         on = cells[skel[cells[:, 1], cells[:, 0]]]
         on = on if len(on) else cells
         own = part == k
-        line = _clipped(_cut_line(border, sides, own, on[len(on) // 2]), part, k)
+        full = _on_map(_cut_line(border, sides, own, on[len(on) // 2]), part.shape)
         if anchors and anchors.get(k):
-            line = _anchored(line, border, sides, part, own, k, on, anchors[k])
+            full = _anchored(full, border, sides, part, own, k, on, anchors[k])
+        line = full[part[full[:, 1], full[:, 0]] == k]
         free = cut[line[:, 1], line[:, 0]] < 0
         cut[line[free, 1], line[free, 0]] = k
-    return cut
+        lines.append((k, full))
+    stubs = np.full((hh, ww), -1, dtype=np.int32)
+    for k, full in lines:  # after every own cut: a cell of one never goes to another's stub
+        lab = part[full[:, 1], full[:, 0]]
+        rest = full[(lab >= 0) & (lab != k)]
+        free = (cut[rest[:, 1], rest[:, 0]] < 0) & (stubs[rest[:, 1], rest[:, 0]] < 0)
+        stubs[rest[free, 1], rest[free, 0]] = k
+    return Cuts(cut, stubs)
+
+
+def _on_map(line: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    hh, ww = shape
+    ok = (line[:, 0] >= 0) & (line[:, 1] >= 0) & (line[:, 0] < ww) & (line[:, 1] < hh)
+    return line[ok]
 
 
 def _clipped(line: np.ndarray, part: np.ndarray, k: int) -> np.ndarray:
@@ -189,9 +241,9 @@ def _anchored(
     on: np.ndarray,
     anchors: list[tuple[tuple[int, int], bool]],
 ) -> np.ndarray:
-    """The cut of corridor k nearest the middle of its median that keeps every anchor on its
-    end's side (at most 64 positions tried); the middle one if none does (the crossing is then
-    not measured)."""
+    """The cut line of corridor k nearest the middle of its median whose own cells keep every
+    anchor on its end's side (at most 64 positions tried); the middle one if none does (the
+    crossing is then not measured)."""
     from scipy import ndimage
 
     found = ndimage.find_objects(own.astype(np.int8))
@@ -201,8 +253,9 @@ def _anchored(
     y0, x0 = box[0].start, box[1].start
     mid, step = len(on) // 2, max(1, len(on) // 64)
     for j in sorted(range(len(on) % step // 2, len(on), step), key=lambda j: (abs(j - mid), j)):
-        cand = line if j == mid else _clipped(_cut_line(border, sides, own, on[j]), part, k)
-        if _keeps(own[box], cand - (x0, y0), on - (x0, y0), anchors, (x0, y0)):
+        cand = line if j == mid else _on_map(_cut_line(border, sides, own, on[j]), part.shape)
+        mine = _clipped(cand, part, k)
+        if _keeps(own[box], mine - (x0, y0), on - (x0, y0), anchors, (x0, y0)):
             return cand
     return line
 

@@ -120,6 +120,11 @@ class CorridorPlan(_Model):
         "corridor (index len(corridors): a corridor no sequence uses); a route of a sequence "
         "never crosses the cut of a corridor it does not use"
     )
+    cut_stubs: list[int] = Field(
+        default_factory=list,
+        description="the cuts' lines through other corridors' cells, coded like cuts (empty: "
+        "none); a route passes one only when it uses the corridor of the cut or of the cell",
+    )
     route_choices: RouteChoiceInfo
     options: dict[str, Any] = Field(default_factory=dict)
 

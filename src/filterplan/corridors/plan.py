@@ -17,7 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from filterplan.corridors.assemble import assemble, trivial_plan
 from filterplan.corridors.costs import crossing_costs, crossing_regrets
-from filterplan.corridors.cuts import bridges, cross_cuts
+from filterplan.corridors.cuts import bridges, cut_maps
 from filterplan.corridors.enumeration import paused_gc
 from filterplan.corridors.model import CorridorPlan, choose_cost_scale
 from filterplan.corridors.partition import nearest_skeleton, voronoi_partition
@@ -208,9 +208,9 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     medians = [c.cells for c in topo.corridors]
     part = voronoi_partition(near, medians, choices.mask, skel)
     ends = [(c.a, c.b) for c in topo.corridors]
-    cut = cross_cuts(medians, skel, border, part, bridges(ends), _anchors(topo, start, goal))
+    cuts = cut_maps(medians, skel, border, part, bridges(ends), _anchors(topo, start, goal))
     regrets = crossing_regrets(
-        grid, usable, part, cut, topo, reg.from_start, h, reg.optimal, reg.margin_s
+        grid, usable, part, cuts.own, topo, reg.from_start, h, reg.optimal, reg.margin_s
     )
     portals = np.array([r.rep for r in topo.regions], dtype=np.int64).reshape(-1, 2)
     margin_units = int(math.floor(reg.margin_s * scale + 1e-9))
@@ -219,7 +219,7 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     counted = count(topo, costs, margin_units, int(pot[topo.start]))
     counted = merge_to_fixed_point(counted, h, grid, usable) if opts.simplify else prune(counted)
     plan, partition = assemble(
-        grid, reg, start, goal, counted, portals, skel, near, dist, choices, cut, scale, options
+        grid, reg, start, goal, counted, portals, skel, near, dist, choices, cuts, scale, options
     )
     return PlanningResult(plan=plan, region=reg, skeleton=skel, corridor_of_cell=partition)
 

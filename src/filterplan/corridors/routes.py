@@ -1,8 +1,11 @@
 """Routes: the best grid path a corridor sequence stands for.
 
-A sequence's *tube* is the set of cells of its corridors and of its end regions' zones; its
-route is the cheapest 8-connected path (no corner cutting) from the start to the goal through
-the tube's passable cells. The search runs on the tube's bounding box only.
+A sequence's *tube* is the navigation region without the cross-cuts of the corridors it does
+not use; its route is the cheapest 8-connected path (no corner cutting) from the start to the
+goal through the tube's passable cells that crosses the cuts of its own corridors, each once, in
+the sequence's order. Without that last rule a route could slip round the end of its corridor's
+cut through a neighbour's cells and stand for another sequence (two sequences, one route, and a
+sequence cost that is not its route's). The search runs on the tube's bounding box only.
 """
 
 from __future__ import annotations
@@ -20,6 +23,9 @@ if TYPE_CHECKING:
     from filterplan.navigation.paths import GridPath
 
 __all__ = ["sequence_route", "tube_mask"]
+
+#: cut layers from here on are soft: a stub in the cells of a corridor the route also uses
+SOFT = 1 << 20
 
 
 def _pairs(plan: CorridorPlan, sequence: Any) -> list[tuple[str, int]]:
@@ -44,23 +50,43 @@ def tube_mask(plan: CorridorPlan, sequence: Any) -> np.ndarray:
     """(H, W) bool: where the routes of a sequence may go.
 
     The navigation region without the cross-cuts of every corridor the sequence does not use
-    (:mod:`filterplan.corridors.cuts`): its routes follow its corridors and may cut corners
-    through the ends of others at junctions, but never cross another corridor.
+    (:mod:`filterplan.corridors.cuts`), nor their stubs through the cells of corridors it does
+    not use either: its routes follow its corridors and may cut corners through the ends of
+    others at junctions, but never cross another corridor.
 
     >>> tube_mask(plan, plan.best()).sum()  # doctest: +SKIP
     50213
     """
-    pairs = _pairs(plan, sequence)
-    index = {c.id: n for n, c in enumerate(plan.corridors)}
-    cut = labels_decode(plan.cuts, (plan.map.height, plan.map.width))
-    mine = np.zeros(len(plan.corridors) + 2, dtype=bool)
-    mine[[index[cid] for cid, _ in pairs]] = True
-    mine[-1] = True  # cut -1: no cut
-    mask = plan.region_mask() & mine[cut]
+    return _room(plan, _pairs(plan, sequence))[0]
+
+
+def _room(plan: CorridorPlan, pairs: list[tuple[str, int]]) -> tuple[np.ndarray, np.ndarray]:
+    """The tube of a sequence and its cut layers: k on the cells of the k-th cut it crosses
+    (its corridors' cuts in order, each once, stubs included), -1 elsewhere; a stub in the
+    cells of another corridor the sequence uses is ``SOFT + k``: crossing it there counts, but
+    so does passing it at another time (that corridor's cells are the route's own)."""
+    shape = (plan.map.height, plan.map.width)
+    n = len(plan.corridors)
+    index = {c.id: k for k, c in enumerate(plan.corridors)}
+    own = labels_decode(plan.cuts, shape)
+    stub = labels_decode(plan.cut_stubs, shape) if plan.cut_stubs else np.full(shape, -1)
+    part = labels_decode(plan.corridor_cells, shape)
+    used = np.zeros(n + 2, dtype=bool)  # index n: a corridor no sequence uses; -1: none
+    used[[index[cid] for cid, _ in pairs]] = True
+    mask = plan.region_mask() & (used[own] | (own < 0)) & (used[stub] | used[part] | (stub < 0))
+    layer = np.full(shape, -1, dtype=np.int32)
+    k = 0
+    for cid in dict.fromkeys(cid for cid, _ in pairs):  # a second visit adds no layer
+        on = own == index[cid]
+        if on.any():  # a corridor on no cycle has no cut
+            mine = stub == index[cid]
+            layer[on | mine] = k
+            layer[mine & used[part]] = SOFT + k
+            k += 1
     for cid, _ in pairs:  # a median's own cells always belong to its route's room
         med = np.asarray(plan.corridor[cid].median, dtype=np.int64).reshape(-1, 2)
         mask[med[:, 1], med[:, 0]] = True
-    return mask
+    return mask, layer
 
 
 def sequence_route(
@@ -86,8 +112,10 @@ def sequence_route(
     >>> len({r.cells[len(r.cells) // 2][1] < 20 for r in routes})   # one north, one south
     2
     """
+    from filterplan.corridors._kernels import cut_route
     from filterplan.maps.grid import CostGrid
-    from filterplan.navigation.paths import GridPath, shortest_path
+    from filterplan.navigation.dijkstra import half_steps
+    from filterplan.navigation.paths import GridPath
 
     if not isinstance(grid, CostGrid):
         raise InputError(f"grid must be a CostGrid, got {type(grid).__name__}")
@@ -98,7 +126,8 @@ def sequence_route(
         )
     s = plan.start if start is None else grid.check_cell(start, "start")
     g = plan.goal
-    mask = tube_mask(plan, sequence)
+    pairs = _pairs(plan, sequence)
+    mask, layer = _room(plan, pairs)
     mask[s[1], s[0]] = True
     mask[g[1], g[0]] = True
     ys, xs = np.nonzero(mask)
@@ -106,22 +135,55 @@ def sequence_route(
     # one cell more each way: a diagonal step may pass a free corner outside the tube
     y0, x0 = max(0, y0 - 1), max(0, x0 - 1)
     y1, x1 = min(grid.height, y1 + 1), min(grid.width, x1 + 1)
-    room, cost = mask[y0:y1, x0:x1], grid.cost[y0:y1, x0:x1]
-    if not np.isfinite(cost[s[1] - y0, s[0] - x0]):
+    box = (slice(y0, y1), slice(x0, x1))
+    cost = np.ascontiguousarray(grid.cost[box], dtype=np.float64)
+    if not np.isfinite(grid.cost[s[1], s[0]]):
         raise InputError(f"start {s} is inside an obstacle")
-    # free cells outside the tube are dear, not walls: the no-corner-cutting rule is the map's
-    # (at a small margin the tube can be one diagonal chain wide); a route on one is no route
-    sub = np.where(room, cost, np.where(np.isfinite(cost), _OUTSIDE, np.inf))
-    window = CostGrid(sub, resolution=grid.resolution)
-    try:
-        path = shortest_path(window, (s[0] - x0, s[1] - y0), (g[0] - x0, g[1] - y0))
-    except NoPathError:
-        path = None
-    cells = [] if path is None else [(x + int(x0), y + int(y0)) for x, y in path.cells]
-    if path is None or not all(mask[y, x] for x, y in cells):
+    lay, seeds = _layers(plan, pairs, layer[box], s, box, own_start=start is None)
+    room = mask[box] & np.isfinite(cost)
+    w = x1 - x0
+    half_orth, half_diag = half_steps(grid.resolution)
+    flat, total = cut_route(
+        cost.reshape(-1),
+        np.ascontiguousarray(room).reshape(-1),
+        lay.reshape(-1),
+        int(w),
+        int((s[1] - y0) * w + s[0] - x0),
+        seeds,
+        int((g[1] - y0) * w + g[0] - x0),
+        half_orth,
+        half_diag,
+    )
+    if not np.isfinite(total):
         raise NoPathError(f"no path from {s} to the goal inside the sequence's corridors")
-    return GridPath(cells=cells, cost=path.cost)
+    cells = [(int(i % w + x0), int(i // w + y0)) for i in flat.tolist()]
+    return GridPath(cells=cells, cost=float(total))
 
 
-#: cost (s/m) of a free cell outside a sequence's tube: never on a route, but not a wall
-_OUTSIDE = 1e9  # the largest passable cost a CostGrid takes
+def _layers(
+    plan: CorridorPlan,
+    pairs: list[tuple[str, int]],
+    lay: np.ndarray,
+    start: tuple[int, int],
+    box: tuple[slice, slice],
+    *,
+    own_start: bool,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The cut layers of the route's box (``lay``, made contiguous) and the layers its route
+    may begin in: before its first cut, except from a cell of its first corridor given as
+    ``start`` (a rover already driving it may be past that corridor's cut)."""
+    lay = np.ascontiguousarray(lay, dtype=np.int32)
+    seeds = np.zeros(int((lay[lay >= 0] % SOFT).max(initial=-1)) + 2, dtype=np.bool_)
+    seeds[0] = True
+    sy, sx = start[1] - box[0].start, start[0] - box[1].start
+    if lay[sy, sx] > 0 and lay[sy, sx] != SOFT:
+        lay[sy, sx] = -1  # standing on a later cut: it is not crossed by standing there
+    index = {c.id: k for k, c in enumerate(plan.corridors)}
+    if seeds.size > 1 and lay[sy, sx] == 0:
+        seeds[1] = True  # standing on the first cut
+    elif seeds.size > 1 and not own_start:
+        shape = (plan.map.height, plan.map.width)
+        part = labels_decode(plan.corridor_cells, shape)[start[1], start[0]]
+        first = labels_decode(plan.cuts, shape)[box][lay == 0]
+        seeds[1] = bool(part == index[pairs[0][0]] and (first == part).any())
+    return lay, seeds

@@ -265,5 +265,8 @@ def _rewritten(plan, counted: Counted, kept: list[int], h, optimal) -> CorridorP
             "connections": sorted(conns, key=lambda k: (k.region, k.from_corridor, k.to_corridor)),
             "corridor_cells": labels_encode(part_lut[plan.corridor_partition()]),
             "cuts": labels_encode(lut[labels_decode(plan.cuts, shape)]),
+            "cut_stubs": labels_encode(lut[labels_decode(plan.cut_stubs, shape)])
+            if plan.cut_stubs
+            else [],
         }
     )
