@@ -119,10 +119,11 @@ def draw_plan(ax, grid, result: Any, *, label: bool = True, routes: int = 5) -> 
         med = np.asarray(c.median, dtype=float)
         ax.plot(med[:, 0], med[:, 1], color="white", lw=0.9, alpha=0.9)
     for k, seq in enumerate(plan.sequences(limit=routes)):
-        cells = np.asarray(plan.route(seq, grid).cells, dtype=float)
+        route = plan.route(seq, grid)
+        cells = np.asarray(route.cells, dtype=float)
         ax.plot(
             cells[:, 0], cells[:, 1], color=ROUTE_COLOURS[k % len(ROUTE_COLOURS)],
-            lw=2.6 if k == 0 else 1.8, alpha=0.95, label=f"{k + 1}: {seq.cost:.1f} s",
+            lw=2.6 if k == 0 else 1.8, alpha=0.95, label=f"{k + 1}: {route.cost:.1f} s",
         )  # fmt: skip
     ax.plot(*plan.start, "o", color="lime", ms=9, mec="k", label="start")
     ax.plot(*plan.goal, "*", color="gold", ms=15, mec="k", label="goal")

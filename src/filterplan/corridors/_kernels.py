@@ -159,7 +159,6 @@ def cut_route(
     h = n // w
     nlay = seed_layers.shape[0]
     dist = np.full(n * nlay, np.inf)
-    pred = np.full(n * nlay, -1, dtype=np.int64)
     keys, nodes = _heap_new(64)
     size = 0
     for k in range(nlay):
@@ -215,19 +214,66 @@ def cut_route(
                 t = nl * n + v
                 if nd < dist[t]:
                     dist[t] = nd
-                    pred[t] = s
                     _heap_push(keys, nodes, size, nd, t)
                     size += 1
     if not dist[target] < np.inf:
         return np.empty(0, dtype=np.int64), np.inf
+    return _descend_layers(cost, lay, w, dist, target, half_orth, half_diag), dist[target]
+
+
+@njit(cache=True, nogil=True)
+def _descend_layers(cost, lay, w, dist, target, half_orth, half_diag):  # pragma: no cover
+    """The cells of the optimal path to ``target`` (a state of ``cut_route``), start first:
+    each step back goes to the cheapest predecessor state, ties broken as the navigation
+    descent breaks them (straight steps first), so that equal-cost routes look alike."""
+    n = cost.shape[0]
+    h = n // w
+    dxs = (0, -1, 1, 0, -1, 1, -1, 1)
+    dys = (-1, 0, 0, 1, -1, -1, 1, 1)
+    out = np.empty(64, dtype=np.int64)
     m = 0
     s = target
-    while s >= 0:
+    while True:
+        if m == out.shape[0]:
+            out = np.concatenate((out, np.empty(m, dtype=np.int64)))
+        layer = s // n
+        u = s - layer * n
+        out[m] = u
         m += 1
-        s = pred[s]
-    out = np.empty(m, dtype=np.int64)
-    s = target
-    for i in range(m - 1, -1, -1):
-        out[i] = s % n
-        s = pred[s]
-    return out, dist[target]
+        cur = dist[s]
+        if cur == 0.0:
+            break
+        y = u // w
+        x = u - y * w
+        c = lay[u]
+        if c >= 1048576:
+            c -= 1048576
+        best = np.inf
+        pick = -1
+        for k in range(8):
+            xx = x + dxs[k]
+            yy = y + dys[k]
+            if xx < 0 or yy < 0 or xx >= w or yy >= h:
+                continue
+            v = yy * w + xx
+            if k >= 4:
+                if not (cost[y * w + xx] < np.inf and cost[yy * w + x] < np.inf):
+                    continue
+                step = (cost[u] + cost[v]) * half_diag
+            else:
+                step = (cost[u] + cost[v]) * half_orth
+            for back in (0, 1):
+                if back == 1 and not (layer > 0 and c == layer - 1):
+                    continue
+                t = (layer - back) * n + v
+                val = dist[t] + step
+                if val < best and dist[t] < cur:
+                    best = val
+                    pick = t
+        if pick < 0:
+            break
+        s = pick
+    res = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        res[i] = out[m - 1 - i]
+    return res

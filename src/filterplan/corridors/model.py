@@ -256,8 +256,18 @@ class CorridorPlan(_Model):
         return firsts, lasts
 
     # -- sequences --------------------------------------------------------------------------
-    def sequences(self, limit: int | None = None) -> Iterator[Sequence]:
-        """Near-optimal sequences, lazily, in non-decreasing cost (``limit`` caps how many)."""
+    def sequences(self, limit: int | None = None, *, grid: Any = None) -> Iterator[Sequence]:
+        """Near-optimal sequences, lazily, in order of their crossing costs (``limit`` caps how
+        many).
+
+        With ``grid`` (the map the plan was made on) each sequence's ``cost`` is its route's
+        (:meth:`route`): what the robot drives. The order stays that of the crossing costs,
+        which count exactly and which a symbolic planner adds up; the first sequence's route is
+        the grid optimum. Without it, ``cost`` is the sum of its crossing costs.
+
+        >>> [round(s.cost, 1) for s in plan.sequences(limit=2, grid=grid)]  # doctest: +SKIP
+        [122.6, 131.0]
+        """
         if limit is not None and limit < 0:
             raise InputError(f"limit must be >= 0, got {limit}")
         cs = self.crossings
@@ -266,11 +276,14 @@ class CorridorPlan(_Model):
             if limit is not None and n >= limit:
                 return
             seq = [cs[i] for i in idx]
+            pairs = [(c.corridor, c.direction) for c in seq]
+            crossing = units / self.cost_scale
             yield Sequence(
                 corridors=[c.corridor for c in seq],
                 directions=[c.direction for c in seq],
                 places=[self.start_region, *[c.dst for c in seq]],
-                cost=units / self.cost_scale,
+                cost=crossing if grid is None else self.route(pairs, grid).cost,
+                crossing_cost=crossing,
                 cost_units=units,
                 travel_cost=float(sum(self.corridor[c.corridor].median_cost for c in seq)),
             )
@@ -310,13 +323,15 @@ class CorridorPlan(_Model):
 
         return update_plan(self, blocked, grid)
 
-    def k_best(self, k: int) -> list[Sequence]:
-        """The k cheapest near-optimal sequences (fewer if the plan has fewer)."""
-        return list(self.sequences(limit=k))
+    def k_best(self, k: int, *, grid: Any = None) -> list[Sequence]:
+        """The first k near-optimal sequences (fewer if the plan has fewer); ``grid`` as in
+        :meth:`sequences`."""
+        return list(self.sequences(limit=k, grid=grid))
 
-    def best(self) -> Sequence | None:
-        """The cheapest sequence, or None for a plan without any."""
-        return next(self.sequences(limit=1), None)
+    def best(self, *, grid: Any = None) -> Sequence | None:
+        """The cheapest sequence (its route is the grid optimum), or None for a plan without
+        any; ``grid`` as in :meth:`sequences`."""
+        return next(self.sequences(limit=1, grid=grid), None)
 
     def recount(self) -> int:
         """Count the sequences again from the corridors (a consistency check)."""

@@ -266,7 +266,14 @@ class Sequence(_Model):
     corridors: list[str]
     directions: list[int]
     places: list[str] = Field(description="end regions visited, start to goal")
-    cost: float = Field(description="seconds, the sum of crossing costs in plan units")
+    cost: float = Field(
+        description="seconds: its route's cost when enumerated with the map "
+        "(CorridorPlan.sequences(grid=...)), else crossing_cost"
+    )
+    crossing_cost: float = Field(
+        description="seconds, the sum of its crossing costs (cost_units / cost_scale): what "
+        "counting, enumeration and a symbolic planner add up"
+    )
     cost_units: int
     travel_cost: float = Field(description="seconds, the sum of the corridors' median costs")
 
