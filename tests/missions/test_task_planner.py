@@ -86,3 +86,41 @@ def test_survey_plan_without_uav_or_regions():
     assert mp.surveys == [] and mp.task_plan is None
     tp = plan_surveys(m, mp.ctx)
     assert tp.surveys == [] and "no UAV or no uncertain region" in tp.notes[0]
+
+
+def test_two_regions_on_one_alternative_are_worth_more_together():
+    """Two regions on the northern channel: while either is unknown the channel is too risky,
+    so each survey alone is worth nothing; both results together are (the rover takes the
+    channel when both are clear). The open alternatives say so, additive utilities could not."""
+    from filterplan.missions.surveys import joint_values, survey_values
+
+    sc = load_scenario(CROSSROADS)
+    two = [
+        {"name": "west", "rect": [45, 8, 60, 20], "p_blocked": 0.2},
+        {"name": "east", "rect": [100, 8, 115, 20], "p_blocked": 0.2},
+    ]
+    mp = prepare_mission(sc.derive(uncertain=two))
+    times = {"west": [5.0, 10.0, 20.0], "east": [5.0, 10.0, 20.0]}
+    base, alone = survey_values(mp.mission, mp.ctx, times)
+    assert all(v == 0.0 for pts in alone.values() for _, v in pts)
+    joint = joint_values(mp.mission, mp.ctx, times, alone)
+    (t, v), *_ = joint[("east", "west")]
+    # drive into the channel; both clear (p 0.64): on, else back after 5 s and the southern
+    # route (the decision model's costs are the plan's crossing costs)
+    north = mp.ctx.plan.best().crossing_cost
+    assert t == 5.0 and v == pytest.approx(base - (0.64 * north + 0.36 * (base + 10.0)), abs=0.1)
+
+
+def test_a_joint_goal_makes_the_planner_survey_both_regions():
+    """Neither survey earns anything alone; together they earn the joint goal, which the
+    planner reaches by flying both within its budget (and not when the budget allows one)."""
+    from filterplan.missions.surveys import _solve
+
+    goals = _goals({"a": [(9.0, 0.0)], "b": [(9.0, 0.0)]}, 1.0, {("a", "b"): [(9.0, 3.0)]})
+    assert [(g.regions, g.level) for g in goals] == [(("a", "b"), 9)]
+    sites = {"a": (4.0, 0.0), "b": (8.0, 0.0)}
+    for budget, want in ((11.0, {"a", "b"}), (6.0, set())):
+        uav = {"u": UavSpec((0, 0), 1.0, 0.0, flight_budget=budget)}
+        problem, names = survey_problem(uav, sites, goals, step=1.0, horizon=12.0, resolution=1.0)
+        picks = {names[a][1] for a in _solve(problem, "fast-downward-opt", 60.0) if a in names}
+        assert picks == want, budget

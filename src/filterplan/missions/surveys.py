@@ -21,8 +21,10 @@ No installable engine plans over probabilistic observations, so the decision is 
    over Fast Downward solves the same goals without the compilation (one call per goal subset:
    small problems only; ``engine="oversubscription"``).
 
-Utilities are additive (the value of two surveys is taken as the sum of their values alone), a
-documented approximation; everything else is the planner's.
+Utilities of different regions add up, with one correction: two surveys can be worth more
+together than the sum of their values alone (two regions on one alternative, too risky while
+either is unknown), and each such pair gets a joint goal worth the difference
+(:func:`joint_values`; triples and more are not valued). Everything else is the planner's.
 
 >>> from filterplan.missions import load_scenario  # doctest: +SKIP
 >>> from filterplan.missions.run import prepare_mission  # doctest: +SKIP
@@ -51,6 +53,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "SurveyPlan",
     "survey_values",
+    "joint_values",
     "survey_problem",
     "plan_surveys",
     "ENGINES",
@@ -69,6 +72,8 @@ VALUE_POINTS = 4
 UTILITY_SCALE = 100
 #: values below this (seconds) are not worth a goal
 MIN_VALUE = 0.05
+#: regions (the most uncertain) whose pairs are valued together
+JOINT_REGIONS = 6
 _SEED = 20240
 
 
@@ -122,22 +127,14 @@ def _best(
     return min(vals)
 
 
-def survey_values(
-    sc: Mission,
-    ctx: CorridorContext,
-    times: dict[str, Sequence[float]] | Sequence[float],
-    miss_rate: float = 0.0,
-) -> tuple[float, dict[str, list[tuple[float, float]]]]:
-    """Expected mission time without surveys, and per region the value (seconds saved) of its
-    result arriving at each of ``times`` (the same for every region, or per region)."""
+def _value_model(sc: Mission, ctx: CorridorContext):
+    """The decision graph and the expected mission time given pending survey results."""
     from filterplan.manager.repair import Fallback
+    from filterplan.manager.routing import anchors
 
     graph = _graph(ctx)
     plan = ctx.plan
     fb = Fallback(ctx.grid, list(sc.regions), sc.goal)
-
-    from filterplan.manager.routing import anchors
-
     cells = anchors(plan, ctx.grid, sc.regions)
 
     def fallback(node: str, blocked: frozenset) -> float:
@@ -147,7 +144,23 @@ def survey_values(
         return fb.reachable(cells[node], blocked)
 
     belief = {r.name: r.p_blocked for r in sc.regions}
-    base = _best(graph, plan.start_region, belief, [], fallback, reachable)
+
+    def best(pending: list[Pending]) -> float:
+        return _best(graph, plan.start_region, belief, pending, fallback, reachable)
+
+    return graph, best
+
+
+def survey_values(
+    sc: Mission,
+    ctx: CorridorContext,
+    times: dict[str, Sequence[float]] | Sequence[float],
+    miss_rate: float = 0.0,
+) -> tuple[float, dict[str, list[tuple[float, float]]]]:
+    """Expected mission time without surveys, and per region the value (seconds saved) of its
+    result arriving at each of ``times`` (the same for every region, or per region)."""
+    graph, best = _value_model(sc, ctx)
+    base = best([])
     out: dict[str, list[tuple[float, float]]] = {}
     for r in sc.regions:
         ts = times.get(r.name, ()) if isinstance(times, dict) else times
@@ -156,24 +169,70 @@ def survey_values(
             continue
         vals = []
         for t in ts:
-            pend = [Pending(r.name, float(t), miss_rate)]
-            q = _best(graph, plan.start_region, belief, pend, fallback, reachable)
+            q = best([Pending(r.name, float(t), miss_rate)])
             vals.append((float(t), max(0.0, base - q)))
         out[r.name] = vals
     return base, out
 
 
+def joint_values(
+    sc: Mission,
+    ctx: CorridorContext,
+    times: dict[str, Sequence[float]],
+    values: dict[str, list[tuple[float, float]]],
+    miss_rate: float = 0.0,
+    *,
+    max_regions: int = JOINT_REGIONS,
+) -> dict[tuple[str, str], list[tuple[float, float]]]:
+    """What two surveys are worth together beyond the sum of their values alone, per pair of
+    regions and arrival time (both results in by then).
+
+    Two regions on one alternative are worth nothing alone when it is too risky while the
+    other is unknown, and a lot together: the open alternatives say so, additive utilities do
+    not. Pairs among the ``max_regions`` most uncertain regions (p(1 - p)) that the plan's
+    crossings meet; a pair's later arrival times only when the first shows a gain.
+    """
+    graph, best = _value_model(sc, ctx)
+    base = best([])
+    belief = {r.name: r.p_blocked for r in sc.regions}
+    cands = [r for r in times if r in graph.regions and 0.0 < belief.get(r, 0.0) < 1.0]
+    cands = sorted(cands, key=lambda r: (-belief[r] * (1 - belief[r]), r))[:max_regions]
+    out: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    for i, r1 in enumerate(sorted(cands)):
+        for r2 in sorted(cands)[i + 1 :]:
+            pts = []
+            for k, (t1, t2) in enumerate(zip(times[r1], times[r2], strict=False)):
+                t = max(float(t1), float(t2))
+                both = base - best([Pending(r1, t, miss_rate), Pending(r2, t, miss_rate)])
+                alone = values[r1][k][1] + values[r2][k][1]
+                pts.append((t, max(0.0, both - alone)))
+                if pts[-1][1] < MIN_VALUE:
+                    break  # values fall with time: no gain now, none later
+            if any(v >= MIN_VALUE for _, v in pts):
+                out[(r1, r2)] = pts
+    return out
+
+
 @dataclass
 class _Goal:
-    region: str
-    level: int  # the result must arrive by this level
+    regions: tuple[str, ...]  # one region, or two whose results are worth more together
+    level: int  # the results must arrive by this level
     utility: int  # plan cost units
 
+    @property
+    def name(self) -> str:
+        return "_".join(self.regions)
 
-def _goals(values: dict[str, list[tuple[float, float]]], step: float) -> list[_Goal]:
+
+def _goals(
+    values: dict[str, list[tuple[float, float]]],
+    step: float,
+    joint: dict[tuple[str, str], list[tuple[float, float]]] | None = None,
+) -> list[_Goal]:
     """Graded soft goals: arriving by the k-th time earns the value at that time in all."""
-    merged: dict[tuple[str, int], int] = {}
-    for region, pts in values.items():
+    merged: dict[tuple[tuple[str, ...], int], int] = {}
+    series = [((r,), pts) for r, pts in values.items()] + list((joint or {}).items())
+    for regions, pts in series:
         running, mono = math.inf, []
         for t, v in pts:  # values can only fall with time
             running = min(running, v)
@@ -182,7 +241,7 @@ def _goals(values: dict[str, list[tuple[float, float]]], step: float) -> list[_G
             nxt = mono[k + 1][1] if k + 1 < len(mono) else 0.0
             u = int(round((v - nxt) * UTILITY_SCALE))
             if v >= MIN_VALUE and u > 0:
-                key = (region, int(math.ceil(t / step - 1e-9)))  # times one level apart merge
+                key = (tuple(regions), int(math.ceil(t / step - 1e-9)))  # one level apart merge
                 merged[key] = merged.get(key, 0) + u
     return [_Goal(r, k, u) for (r, k), u in merged.items()]
 
@@ -198,10 +257,11 @@ def survey_problem(
     soft: str = "compiled",
 ) -> tuple[Any, dict[str, tuple]]:
     """The classical problem (unified-planning): UAV clocks as levels, surveys as actions that
-    move a UAV and its clock, goals ``known(r, k)``. ``soft``: ``compiled`` (forgo actions with
-    the utilities as costs, one plan of minimum cost) or ``oversubscription`` (an
-    ``Oversubscription`` quality metric for UP's meta-engine). Returns the problem and, per
-    survey action name, (uav, region, start level, end level)."""
+    move a UAV and its clock, goals ``known(r, k)`` (and ``known(r1_r2, k)`` for two results
+    worth more together, reached by a ``join`` once both are in by level k). ``soft``:
+    ``compiled`` (forgo actions with the utilities as costs, one plan of minimum cost) or
+    ``oversubscription`` (an ``Oversubscription`` quality metric for UP's meta-engine).
+    Returns the problem and, per survey action name, (uav, region, start level, end level)."""
     from unified_planning.shortcuts import (
         BoolType,
         Fluent,
@@ -229,10 +289,18 @@ def survey_problem(
         for r in sites
     }
     known = {
-        (g.region, g.level): pb.add_fluent(
-            Fluent(_id("known", g.region, g.level), BoolType()), default_initial_value=False
+        (g.regions, g.level): pb.add_fluent(
+            Fluent(_id("known", g.name, g.level), BoolType()), default_initial_value=False
         )
         for g in goals
+    }
+    by = {  # a region's result in by a level a joint goal needs
+        (r, g.level): pb.add_fluent(
+            Fluent(_id("by", r, g.level), BoolType()), default_initial_value=False
+        )
+        for g in goals
+        if len(g.regions) > 1
+        for r in g.regions
     }
     ended = pb.add_fluent(Fluent("ended", BoolType()), default_initial_value=False)
     costs: dict[Any, int] = {}
@@ -263,30 +331,42 @@ def survey_problem(
                     act.add_effect(clock[(u, k + n)], True)
                     act.add_effect(surveyed[b], True)
                     for g in goals:
-                        if g.region == b and k + n <= g.level:
-                            act.add_effect(known[(g.region, g.level)], True)
+                        if g.regions == (b,) and k + n <= g.level:
+                            act.add_effect(known[(g.regions, g.level)], True)
+                    for r, level in by:
+                        if r == b and k + n <= level:
+                            act.add_effect(by[(r, level)], True)
                     pb.add_action(act)
                     costs[act] = n  # a little time: among equal utilities, the earliest
                     names[act.name] = (u, b, k, k + n)
+    for g in goals:
+        if len(g.regions) > 1:
+            join = InstantaneousAction(_id("join", g.name, g.level))
+            for r in g.regions:
+                join.add_precondition(by[(r, g.level)])
+            join.add_precondition(Not(ended))
+            join.add_effect(known[(g.regions, g.level)], True)
+            pb.add_action(join)
+            costs[join] = 0
     if soft == "compiled":
         end = InstantaneousAction("end")
         end.add_effect(ended, True)
         pb.add_action(end)
         costs[end] = 0
         for g in goals:
-            forgo = InstantaneousAction(_id("forgo", g.region, g.level))
+            forgo = InstantaneousAction(_id("forgo", g.name, g.level))
             forgo.add_precondition(ended)
-            forgo.add_effect(known[(g.region, g.level)], True)
+            forgo.add_effect(known[(g.regions, g.level)], True)
             pb.add_action(forgo)
             # utilities dwarf the clock costs: the planner trades time only between equals
             costs[forgo] = g.utility * (levels + 1) * max(1, len(uavs))
-            pb.add_goal(known[(g.region, g.level)])
+            pb.add_goal(known[(g.regions, g.level)])
         from unified_planning.model.metrics import MinimizeActionCosts
 
         pb.add_quality_metric(MinimizeActionCosts(costs))
     else:
         pb.add_quality_metric(
-            Oversubscription({known[(g.region, g.level)]: g.utility for g in goals})
+            Oversubscription({known[(g.regions, g.level)]: g.utility for g in goals})
         )
     return pb, names
 
@@ -332,12 +412,18 @@ def plan_surveys(
         later = [t0 + (horizon - t0) / 2**k for k in range(VALUE_POINTS - 1, 0, -1)]
         times[r.name] = [t0, *later]
     base, values = survey_values(sc, ctx, times, miss)
-    goals = _goals(values, step)
+    joint = joint_values(sc, ctx, times, values, miss)
+    goals = _goals(values, step, joint)
     notes = [f"survey values at {VALUE_POINTS} arrival times; expected {base:.1f} s without"]
+    if joint:
+        notes.append(
+            "worth more together: "
+            + ", ".join(f"{a}+{b} {max(v for _, v in pts):.1f} s" for (a, b), pts in joint.items())
+        )
     if not goals:
         notes.append("no survey is worth anything here: none planned")
         return SurveyPlan([], values, engine, 0.0, step, notes)
-    sites = {r.name: r.centre for r in regions if any(g.region == r.name for g in goals)}
+    sites = {r.name: r.centre for r in regions if any(r.name in g.regions for g in goals)}
     problem, names = survey_problem(
         uavs,
         sites,
@@ -387,7 +473,7 @@ def _schedule(chosen, uavs, sites, resolution, goals, step) -> tuple[list[Schedu
     out = []
     pos = {u: (float(s.start[0]), float(s.start[1])) for u, s in uavs.items()}
     free = dict.fromkeys(uavs, 0.0)
-    got = 0.0
+    done: dict[str, int] = {}
     for u, region, _, k_end in chosen:
         spec = uavs[u]
         fly = flight_time(pos[u], sites[region], resolution, spec.speed)
@@ -395,7 +481,8 @@ def _schedule(chosen, uavs, sites, resolution, goals, step) -> tuple[list[Schedu
         end = start + fly + spec.survey_time
         out.append(ScheduledSurvey(region, u, start, end, fly, spec.survey_time))
         free[u], pos[u] = end, sites[region]
-        got += sum(g.utility for g in goals if g.region == region and k_end <= g.level)
+        done[region] = k_end
+    got = sum(g.utility for g in goals if all(r in done and done[r] <= g.level for r in g.regions))
     return out, got / UTILITY_SCALE
 
 
@@ -435,7 +522,7 @@ def replan_surveys(ex: Any, uav: str, *, levels: int = LEVELS, timeout: float = 
     if not goals:
         return []
     here = replace(spec, start=st["pos"], flight_budget=st["budget"])
-    sites = {r.name: r.centre for r in todo if any(g.region == r.name for g in goals)}
+    sites = {r.name: r.centre for r in todo if any(r.name in g.regions for g in goals)}
     problem, names = survey_problem(
         {uav: here}, sites, goals, step=step, horizon=horizon, resolution=res
     )
