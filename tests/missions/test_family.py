@@ -177,3 +177,23 @@ def test_filter_finishes_where_a_replan_starts_inside_a_short_corridor(shared_da
     r = run_mission(w.mission, "filter", 215, prepared=mp, world=world, check=False)
     oracle = run_mission(w.mission, "oracle", 215, world=world)
     assert r.success and r.mission_time == pytest.approx(oracle.mission_time, rel=0.01)
+
+
+def test_without_uncertainty_filter_drives_the_optimum_where_crossing_costs_mislead():
+    """World 299 of the default family with nothing uncertain: the cheapest way on by crossing
+    costs has a dearer route than the second (191.6 / 197.5 s against 193.0 / 188.5 s), and
+    filter drove it (+2.9 % on moveto). Options are now measured by the routes of their few
+    cheapest ways on: filter's time is moveto's."""
+    from dataclasses import replace
+
+    from filterplan.manager.simulation import World
+    from filterplan.missions.run import prepare_mission, run_mission
+
+    w = sample_world_of(load_family(DEFAULT_FAMILY), 299)
+    grid = w.mission.grid.copy(unknown=np.zeros(w.mission.grid.shape, dtype=bool))
+    clear = replace(w.mission, regions=[], grid=grid)
+    quiet = World(clear.grid, [], {})
+    cp = prepare_mission(clear, plan=w.plan)
+    f = run_mission(clear, "filter", 299, prepared=cp, world=quiet, check=False)
+    m = run_mission(clear, "moveto", 299, world=quiet, check=False)
+    assert f.success and f.mission_time == pytest.approx(m.mission_time, rel=0.005)

@@ -128,6 +128,37 @@ class Graph:
         self._cache[key] = (dist, nxt)
         return dist, nxt
 
+    def ways(
+        self, start: str, blocked: frozenset, came_by: str | None = None, k: int = 3
+    ) -> list[list[Edge]]:
+        """The ``k`` cheapest ways from ``start`` to the goal (crossing costs, ``blocked``
+        known blocked), cheapest first: no place twice, not back into ``came_by`` first.
+
+        The crossing costs add up only approximately to what a way's route costs, so an
+        executor measures the routes of the few cheapest ways, not of the cheapest alone.
+
+        >>> g = Graph([Edge(("a", 1), "s", "g", 10.0), Edge(("b", 1), "s", "g", 14.0)], "g")
+        >>> [[e.key[0] for e in w] for w in g.ways("s", frozenset())]
+        [['a'], ['b']]
+        """
+        dist, _ = self.shortest(blocked)
+        found: list[list[Edge]] = []
+        tick = itertools.count()
+        heap: list = [(dist.get(start, math.inf), 0.0, next(tick), start, (), came_by)]
+        while heap and len(found) < k:
+            _, g, _, place, way, last = heapq.heappop(heap)
+            if place == self.goal:
+                found.append(list(way))
+                continue
+            seen = {start, *(e.dst for e in way)}
+            for e in self.out.get(place, ()):
+                c = e.cost_given(blocked)
+                h = dist.get(e.dst, math.inf)
+                if e.key[0] == last or e.dst in seen or not math.isfinite(c + h):
+                    continue
+                heapq.heappush(heap, (g + c + h, g + c, next(tick), e.dst, (*way, e), e.key[0]))
+        return found
+
 
 @dataclass(frozen=True)
 class Option:

@@ -53,6 +53,8 @@ MAX_WAITS_PER_PLACE = 1
 #: cheapest way on still takes: each wait is valued as if the rover then went at once, so a
 #: string of waits would add up idle time the rollouts never see (measured on the dev family)
 MAX_WAIT_SHARE = 0.1
+#: ways on whose routes an option is measured by (the cheapest few by crossing costs)
+WAYS_MEASURED = 3
 #: the decision model's name for the rover's cell inside a corridor
 HERE = "@rover"
 
@@ -560,7 +562,8 @@ class Executor:
                 while len(self._routes) > 256:
                     self._routes.pop(next(iter(self._routes)))
             if self._routes[key] is not None:
-                return seq, self._carry_on(seq, self._routes[key], grid, back)
+                seq, route = self._cheaper_way(first, e, seq, self._routes[key], blocked, back)
+                return seq, self._carry_on(seq, route, grid, back)
             # blockages together cut a crossing each alone leaves open: find it, leave it out
             cut = next(
                 (
@@ -577,6 +580,35 @@ class Executor:
                 "cut", f"no way through {_label(seq[cut])} any more", crossing=_label(seq[cut])
             )
         return seq, None  # pragma: no cover - each round leaves a crossing out
+
+    def _cheaper_way(
+        self, first: Label, e: Edge, seq: list[Label], route: Any, blocked: frozenset, back: bool
+    ) -> tuple[list[Label], Any]:
+        """The option's sequence and route: of its few cheapest ways on by crossing costs, the
+        one whose route is cheapest, among those that meet no uncertain region the cheapest
+        way does not (the rollouts valued that one's risks)."""
+        graph = self._model()
+        ways = graph.ways(e.dst, blocked, first[0], WAYS_MEASURED)
+        if len(ways) < 2:
+            return seq, route
+        risky = {h.region for w in ways[:1] for x in w for h in x.hits}
+        grid = self._known_grid()
+        for way in ways[1:]:
+            if not {h.region for x in way for h in x.hits} <= risky:
+                continue
+            alt = [first, *(x.key for x in way)]
+            key = (tuple(alt), self.cell, blocked, self.ctx.generation)
+            if key not in self._routes:
+                try:
+                    self._routes[key] = self._route(alt, grid, back)
+                except NoPathError:
+                    self._routes[key] = None
+                while len(self._routes) > 256:
+                    self._routes.pop(next(iter(self._routes)))
+            r = self._routes.get(key)
+            if r is not None and r.cost < route.cost - 1e-9:
+                seq, route = alt, r
+        return seq, route
 
     def _carry_on(self, seq: list[Label], route: Any, grid: Any, back: bool) -> Any:
         """The rest of the route under way instead of ``route`` when ``seq`` is what is left of
