@@ -1,8 +1,9 @@
 """Property tests of route-level plans on random cluttered maps (blob clutter, forests).
 
 On every map and margin: the first sequence's route is the grid optimum (an independent
-Dijkstra) within 0.1 %, every route is a valid grid path costing what it says, and every route
-at a smaller margin lies in the room of one sequence of the plan at a larger margin.
+Dijkstra) within 0.1 %, every route is a valid grid path costing what it says, no two sequences
+share a route, and every route at a smaller margin lies in the room of one sequence of the plan
+at a larger margin.
 """
 
 from __future__ import annotations
@@ -42,6 +43,9 @@ def test_routes_optimal_first_valid_and_contained_across_margins():
                 assert r.cells[0] == start and r.cells[-1] == goal
                 assert path_cost(grid, r.cells) == pytest.approx(r.cost, rel=1e-9), case
                 assert r.cost >= optimum * (1 - 1e-9)
+            # each route stands for its own sequence: it crosses its own corridors' cuts, so
+            # no two sequences share one (14 of these 211 did when routes slipped round cuts)
+            assert len({tuple(r.cells) for r in routes}) == len(routes), case
             if smaller is not None:
                 tubes = [tube_mask(plan, s) for s in plan.sequences(limit=500)]
                 for r in smaller:

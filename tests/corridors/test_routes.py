@@ -44,3 +44,21 @@ def test_route_from_a_later_cell_and_bad_inputs():
         plan.route([("c999", 1)], grid)
     with pytest.raises(InputError, match="map"):
         plan.route(seq, CostGrid(np.ones((5, 5))))
+
+
+def test_sequences_with_the_map_report_their_routes_costs():
+    """With the grid each sequence's ``cost`` is its route's; ``crossing_cost`` (the order of
+    enumeration, what a symbolic planner adds up) stays the sum of its crossing costs."""
+    from filterplan.maps.synthetic import blob_terrain, corner_cells
+
+    cost = blob_terrain(160, 1, 0.12)
+    grid = CostGrid(cost)
+    plan = plan_corridors(grid, *corner_cells(cost), "10%")
+    bare = list(plan.sequences(limit=8))
+    timed = plan.k_best(8, grid=grid)
+    assert [s.corridors for s in bare] == [s.corridors for s in timed]
+    for b, t in zip(bare, timed, strict=True):
+        assert b.cost == b.crossing_cost == t.crossing_cost == t.cost_units / plan.cost_scale
+        assert t.cost == pytest.approx(plan.route(t, grid).cost, rel=1e-12)
+    assert plan.best(grid=grid).cost == pytest.approx(shortest_path(grid, *corner_cells(cost)).cost)
+    assert any(abs(t.cost - t.crossing_cost) > 1e-6 for t in timed)  # they do differ
