@@ -116,9 +116,10 @@ def test_a_joint_goal_makes_the_planner_survey_both_regions():
     planner reaches by flying both within its budget (and not when the budget allows one)."""
     from filterplan.missions.surveys import _solve
 
-    goals = _goals({"a": [(9.0, 0.0)], "b": [(9.0, 0.0)]}, 1.0, {("a", "b"): [(9.0, 3.0)]})
-    assert [(g.regions, g.level) for g in goals] == [(("a", "b"), 9)]
-    sites = {"a": (4.0, 0.0), "b": (8.0, 0.0)}
+    joint = {("a", "b"): [(9.0, 3.0)], ("a", "c"): [(9.0, 1.0)]}  # two pairs share a by level
+    goals = _goals({"a": [(9.0, 0.0)], "b": [(9.0, 0.0)]}, 1.0, joint)
+    assert [(g.regions, g.level) for g in goals] == [(("a", "b"), 9), (("a", "c"), 9)]
+    sites = {"a": (4.0, 0.0), "b": (8.0, 0.0), "c": (0.0, 9.0)}
     for budget, want in ((11.0, {"a", "b"}), (6.0, set())):
         uav = {"u": UavSpec((0, 0), 1.0, 0.0, flight_budget=budget)}
         problem, names = survey_problem(uav, sites, goals, step=1.0, horizon=12.0, resolution=1.0)

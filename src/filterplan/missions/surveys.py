@@ -294,13 +294,10 @@ def survey_problem(
         )
         for g in goals
     }
-    by = {  # a region's result in by a level a joint goal needs
-        (r, g.level): pb.add_fluent(
-            Fluent(_id("by", r, g.level), BoolType()), default_initial_value=False
-        )
-        for g in goals
-        if len(g.regions) > 1
-        for r in g.regions
+    needed = dict.fromkeys((r, g.level) for g in goals if len(g.regions) > 1 for r in g.regions)
+    by = {  # a region's result in by a level a joint goal needs (pairs may share one)
+        (r, k): pb.add_fluent(Fluent(_id("by", r, k), BoolType()), default_initial_value=False)
+        for r, k in needed
     }
     ended = pb.add_fluent(Fluent("ended", BoolType()), default_initial_value=False)
     costs: dict[Any, int] = {}
