@@ -62,3 +62,46 @@ def test_sequences_with_the_map_report_their_routes_costs():
         assert t.cost == pytest.approx(plan.route(t, grid).cost, rel=1e-12)
     assert plan.best(grid=grid).cost == pytest.approx(shortest_path(grid, *corner_cells(cost)).cost)
     assert any(abs(t.cost - t.crossing_cost) > 1e-6 for t in timed)  # they do differ
+
+
+def test_a_route_from_a_cell_of_the_route_past_its_first_cut_carries_on():
+    """A rover under way stands past its corridor's cut, perhaps outside that corridor's own
+    cells (in a junction's zone, a neighbour's cells): its route on must not go back to cross
+    the cut again. From any cell of the best route between its first and second cut the route
+    of the same sequence costs what the rest of the best route costs."""
+    from filterplan.corridors.routes import SOFT, _room
+    from filterplan.maps.synthetic import blob_terrain, corner_cells, forest_terrain
+
+    checked = 0
+    for make, seed in ((blob_terrain, 0), (blob_terrain, 1), (forest_terrain, 0)):
+        cost = make(160, seed, 0.12)
+        grid = CostGrid(cost)
+        plan = plan_corridors(grid, *corner_cells(cost), "10%")
+        for seq in plan.k_best(3):
+            pairs = list(zip(seq.corridors, seq.directions, strict=True))
+            _, layer = _room(plan, pairs)
+            route = plan.route(seq, grid)
+            lay = np.array([layer[y, x] for x, y in route.cells]) % SOFT
+            hits = [int(np.argmax(lay == k)) for k in (0, 1) if (lay == k).any()]
+            if len(hits) < 2:
+                continue
+            steps = np.concatenate(
+                [
+                    [0.0],
+                    np.cumsum(
+                        np.diff(
+                            np.array(
+                                [
+                                    path_cost(grid, route.cells[: i + 1])
+                                    for i in range(len(route.cells))
+                                ]
+                            )
+                        )
+                    ),
+                ]
+            )
+            for i in range(hits[0] + 2, hits[1] - 1, max(1, (hits[1] - hits[0]) // 4)):
+                on = plan.route(seq, grid, start=route.cells[i])
+                assert on.cost <= route.cost - steps[i] + 1e-6, (seq.corridors, i)
+                checked += 1
+    assert checked >= 10

@@ -139,8 +139,8 @@ def sequence_route(
     cost = np.ascontiguousarray(grid.cost[box], dtype=np.float64)
     if not np.isfinite(grid.cost[s[1], s[0]]):
         raise InputError(f"start {s} is inside an obstacle")
-    lay, seeds = _layers(plan, pairs, layer[box], s, box, own_start=start is None)
     room = mask[box] & np.isfinite(cost)
+    lay, seeds = _layers(layer[box], s, box, own_start=start is None)
     w = x1 - x0
     half_orth, half_diag = half_steps(grid.resolution)
     flat, total = cut_route(
@@ -161,29 +161,19 @@ def sequence_route(
 
 
 def _layers(
-    plan: CorridorPlan,
-    pairs: list[tuple[str, int]],
-    lay: np.ndarray,
-    start: tuple[int, int],
-    box: tuple[slice, slice],
-    *,
-    own_start: bool,
+    lay: np.ndarray, start: tuple[int, int], box: tuple[slice, slice], *, own_start: bool
 ) -> tuple[np.ndarray, np.ndarray]:
     """The cut layers of the route's box (``lay``, made contiguous) and the layers its route
-    may begin in: before its first cut, except from a cell of its first corridor given as
-    ``start`` (a rover already driving it may be past that corridor's cut)."""
+    may begin in: before its first cut; from a ``start`` given (a rover under way, which may
+    have crossed its corridor's cut already, perhaps twice where a stub lies in a neighbour's
+    cells) also past it. Past it costs nothing: from before the cut a route that skipped it
+    would have to slip round the cut, and cuts run from border to border."""
     lay = np.ascontiguousarray(lay, dtype=np.int32)
     seeds = np.zeros(int((lay[lay >= 0] % SOFT).max(initial=-1)) + 2, dtype=np.bool_)
     seeds[0] = True
     sy, sx = start[1] - box[0].start, start[0] - box[1].start
     if lay[sy, sx] > 0 and lay[sy, sx] != SOFT:
         lay[sy, sx] = -1  # standing on a later cut: it is not crossed by standing there
-    index = {c.id: k for k, c in enumerate(plan.corridors)}
-    if seeds.size > 1 and lay[sy, sx] == 0:
-        seeds[1] = True  # standing on the first cut
-    elif seeds.size > 1 and not own_start:
-        shape = (plan.map.height, plan.map.width)
-        part = labels_decode(plan.corridor_cells, shape)[start[1], start[0]]
-        first = labels_decode(plan.cuts, shape)[box][lay == 0]
-        seeds[1] = bool(part == index[pairs[0][0]] and (first == part).any())
+    if seeds.size > 1 and (lay[sy, sx] == 0 or not own_start):
+        seeds[1] = True
     return lay, seeds

@@ -211,16 +211,25 @@ def _worlds(
         opts = [(False, False, 1.0 - p), (True, False, p * (1.0 - m)), (True, True, p * m)]
         outcomes.append([o for o in opts if o[2] > 0])
     size = math.prod(len(o) for o in outcomes)
-    if size <= MAX_ENUMERATED_WORLDS:
+    states = math.prod(min(len(o), 2) for o in outcomes)  # blocked or not, reports aside
+    # the choice between enumerating and sampling rests on the states alone, so that valuing a
+    # survey (one more pending report) never swaps exact values for a sample's noise
+    if states <= MAX_ENUMERATED_WORLDS and size <= MAX_ENUMERATED_WORLDS * 16:
         combos = [(math.prod(o[2] for o in c), c) for c in itertools.product(*outcomes)]
     else:
+        # common random numbers: a region's state and its report each come from their own
+        # uniform, so every call with the same seed sees the same blocked states
         rng = rng if rng is not None else np.random.default_rng(0)
+        u = rng.random((SAMPLED_WORLDS, len(regions)))
+        v = rng.random((SAMPLED_WORLDS, len(regions)))
         combos = []
-        for _ in range(SAMPLED_WORLDS):
+        for s in range(SAMPLED_WORLDS):
             pick = []
-            for opts in outcomes:
-                w = np.array([o[2] for o in opts])
-                pick.append(opts[int(rng.choice(len(opts), p=w / w.sum()))])
+            for j, r in enumerate(regions):
+                p = float(belief.get(r, 0.0))
+                m = pend[r].miss_rate if r in pend else 0.0
+                blocked = bool(u[s, j] < p)
+                pick.append((blocked, blocked and bool(v[s, j] < m), 1.0))
             combos.append((1.0 / SAMPLED_WORLDS, tuple(pick)))
     out = []
     for weight, c in combos:
