@@ -228,8 +228,8 @@ def _worlds(
             for j, r in enumerate(regions):
                 p = float(belief.get(r, 0.0))
                 m = pend[r].miss_rate if r in pend else 0.0
-                blocked = bool(u[s, j] < p)
-                pick.append((blocked, blocked and bool(v[s, j] < m), 1.0))
+                shut = bool(u[s, j] < p)
+                pick.append((shut, shut and bool(v[s, j] < m), 1.0))
             combos.append((1.0 / SAMPLED_WORLDS, tuple(pick)))
     out = []
     for weight, c in combos:
