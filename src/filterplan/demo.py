@@ -78,15 +78,15 @@ def main(argv: list[str] | None = None) -> int:
     plan.save(out / "plan.json")
     (out / "plan.geojson").write_text(json.dumps(plan.to_geojson()) + "\n")
     plot_plan(grid, res, out / "plan.png")
-    best = plan.best()
-    assert best is not None  # a plan always holds its optimum's sequence
+    first = plan.k_best(5, grid=grid)  # with the map: each sequence's cost is its route's
+    best = first[0]
     print(
         f"{len(plan.corridors)} corridors, {len(plan.end_regions)} end regions, "
         f"{plan.num_sequences} near-optimal sequences in {dt:.2f} s"
     )
-    print(f"best sequence ({best.cost:.1f} s): {' '.join(best.corridors)}")
-    for q in plan.k_best(5)[1:]:
-        print(f"  alternative ({q.cost:.1f} s): {' '.join(q.corridors)}")
+    print(f"best sequence (route {best.cost:.1f} s): {' '.join(best.corridors)}")
+    for q in first[1:]:
+        print(f"  alternative (route {q.cost:.1f} s): {' '.join(q.corridors)}")
     print(f"files: {out / 'plan.json'}, {out / 'plan.geojson'}, figure {out / 'plan.png'}")
 
     _step("Symbolic export: one atomic action per corridor crossing")
