@@ -553,16 +553,9 @@ class Executor:
         grid = self._known_grid()
         for _ in range(len(self.ctx.plan.crossings) + 1):
             seq = [first, *self._continuation(self._model(), e.dst, blocked, first[0])]
-            key = (tuple(seq), self.cell, blocked, self.ctx.generation)
-            if key not in self._routes:
-                try:
-                    self._routes[key] = self._route(seq, grid, back)
-                except NoPathError:
-                    self._routes[key] = None
-                while len(self._routes) > 256:
-                    self._routes.pop(next(iter(self._routes)))
-            if self._routes[key] is not None:
-                seq, route = self._cheaper_way(first, e, seq, self._routes[key], blocked, back)
+            found = self._cached_route(seq, grid, blocked, back)
+            if found is not None:
+                seq, route = self._cheaper_way(first, e, seq, found, blocked, back)
                 return seq, self._carry_on(seq, route, grid, back)
             # blockages together cut a crossing each alone leaves open: find it, leave it out
             cut = next(
@@ -597,18 +590,23 @@ class Executor:
             if not {h.region for x in way for h in x.hits} <= risky:
                 continue
             alt = [first, *(x.key for x in way)]
-            key = (tuple(alt), self.cell, blocked, self.ctx.generation)
-            if key not in self._routes:
-                try:
-                    self._routes[key] = self._route(alt, grid, back)
-                except NoPathError:
-                    self._routes[key] = None
-                while len(self._routes) > 256:
-                    self._routes.pop(next(iter(self._routes)))
-            r = self._routes.get(key)
+            r = self._cached_route(alt, grid, blocked, back)
             if r is not None and r.cost < route.cost - 1e-9:
                 seq, route = alt, r
         return seq, route
+
+    def _cached_route(self, seq: list[Label], grid: Any, blocked: frozenset, back: bool) -> Any:
+        """``_route`` of ``seq`` from the rover's cell, kept for the situation (the last 256):
+        options are valued again at every decision, mostly from where the rover was."""
+        key = (tuple(seq), self.cell, blocked, self.ctx.generation)
+        if key not in self._routes:
+            try:
+                self._routes[key] = self._route(seq, grid, back)
+            except NoPathError:
+                self._routes[key] = None
+            while len(self._routes) > 256:
+                self._routes.pop(next(iter(self._routes)))
+        return self._routes.get(key)
 
     def _carry_on(self, seq: list[Label], route: Any, grid: Any, back: bool) -> Any:
         """The rest of the route under way instead of ``route`` when ``seq`` is what is left of
