@@ -156,10 +156,13 @@ def survey_values(
     ctx: CorridorContext,
     times: dict[str, Sequence[float]] | Sequence[float],
     miss_rate: float = 0.0,
+    *,
+    model: Any = None,
 ) -> tuple[float, dict[str, list[tuple[float, float]]]]:
     """Expected mission time without surveys, and per region the value (seconds saved) of its
-    result arriving at each of ``times`` (the same for every region, or per region)."""
-    graph, best = _value_model(sc, ctx)
+    result arriving at each of ``times`` (the same for every region, or per region).
+    ``model``: a ``_value_model`` of the mission to reuse."""
+    graph, best = model or _value_model(sc, ctx)
     base = best([])
     out: dict[str, list[tuple[float, float]]] = {}
     for r in sc.regions:
@@ -183,6 +186,7 @@ def joint_values(
     miss_rate: float = 0.0,
     *,
     max_regions: int = JOINT_REGIONS,
+    model: Any = None,
 ) -> dict[tuple[str, str], list[tuple[float, float]]]:
     """What two surveys are worth together beyond the sum of their values alone, per pair of
     regions and arrival time (both results in by then).
@@ -192,7 +196,7 @@ def joint_values(
     not. Pairs among the ``max_regions`` most uncertain regions (p(1 - p)) that the plan's
     crossings meet; a pair's later arrival times only when the first shows a gain.
     """
-    graph, best = _value_model(sc, ctx)
+    graph, best = model or _value_model(sc, ctx)
     base = best([])
     belief = {r.name: r.p_blocked for r in sc.regions}
     cands = [r for r in times if r in graph.regions and 0.0 < belief.get(r, 0.0) < 1.0]
@@ -408,8 +412,9 @@ def plan_surveys(
             continue
         later = [t0 + (horizon - t0) / 2**k for k in range(VALUE_POINTS - 1, 0, -1)]
         times[r.name] = [t0, *later]
-    base, values = survey_values(sc, ctx, times, miss)
-    joint = joint_values(sc, ctx, times, values, miss)
+    model = _value_model(sc, ctx)  # one fallback and one graph for every value below
+    base, values = survey_values(sc, ctx, times, miss, model=model)
+    joint = joint_values(sc, ctx, times, values, miss, model=model)
     goals = _goals(values, step, joint)
     notes = [f"survey values at {VALUE_POINTS} arrival times; expected {base:.1f} s without"]
     if joint:
