@@ -204,7 +204,7 @@ def cut_maps(
         full = _on_map(_cut_line(border, sides, own, on[len(on) // 2]), part.shape)
         if anchors and anchors.get(k):
             full = _anchored(full, border, sides, part, own, k, on, anchors[k])
-        line = full[part[full[:, 1], full[:, 0]] == k]
+        line = _clipped(full, part, k)
         free = cut[line[:, 1], line[:, 0]] < 0
         cut[line[free, 1], line[free, 0]] = k
         lines.append((k, full))
@@ -218,6 +218,7 @@ def cut_maps(
 
 
 def _on_map(line: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """The cells of ``line`` inside a map of ``shape`` (rows, columns)."""
     hh, ww = shape
     ok = (line[:, 0] >= 0) & (line[:, 1] >= 0) & (line[:, 0] < ww) & (line[:, 1] < hh)
     return line[ok]
@@ -225,9 +226,7 @@ def _on_map(line: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
 
 def _clipped(line: np.ndarray, part: np.ndarray, k: int) -> np.ndarray:
     """The cells of ``line`` on the map and in corridor k's own cells (never across another)."""
-    hh, ww = part.shape
-    ok = (line[:, 0] >= 0) & (line[:, 1] >= 0) & (line[:, 0] < ww) & (line[:, 1] < hh)
-    line = line[ok]
+    line = _on_map(line, part.shape)
     return line[part[line[:, 1], line[:, 0]] == k]
 
 
