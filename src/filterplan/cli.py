@@ -332,6 +332,7 @@ def _report(exc: BaseException) -> int:
         code = exc.exit_code if exc.exit_code not in (0, 1) else 2
     elif isinstance(exc, KeyboardInterrupt | typer.Abort):
         code, message = 130, "interrupted"
+        _COMMAND["interrupted"] = True
     elif isinstance(exc, SystemExit):
         c = exc.code
         return c if isinstance(c, int) else (0 if c is None else 2)
@@ -423,7 +424,14 @@ class _signals_as_exits:
     def __exit__(self, *exc: Any) -> None:
         import signal
 
+        from filterplan.files import interrupted
+
         for sig, handler in self._old.items():
+            if sig == signal.SIGINT and _COMMAND["run"] and interrupted():
+                # the command is over, by an interrupt: a SIGINT still pending (one sent while
+                # the main thread sat in C code, its Python handler not yet run) or a second
+                # one must not end the process by the signal once "interrupted" is reported
+                handler = signal.SIG_IGN
             signal.signal(sig, handler)
         if self._old:
             sys.unraisablehook = self._hook
@@ -439,10 +447,20 @@ def run() -> None:
     import signal
     import threading
 
-    code = main()
-    if code == 130 and threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _COMMAND["run"] = True
+    try:
+        code = main()
+        if code == 130 and threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except KeyboardInterrupt:  # one landing between main's report and the line above
+        code = 130
+        if not _COMMAND["interrupted"]:
+            sys.stderr.write("interrupted\n")
     sys.exit(code)
+
+
+#: whether this process is the ``filterplan`` command itself (``run``), not a caller of ``main``
+_COMMAND = {"run": False, "interrupted": False}
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -175,6 +175,7 @@ def test_run_exits_with_main_code_and_ignores_a_late_ctrl_c(monkeypatch):
     import filterplan.cli as cli_module
 
     old = signal.getsignal(signal.SIGINT)
+    monkeypatch.setitem(cli_module._COMMAND, "run", False)  # run() sets it; undone after
     try:
         monkeypatch.setattr(cli_module, "main", lambda: 130)
         with pytest.raises(SystemExit) as info:
@@ -189,3 +190,20 @@ def test_run_exits_with_main_code_and_ignores_a_late_ctrl_c(monkeypatch):
         assert info.value.code == 0 and signal.getsignal(signal.SIGINT) is old
     finally:
         signal.signal(signal.SIGINT, old)
+
+
+def test_run_reports_an_interrupt_that_escapes_main_once(monkeypatch, capsys):
+    """A SIGINT whose Python handler runs only after the command's handlers are gone (it was
+    sent while the main thread sat in C code) raises out of main: still exit code 130 and one
+    line, not death by the signal (CI saw exit -2 after "interrupted")."""
+    import filterplan.cli as cli_module
+
+    def interrupted_late():
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli_module, "main", interrupted_late)
+    monkeypatch.setitem(cli_module._COMMAND, "interrupted", False)
+    monkeypatch.setitem(cli_module._COMMAND, "run", False)  # run() sets it; undone after
+    with pytest.raises(SystemExit) as info:
+        cli_module.run()
+    assert info.value.code == 130 and capsys.readouterr().err == "interrupted\n"
