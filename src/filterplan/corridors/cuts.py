@@ -19,7 +19,7 @@ import numpy as np
 
 from filterplan.corridors.skeleton import BorderDistance
 
-__all__ = ["Cuts", "cut_maps", "cross_cuts", "bridges", "line_cells"]
+__all__ = ["Cuts", "cut_maps", "bridges", "line_cells"]
 
 
 def bridges(ends: list[tuple[int, int]]) -> set[int]:
@@ -128,28 +128,6 @@ class Cuts(NamedTuple):
 
     own: np.ndarray
     stubs: np.ndarray
-
-
-def cross_cuts(
-    medians: list[np.ndarray],
-    skel: np.ndarray,
-    border: BorderDistance,
-    part: np.ndarray,
-    skip: set[int] | None = None,
-    anchors: dict[int, list[tuple[tuple[int, int], bool]]] | None = None,
-) -> np.ndarray:
-    """(H, W) int32: index of the corridor whose cross-cut each cell is, -1 elsewhere.
-
-    The own-cell part of :func:`cut_maps` (same arguments).
-
-    >>> m = np.ones((9, 11), bool); m[1:3, 2:9] = False
-    >>> skel = np.zeros_like(m); skel[5, :] = True
-    >>> med = [np.array([[x, 5] for x in range(11)])]
-    >>> cut = cross_cuts(med, skel, BorderDistance(m), np.where(m, 0, -1))
-    >>> np.nonzero(cut[:, 5] == 0)[0].tolist()
-    [3, 4, 5, 6, 7, 8]
-    """
-    return cut_maps(medians, skel, border, part, skip, anchors).own
 
 
 def cut_maps(
