@@ -98,3 +98,19 @@ def test_update_where_a_median_ends_outside_its_corridors_cells(shared_data, ind
         except (InputError, NoPathError):
             continue
         assert up.num_sequences >= 1 and up.bound == plan.bound
+
+
+def test_renamed_follows_corridors_whose_ids_shift_when_one_is_dropped():
+    from filterplan.corridors.update import renamed
+
+    grid, boxes, plan = _staged()
+    blocked = np.zeros(grid.shape, bool)
+    x0, _, y0, y1 = boxes[0][0]
+    blocked[y0:y1, x0 + 8 : x0 + 10] = True  # cuts a tunnel of the first wall
+    up = plan.update(blocked, grid)
+    names = renamed(plan, up)
+    assert len(names) == len(up.corridors) < len(plan.corridors)
+    assert any(old != new for old, new in names.items())  # the numbering moved
+    for old, new in names.items():
+        assert plan.corridor[old].median == up.corridor[new].median
+    assert renamed(up, plan) == {v: k for k, v in names.items()}

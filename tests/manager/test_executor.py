@@ -413,3 +413,19 @@ def test_fallback_reachability_is_four_connected():
     assert not fb.reachable((0, 0), [])
     assert fb.reachable((1, 1), []) and fb.reachable((1, 1), ["u"]) and fb.reachable((1, 1), ["v"])
     assert not fb.reachable((1, 1), ["u", "v"])  # the goal is left with a diagonal neighbour
+
+
+def test_an_update_that_renumbers_corridors_keeps_the_rovers_own_labels():
+    # the blockage cuts the bottom rail's first corridor (c1): the update drops it and numbers
+    # the rest afresh, so the top rail the rover came by (c2) becomes c1 and "c2" names the
+    # rung from r1, a way on; the rover must still know which corridor it came by
+    sw = region("sw", (12, 31, 15, 36), 0.1)
+    ex = setup(ladder(rungs=(20, 38)), [sw], {"sw": True}, policy="cheapest")
+    while ex.step() and (ex.place is None or ex.arrived_by is None):
+        pass
+    came = ex.arrived_by
+    median = ex.ctx.plan.corridor[came].median
+    ex._update_plan(frozenset({"sw"}))
+    assert ex.ctx.plan.corridor[came].median != median  # the old name is another corridor now
+    assert ex.ctx.plan.corridor[ex.arrived_by].median == median
+    assert ex.run().success

@@ -26,7 +26,7 @@ from filterplan.maps.grid import CostGrid
 if TYPE_CHECKING:
     from filterplan.corridors.model import Corridor, CorridorPlan
 
-__all__ = ["update_plan"]
+__all__ = ["update_plan", "renamed"]
 
 
 def _topology(plan: CorridorPlan) -> tuple[Topology, dict[str, int]]:
@@ -270,3 +270,26 @@ def _rewritten(plan, counted: Counted, kept: list[int], h, optimal) -> CorridorP
             else [],
         }
     )
+
+
+def renamed(before: CorridorPlan, after: CorridorPlan) -> dict[str, str]:
+    """Corridor id in ``before`` -> id of the same corridor in ``after``, for the corridors
+    both have: an update numbers the corridors it keeps afresh (c1, c2, ...), so an id names
+    another corridor once one before it was dropped. Corridors are matched by their medians,
+    which an update never changes; both plans must come from one plan by updates.
+
+    >>> import numpy as np
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60)); cost[12:28, 25:35] = np.inf
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 20), "30%")
+    >>> renamed(plan, plan) == {c.id: c.id for c in plan.corridors}
+    True
+    """
+
+    def key(c: Corridor) -> tuple:
+        return (c.entry, c.exit, tuple(map(tuple, c.median)))
+
+    now = {key(c): c.id for c in after.corridors}
+    return {c.id: now[key(c)] for c in before.corridors if key(c) in now}

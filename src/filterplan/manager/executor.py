@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from filterplan.corridors.update import renamed
 from filterplan.errors import FilterplanError, InputError, NoPathError
 from filterplan.manager.build import REACH_GOAL, CorridorContext, attach_influences
 from filterplan.manager.decisions import (
@@ -517,8 +518,19 @@ class Executor:
             sensing_range=self.sensing_range,
         )
         ctx.base, ctx.known = base, blocked
+        self._relabel(renamed(self.ctx.plan, plan))
         self.ctx = ctx
         self.contexts.append(ctx)
+        # the plan graph's pending crossings carry the old numbering: graft them anew
+        regraft(
+            self.pg,
+            ctx,
+            self.place or plan.start_region,
+            self.anchor,
+            robot=self.rover,
+            exclude=self._excluded(),
+            priors=self.priors,
+        )
         self.log(
             "update",
             f"corridor plan updated for {', '.join(sorted(blocked))} blocked: "
@@ -526,6 +538,21 @@ class Executor:
             generation=ctx.generation,
         )
         return False
+
+    def _relabel(self, rename: dict[str, str]) -> None:
+        """Carry the rover's own labels over to an updated plan, which numbers its corridors
+        afresh: the corridor it came by and the sequence it drives. Without this, "not back
+        into the corridor just crossed" would bar whichever corridor took the old name."""
+        if self.arrived_by is not None:
+            self.arrived_by = rename.get(self.arrived_by)
+        leg = self.leg
+        if leg is not None:
+            kept = [(rename[c], d) for c, d in leg.seq if c in rename]
+            if len(kept) == len(leg.seq):
+                leg.seq = kept
+                leg.chosen = tuple((rename.get(c, c), d) for c, d in leg.chosen)
+            else:  # a corridor of it was dropped: the next decision takes a new route
+                self.leg = None
 
     def _off_optimal(self, best_route: float, blocked: frozenset) -> bool:
         """Whether the known blockages left the plan without a near-optimal way on: its best
