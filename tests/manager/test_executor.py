@@ -429,3 +429,28 @@ def test_an_update_that_renumbers_corridors_keeps_the_rovers_own_labels():
     assert ex.ctx.plan.corridor[came].median != median  # the old name is another corridor now
     assert ex.ctx.plan.corridor[ex.arrived_by].median == median
     assert ex.run().success
+
+
+def test_route_hits_measure_regions_on_the_best_route_by_the_route_itself():
+    # a crossing is measured between its end regions' representative cells, a route cuts the
+    # corners of their zones: what a region costs is measured on the route that meets it
+    from filterplan.manager.routing import route_hits
+
+    grid = ladder()
+    plan = plan_corridors_full(grid, START, GOAL, "60%").plan
+    best = plan.best()
+    route = plan.route(best, grid)
+    corner = region("corner", (8, 8, 11, 11))  # where the route turns onto the top rail
+    cut = region("cut", (66, 5, 69, 10))  # across the top rail
+    off = region("off", (55, 31, 58, 36))  # on the bottom rail, off the route
+    hits = dict((h.region, (key, h)) for key, h in route_hits(plan, grid, [corner, cut, off]))
+    assert set(hits) == {"corner"}  # whether a region cuts a crossing is the tube's to say
+    key, h = hits["corner"]
+    cost = plan.corridor[key[0]].cost_of(key[1])
+    without = CostGrid(np.where(corner.mask(grid.shape), np.inf, grid.cost))
+    assert h.blocked_cost - cost == pytest.approx(plan.route(best, without).cost - route.cost)
+    assert h.late_cost >= h.blocked_cost > cost and 0.0 <= h.share <= 1.0
+    from filterplan.manager.routing import crossing_hits
+
+    cuts = [h for hs in crossing_hits(plan, grid, [cut]).values() for h in hs]
+    assert cuts and all(math.isinf(h.blocked_cost) for h in cuts)

@@ -512,7 +512,7 @@ class Executor:
         ]
         ctx = CorridorContext.from_plan(
             plan,
-            self.world.grid,
+            self._known_grid(),  # measured round what is known blocked, not through it
             unknown,
             generation=len(self.contexts),
             sensing_range=self.sensing_range,

@@ -26,6 +26,7 @@ __all__ = [
     "corridor_route",
     "crossing_hits",
     "crossing_passable",
+    "route_hits",
     "anchors",
     "region_cuts",
     "place_marks",
@@ -217,7 +218,91 @@ def crossing_hits(
                 cost = float(c.cost_of(d))
                 hit = Hit(r.name, share, cost + extra, cost + late_extra)
                 found.setdefault((c.id, d), []).append(hit)
+    for key, hit in route_hits(plan, grid, specs, reach=reach):
+        found[key] = _merged(found.get(key, []), hit)
     return {k: tuple(sorted(v, key=lambda h: (h.share, h.region))) for k, v in found.items()}
+
+
+def _merged(hits: list[Hit], new: Hit) -> list[Hit]:
+    """A crossing's hits with ``new`` in: for a region already on it, the dearer costs and
+    the earlier sight."""
+    same = [h for h in hits if h.region == new.region]
+    if not same:
+        return [*hits, new]
+    h = same[0]
+    merged = Hit(
+        h.region,
+        min(h.share, new.share),
+        max(h.blocked_cost, new.blocked_cost),
+        max(h.cost_if_seen(), new.cost_if_seen()),
+    )
+    return [merged if x is h else x for x in hits]
+
+
+def route_hits(
+    plan: CorridorPlan,
+    grid: CostGrid,
+    regions: Sequence[UncertainRegion],
+    *,
+    reach: float = 2.0,
+) -> list[tuple[tuple[str, int], Hit]]:
+    """The uncertain regions on the best sequence's route, as hits on the crossing along
+    which the route meets each, measured on the route itself.
+
+    A crossing is measured between the representative cells of its end regions, but a route
+    cuts the corners of a wide junction zone: a region in such a corner lies on no measured
+    way, yet blocking it sends the rover round. Here ``blocked_cost`` is the crossing's cost
+    plus what the sequence's route costs more once the region is known blocked, the late cost
+    what it costs more when the rover drove the route until the region came into sight
+    (``reach`` cells) and goes round from there. Whether a region cuts a crossing stays the
+    tube's to say (:func:`crossing_hits`): a region that leaves the sequence no route is left
+    out here.
+
+    >>> route_hits(plan, grid, regions)  # doctest: +SKIP
+    [(('c4', 1), Hit(region='p4', share=0.93, blocked_cost=520.1, late_cost=528.4))]
+    """
+    from filterplan.errors import NoPathError
+
+    if not regions:
+        return []
+    try:
+        best = next(iter(plan.sequences(1)))
+        route = plan.route(best, grid)
+    except (NoPathError, StopIteration):
+        return []
+    seq = list(zip(best.corridors, best.directions, strict=True))
+    cells = np.asarray(route.cells, dtype=np.int64).reshape(-1, 2)
+    cum = route_cost(grid, cells)
+    places = [plan.corridor[c].ends(d)[1] for c, d in seq]
+    marks = place_marks(plan, cells, places)
+    ends = np.maximum.accumulate([m if m >= 0 else 0 for m in marks])  # a skipped junction
+    out = []
+    for r in regions:
+        inside = np.flatnonzero(r.contains(cells))
+        if not inside.size or r.contains(np.array([plan.start, plan.goal])).any():
+            continue
+        free = CostGrid(np.where(r.mask(grid.shape), np.inf, grid.cost), resolution=grid.resolution)
+        j = min(int(np.searchsorted(ends, inside[0])), len(seq) - 1)  # the crossing meeting it
+        seen = int(np.flatnonzero(r.distance(cells) <= reach)[0])
+        js = min(int(np.searchsorted(ends, seen)), j)
+        lo = int(ends[j - 1]) if j else 0
+        try:
+            known = plan.route(seq, free).cost - route.cost
+        except NoPathError:
+            continue
+        try:
+            rest = plan.route(seq[js:], free, start=tuple(cells[seen])).cost
+            late = max(known, float(cum[seen]) + rest - route.cost)
+        except NoPathError:
+            late = known
+        if max(known, late) <= 1e-9:
+            continue
+        span = float(cum[int(ends[j])] - cum[lo])
+        share = float(np.clip((cum[seen] - cum[lo]) / span, 0.0, 1.0)) if span > 0 else 0.0
+        c, d = seq[j]
+        cost = float(plan.corridor[c].cost_of(d))
+        out.append(((c, d), Hit(r.name, share, cost + known, cost + max(known, late))))
+    return out
 
 
 def crossing_passable(

@@ -498,8 +498,11 @@ def replan_surveys(ex: Any, uav: str, *, levels: int = LEVELS, timeout: float = 
 
     st, spec = ex._uav[uav], ex.uavs[uav]
     busy = {ex.pg.node(s["current"])["region"] for n, s in ex._uav.items() if s["current"]}
+    known = busy | set(ex.reported) | set(ex.sensed)  # a result in: the executor skips it
     todo = [
-        r for r in ex.world.regions if 0.0 < ex.belief.get(r.name, 0.0) < 1.0 and r.name not in busy
+        r
+        for r in ex.world.regions
+        if 0.0 < ex.belief.get(r.name, 0.0) < 1.0 and r.name not in known
     ]
     if not todo or st["budget"] <= 0:
         return []
