@@ -488,11 +488,13 @@ def _schedule(chosen, uavs, sites, resolution, goals, step) -> tuple[list[Schedu
     return out, got / UTILITY_SCALE
 
 
-def replan_surveys(ex: Any, uav: str, *, levels: int = LEVELS, timeout: float = 30.0) -> list:
+def replan_surveys(ex: Any, uav: str, *, levels: int = LEVELS, timeout: float = 600.0) -> list:
     """The regions ``uav`` surveys next, in order: the same compilation as
     :func:`plan_surveys`, made again from the mission as it stands (the rover where it is, what
     is known, the UAV where it is with what is left of its budget, the other UAVs' surveys
-    under way). The plan manager calls it whenever the UAV finishes a survey.
+    under way). The plan manager calls it whenever the UAV finishes a survey. ``timeout`` is a
+    safeguard as in :func:`plan_surveys`: a replan cut short by a busy machine would end the
+    UAV's surveys, and the mission's outcome would depend on the load.
     """
     from dataclasses import replace
 
