@@ -394,3 +394,23 @@ def test_shipped_demo_files_are_a_fresh_export(tmp_path):
         f"`{' '.join(s.corridors)}` {s.cost_units}" for s in plan.sequences()
     )
     assert listed in re.sub(r"\s+", " ", doc), listed
+
+
+def test_planner_runs_leave_the_working_directory_alone(small, tmp_path, monkeypatch):
+    # Fast Downward translates into output.sas in the working directory (and removes it after):
+    # two runs started from one directory at once (two bench workers) overwrote each other's
+    # task, so each planner process must start in a directory of its own
+    started_in = []
+
+    class Recording(subprocess.Popen):
+        def __init__(self, *args, **kwargs):
+            if "fast-downward" in " ".join(map(str, args[0] if args else kwargs["args"])):
+                started_in.append(Path(kwargs.get("cwd") or Path.cwd()))
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(subprocess, "Popen", Recording)
+    monkeypatch.chdir(tmp_path)
+    res = solve(to_problem(small), "fast-downward-opt")
+    assert res.status == "solved_optimally"
+    assert started_in and all(d != tmp_path for d in started_in)
+    assert Path.cwd() == tmp_path and list(tmp_path.iterdir()) == []

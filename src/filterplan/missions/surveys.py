@@ -458,8 +458,10 @@ def _solve(problem: Any, engine: str, timeout: float) -> list[str]:
     name = (
         "fast-downward-opt" if engine == "fast-downward-opt" else "oversubscription[fast-downward]"
     )
+    from filterplan.symbolic.workdir import private_workdir
+
     try:
-        with OneshotPlanner(name=name) as planner:
+        with private_workdir(), OneshotPlanner(name=name) as planner:
             res = planner.solve(problem, timeout=timeout)
     except Exception as exc:  # the engine is missing or refuses the problem
         raise InputError(f"survey planner {name} cannot run here: {exc}") from None

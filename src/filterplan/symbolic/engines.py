@@ -22,6 +22,7 @@ from pydantic import BaseModel, Field
 from filterplan.errors import FilterplanError, InputError, NoPathError
 from filterplan.symbolic.pddl import used_fluents
 from filterplan.symbolic.problems import ExportedProblem
+from filterplan.symbolic.workdir import private_workdir
 
 __all__ = [
     "PLANNERS",
@@ -563,7 +564,7 @@ def _solve_here(up_problem, adapted, map_back, notes, exported, planner, timeout
     with warnings.catch_warnings():
         # "cannot establish whether X can solve" (checked above) and "no timeout support"
         warnings.simplefilter("ignore", UserWarning)
-        with OneshotPlanner(name=engine) as pl:
+        with private_workdir(), OneshotPlanner(name=engine) as pl:
             res = pl.solve(adapted, timeout=timeout)
     elapsed = time.perf_counter() - t0
     status = res.status.name.lower()
@@ -716,7 +717,7 @@ def top_k(
     t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        with AnytimePlanner(name=engine, params=params) as pl:
+        with private_workdir(), AnytimePlanner(name=engine, params=params) as pl:
             for res in pl.get_solutions(up_problem, timeout=timeout):
                 if res.status.name == "INTERMEDIATE":
                     plans.append(res.plan)
