@@ -550,7 +550,9 @@ class Executor:
             kept = [(rename[c], d) for c, d in leg.seq if c in rename]
             if len(kept) == len(leg.seq):
                 leg.seq = kept
-                leg.chosen = tuple((rename.get(c, c), d) for c, d in leg.chosen)
+                chosen = [(rename[c], d) for c, d in leg.chosen if c in rename]
+                # a dropped corridor behind the rover: the old names would name others
+                leg.chosen = tuple(chosen) if len(chosen) == len(leg.chosen) else tuple(kept)
             else:  # a corridor of it was dropped: the next decision takes a new route
                 self.leg = None
 
