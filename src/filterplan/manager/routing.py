@@ -281,7 +281,7 @@ def route_hits(
         inside = np.flatnonzero(r.contains(cells))
         if not inside.size or r.contains(np.array([plan.start, plan.goal])).any():
             continue
-        free = CostGrid(np.where(r.mask(grid.shape), np.inf, grid.cost), resolution=grid.resolution)
+        free = grid.copy(cost=np.where(r.mask(grid.shape), np.inf, grid.cost))  # as known_grid
         j = min(int(np.searchsorted(ends, inside[0])), len(seq) - 1)  # the crossing meeting it
         seen = int(np.flatnonzero(r.distance(cells) <= reach)[0])
         js = min(int(np.searchsorted(ends, seen)), j)
