@@ -356,7 +356,9 @@ def solve_survey(
     upper = _upper_bound(problem)
     deadline: Fraction | None = None if upper is None else _q(upper)
     seeded = deadline is not None
-    with OneshotPlanner(name=planner, problem_kind=pb.kind) as engine:
+    from filterplan.symbolic.workdir import private_workdir
+
+    with private_workdir(), OneshotPlanner(name=planner, problem_kind=pb.kind) as engine:
         while iterations < max_iterations:
             iterations += 1
             current = (

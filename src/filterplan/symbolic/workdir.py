@@ -5,8 +5,8 @@ working directory*. Two planner runs started from one directory at the same time
 workers, two notebooks, a mission and a test — then overwrite each other's task: one fails
 (``INTERNAL_ERROR``) or, worse, reads the other's and returns its plan. A mission's surveys
 then depended on what else the machine was doing (family world 135: 1225.9 s alone, 1273.0 or
-1321.5 s with other missions running beside it). Every engine call of filterplan runs inside
-:func:`private_workdir`.
+1321.5 s with other missions running beside it). Every planner run of filterplan
+(``symbolic.engines``, the survey planners of ``missions``) is inside :func:`private_workdir`.
 """
 
 from __future__ import annotations
