@@ -105,3 +105,64 @@ def test_a_route_from_a_cell_of_the_route_past_its_first_cut_carries_on():
                 assert on.cost <= route.cost - steps[i] + 1e-6, (seq.corridors, i)
                 checked += 1
     assert checked >= 10
+
+
+def test_routes_by_homotopy_go_round_the_choices_as_their_chains_do():
+    """``by="homotopy"``: each route is a valid path whose word of ray crossings is its
+    sequence's chain's; different sequences, different routes; the tunnel map's four
+    combinations keep four routes, and the first is the optimum."""
+    from filterplan.corridors.homotopy import chain_word, reduced, word_of
+
+    cost, _ = staged_map([[1.0, 1.2], [1.0, 1.1]])
+    grid = CostGrid(cost)
+    start, goal = (2, H // 2), (cost.shape[1] - 3, H // 2)
+    plan = plan_corridors(grid, start, goal, "40%")
+    routes = [plan.route(s, grid, by="homotopy") for s in plan.sequences()]
+    assert routes[0].cost == pytest.approx(shortest_path(grid, start, goal).cost, rel=1e-9)
+    words = set()
+    for s, r in zip(plan.sequences(), routes, strict=True):
+        assert r.cells[0] == start and r.cells[-1] == goal
+        assert path_cost(grid, r.cells) == pytest.approx(r.cost, rel=1e-9)
+        chain = chain_word(plan, list(zip(s.corridors, s.directions, strict=True)), plan.rays)
+        assert reduced(word_of(r.cells, plan.rays)) == chain
+        words.add(tuple(chain))
+    assert len(words) == len({tuple(r.cells) for r in routes}) == len(routes) == 4
+    with pytest.raises(InputError, match="by must be"):
+        plan.route(plan.best(), grid, by="tube")
+
+
+@pytest.mark.parametrize("world", [205, 241])
+def test_homotopy_routes_cross_a_link_whose_cut_walls_off_the_optimum(shared_data, world):
+    """The defect routes by homotopy mend (docs/corridors.md, "Accuracy"): in these two worlds
+    of the default mission family (AcrosstheCape) the optimum runs through the cells of a short
+    link across an open junction that the cheapest sequence does not use, across that link's
+    cut, so the tube's route is dearer (+0.6 and +1.7 %); by homotopy it is the optimum."""
+    from filterplan.missions.family import DEFAULT_FAMILY, load_family, sample_world_of
+
+    w = sample_world_of(load_family(DEFAULT_FAMILY), world)
+    plan, grid = w.plan.plan, w.mission.grid
+    optimum = shortest_path(grid, tuple(w.mission.start), tuple(w.mission.goal)).cost
+    best = plan.best()
+    assert plan.route(best, grid).cost > optimum * 1.005  # the tube's
+    assert plan.route(best, grid, by="homotopy").cost == pytest.approx(optimum, rel=1e-9)
+
+
+def test_a_homotopy_route_from_a_cell_of_the_route_carries_on():
+    """A rover under way on a route by homotopy, anywhere along it (in a junction's zone, a
+    neighbour's cells): the route on costs what the rest of the route costs."""
+    from filterplan.manager.routing import route_cost
+    from filterplan.maps.synthetic import blob_terrain, corner_cells, forest_terrain
+
+    checked = 0
+    for make, seed in ((blob_terrain, 0), (blob_terrain, 1), (forest_terrain, 0)):
+        cost = make(160, seed, 0.12)
+        grid = CostGrid(cost)
+        plan = plan_corridors(grid, *corner_cells(cost), "10%")
+        for seq in plan.k_best(3):
+            route = plan.route(seq, grid, by="homotopy")
+            done = route_cost(grid, np.asarray(route.cells))
+            for i in range(1, len(route.cells) - 1, max(1, len(route.cells) // 9)):
+                on = plan.route(seq, grid, start=route.cells[i], by="homotopy")
+                assert on.cost <= route.cost - done[i] + 1e-6, (seq.corridors, i)
+                checked += 1
+    assert checked >= 60

@@ -2,8 +2,9 @@
 
 Each is called through a small Python function of the stage that needs it: the geodesic
 nearest-skeleton sweep by :mod:`filterplan.corridors.partition`, the cuts an optimal path
-crosses by :mod:`filterplan.corridors.costs`, a sequence's route through its cuts in order by
-:mod:`filterplan.corridors.routes`.
+crosses by :mod:`filterplan.corridors.costs`, a sequence's route through its cuts in order (or
+by the rays it crosses) by :mod:`filterplan.corridors.routes`, the joins of a chain of medians
+by :mod:`filterplan.corridors.homotopy`.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from numba import njit
 
 from filterplan.navigation._kernels import _heap_grow, _heap_new, _heap_pop, _heap_push
 
-__all__ = ["geodesic_nearest", "path_bits", "cut_route"]
+__all__ = ["geodesic_nearest", "path_bits", "cut_route", "word_route", "unit_path"]
 
 
 @njit(cache=True, nogil=True)
@@ -277,3 +278,159 @@ def _descend_layers(cost, lay, w, dist, target, half_orth, half_diag):  # pragma
     for i in range(m):
         res[i] = out[m - 1 - i]
     return res
+
+
+@njit(cache=True, nogil=True)
+def _letter(full, half, w, x, y, xx, yy):  # pragma: no cover - compiled
+    """The letter a step (x, y) -> (xx, yy) reads: 2 r for crossing ray r rightwards, 2 r + 1
+    leftwards, -1 for none (rays run on the lines between columns, see homotopy)."""
+    if xx == x:
+        return -1
+    col = x if xx > x else xx
+    r = full[y * w + col] if yy == y else half[(y if yy > y else yy) * w + col]
+    if r < 0:
+        return -1
+    return 2 * r + (1 if xx < x else 0)
+
+
+@njit(cache=True, nogil=True)
+def word_route(
+    cost, room, full, half, w, start, word, goal, half_orth, half_diag
+):  # pragma: no cover - compiled
+    """The cheapest path from ``start`` to ``goal`` whose crossings of the rays read ``word``.
+
+    States are (k, cell): the first k letters of ``word`` are read. A step that crosses a ray
+    reads its letter: the next one of the word moves to k + 1, the inverse of the last one read
+    moves back to k - 1 (the path crossed back), any other is a wall. ``room`` (flat bool) holds
+    the cells a path may stand on; ``cost`` (flat, inf = obstacle) decides corners (no corner
+    cutting). Returns the path's cells as flat indices (start first) and its cost; empty and
+    inf when there is none.
+    """
+    n = cost.shape[0]
+    h = n // w
+    nk = word.shape[0] + 1
+    dist = np.full(n * nk, np.inf)
+    pred = np.full(n * nk, -1, dtype=np.int64)
+    keys, nodes = _heap_new(64)
+    dist[start] = 0.0
+    _heap_push(keys, nodes, 0, 0.0, start)
+    size = 1
+    target = (nk - 1) * n + goal
+    while size > 0:
+        d = keys[0]
+        s = nodes[0]
+        size = _heap_pop(keys, nodes, size)
+        if d != dist[s]:
+            continue
+        if s == target:
+            break
+        k = s // n
+        u = s - k * n
+        y = u // w
+        x = u - y * w
+        if size + 8 > keys.shape[0]:
+            keys, nodes = _heap_grow(keys, nodes)
+        for dy in (-1, 0, 1):
+            yy = y + dy
+            if yy < 0 or yy >= h:
+                continue
+            for dx in (-1, 0, 1):
+                xx = x + dx
+                if (dx == 0 and dy == 0) or xx < 0 or xx >= w:
+                    continue
+                v = yy * w + xx
+                if not room[v]:
+                    continue
+                a = _letter(full, half, w, x, y, xx, yy)
+                kk = k
+                if a >= 0:
+                    if k < nk - 1 and word[k] == a:
+                        kk = k + 1
+                    elif k > 0 and word[k - 1] == (a ^ 1):
+                        kk = k - 1
+                    else:
+                        continue
+                if dx != 0 and dy != 0:
+                    if not (cost[y * w + xx] < np.inf and cost[yy * w + x] < np.inf):
+                        continue
+                    nd = d + (cost[u] + cost[v]) * half_diag
+                else:
+                    nd = d + (cost[u] + cost[v]) * half_orth
+                t = kk * n + v
+                if nd < dist[t]:
+                    dist[t] = nd
+                    pred[t] = s
+                    _heap_push(keys, nodes, size, nd, t)
+                    size += 1
+    if not dist[target] < np.inf:
+        return np.empty(0, dtype=np.int64), np.inf
+    m = 0
+    s = target
+    while s >= 0:
+        m += 1
+        s = pred[s]
+    out = np.empty(m, dtype=np.int64)
+    s = target
+    for i in range(m - 1, -1, -1):
+        out[i] = s % n
+        s = pred[s]
+    return out, dist[target]
+
+
+@njit(cache=True, nogil=True)
+def unit_path(mask, w, start, targets, corners):  # pragma: no cover - compiled
+    """The fewest-steps 8-connected path inside ``mask`` (flat bool) from ``start`` to the
+    nearest cell with ``targets`` set (diagonal steps past a corner outside ``mask`` only with
+    ``corners``: along a line of skeleton cells); flat indices, start first, empty when none
+    is reachable."""
+    n = mask.shape[0]
+    h = n // w
+    pred = np.full(n, -2, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    head = 0
+    tail = 1
+    queue[0] = start
+    pred[start] = -1
+    found = -1
+    while head < tail:
+        u = queue[head]
+        head += 1
+        if targets[u]:
+            found = u
+            break
+        y = u // w
+        x = u - y * w
+        for dy in (-1, 0, 1):
+            yy = y + dy
+            if yy < 0 or yy >= h:
+                continue
+            for dx in (-1, 0, 1):
+                xx = x + dx
+                if (dx == 0 and dy == 0) or xx < 0 or xx >= w:
+                    continue
+                v = yy * w + xx
+                if pred[v] != -2 or not mask[v]:
+                    continue
+                if (
+                    dx != 0
+                    and dy != 0
+                    and not corners
+                    and not (mask[y * w + xx] and mask[yy * w + x])
+                ):
+                    continue
+                pred[v] = u
+                queue[tail] = v
+                tail += 1
+    if found < 0:
+        return np.empty(0, dtype=np.int64)
+    m = 0
+    s = found
+    while s >= 0:
+        m += 1
+        s = pred[s]
+    out = np.empty(m, dtype=np.int64)
+    s = found
+    for i in range(m - 1, -1, -1):
+        out[i] = s
+        s = pred[s]
+    return out

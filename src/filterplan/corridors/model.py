@@ -11,11 +11,14 @@ import json
 import os
 from collections.abc import Iterator, Mapping
 from functools import cached_property
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import networkx as nx
 import numpy as np
 from pydantic import Field
+
+if TYPE_CHECKING:
+    from filterplan.corridors.homotopy import Rays
 
 from filterplan.corridors.enumeration import Crossing, count_sequences, iter_sequences
 
@@ -129,7 +132,7 @@ class CorridorPlan(_Model):
     options: dict[str, Any] = Field(default_factory=dict)
 
     # -- derived views --------------------------------------------------------------------
-    _CACHED = ("corridor", "end_region", "crossings", "graph", "zones")
+    _CACHED = ("corridor", "end_region", "crossings", "graph", "zones", "rays")
 
     def model_copy(self, *, update: Mapping[str, Any] | None = None, deep: bool = False):
         """A copy (pydantic's), without the cached views of the original."""
@@ -177,6 +180,14 @@ class CorridorPlan(_Model):
     def region_mask(self) -> np.ndarray:
         """The navigation region as a boolean (H, W) array."""
         return rle_decode(self.region_rle, (self.map.height, self.map.width))
+
+    @cached_property
+    def rays(self) -> Rays:
+        """The rays of the plan's route choices (:mod:`filterplan.corridors.homotopy`): what
+        tells which way round them a path goes, rebuilt from the plan alone."""
+        from filterplan.corridors.homotopy import ray_maps
+
+        return ray_maps(self)
 
     @cached_property
     def zones(self) -> dict[str, np.ndarray]:
@@ -294,20 +305,24 @@ class CorridorPlan(_Model):
         grid: Any,
         *,
         start: Any = None,
+        by: Literal["cuts", "homotopy"] = "cuts",
     ) -> Any:
         """The best grid path that stays in a sequence's corridors (a ``GridPath``).
 
         ``sequence`` is a :class:`Sequence` or ``(corridor_id, direction)`` pairs (the rest of
         one, say); ``start`` a cell (default: the plan's start). The path is 8-connected, cuts
         no corner and uses only passable cells of the corridors and of their end regions'
-        zones, from ``start`` to the plan's goal; NoPathError if they hold none.
+        zones, from ``start`` to the plan's goal; NoPathError if they hold none. ``by``: what
+        "stays in" means — ``"cuts"`` (the default: never across the cross-cut of a corridor
+        the sequence does not use) or ``"homotopy"`` (round the route choices as the
+        sequence's chain of medians goes, anywhere in the region; docs/corridors.md).
 
         >>> plan.route(plan.best(), grid).cost  # doctest: +SKIP
         122.57
         """
         from filterplan.corridors.routes import sequence_route
 
-        return sequence_route(self, sequence, grid, start=start)
+        return sequence_route(self, sequence, grid, start=start, by=by)
 
     def update(self, blocked: Any, grid: Any) -> CorridorPlan:
         """The plan re-costed for ``blocked`` cells (bool (H, W)), its region and bound kept.

@@ -255,4 +255,5 @@ def warm_up() -> None:
     best = plan.best()
     assert best is not None
     plan.route(best, CostGrid(cost))
+    plan.route(best, CostGrid(cost), by="homotopy")
     assert plan.zones  # junction discs, for executors

@@ -6,6 +6,12 @@ goal through the tube's passable cells that crosses the cuts of its own corridor
 the sequence's order. Without that last rule a route could slip round the end of its corridor's
 cut through a neighbour's cells and stand for another sequence (two sequences, one route, and a
 sequence cost that is not its route's). The search runs on the tube's bounding box only.
+
+``by="homotopy"`` asks for the route by homotopy class instead: the cheapest path through the
+region's passable cells that goes round the plan's route choices as the sequence's chain of
+medians does (its word of ray crossings, :mod:`filterplan.corridors.homotopy`), wherever the
+cuts lie — through the cells of a short link the sequence does not use, say, where the cut of
+that link is a wall to the tube (docs/corridors.md, "Accuracy", has both measured).
 """
 
 from __future__ import annotations
@@ -95,8 +101,12 @@ def sequence_route(
     grid: CostGrid,
     *,
     start: Any = None,
+    by: str = "cuts",
 ) -> GridPath:
-    """The cheapest path from ``start`` (default the plan's) to the goal inside the tube.
+    """The cheapest path from ``start`` (default the plan's) to the goal inside the tube
+    (``by="cuts"``) or round the route choices as the sequence's chain goes
+    (``by="homotopy"``: from a ``start`` of its own the chain is joined where the fewest steps
+    from there meet it, :func:`filterplan.corridors.homotopy.chain_word`).
 
     Examples
     --------
@@ -127,6 +137,10 @@ def sequence_route(
     s = plan.start if start is None else grid.check_cell(start, "start")
     g = plan.goal
     pairs = _pairs(plan, sequence)
+    if by == "homotopy":
+        return _homotopy_route(plan, pairs, grid, s, start)
+    if by != "cuts":
+        raise InputError(f"by must be 'cuts' or 'homotopy', got {by!r}")
     mask, layer = _room(plan, pairs)
     mask[s[1], s[0]] = True
     mask[g[1], g[0]] = True
@@ -150,6 +164,56 @@ def sequence_route(
         int(w),
         int((s[1] - y0) * w + s[0] - x0),
         seeds,
+        int((g[1] - y0) * w + g[0] - x0),
+        half_orth,
+        half_diag,
+    )
+    if not np.isfinite(total):
+        raise NoPathError(f"no path from {s} to the goal inside the sequence's corridors")
+    cells = [(int(i % w + x0), int(i // w + y0)) for i in flat.tolist()]
+    return GridPath(cells=cells, cost=float(total))
+
+
+def _homotopy_route(
+    plan: CorridorPlan,
+    pairs: list[tuple[str, int]],
+    grid: CostGrid,
+    s: tuple[int, int],
+    start: Any,
+) -> GridPath:
+    """The cheapest path from ``s`` to the goal through the region whose word of ray
+    crossings is the chain's of ``pairs`` (``start``: the cell given, or None)."""
+    from filterplan.corridors._kernels import word_route
+    from filterplan.corridors.homotopy import chain_word
+    from filterplan.navigation.dijkstra import half_steps
+    from filterplan.navigation.paths import GridPath
+
+    g = plan.goal
+    if not np.isfinite(grid.cost[s[1], s[0]]):
+        raise InputError(f"start {s} is inside an obstacle")
+    rays = plan.rays
+    word = np.asarray(chain_word(plan, pairs, rays, start=start), dtype=np.int64)
+    mask = plan.region_mask()
+    mask[s[1], s[0]] = True
+    mask[g[1], g[0]] = True
+    ys, xs = np.nonzero(mask)
+    y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
+    # one cell more each way: a diagonal step may pass a free corner outside the region
+    y0, x0 = max(0, y0 - 1), max(0, x0 - 1)
+    y1, x1 = min(grid.height, y1 + 1), min(grid.width, x1 + 1)
+    box = (slice(y0, y1), slice(x0, x1))
+    cost = np.ascontiguousarray(grid.cost[box], dtype=np.float64)
+    room = mask[box] & np.isfinite(cost)
+    w = x1 - x0
+    half_orth, half_diag = half_steps(grid.resolution)
+    flat, total = word_route(
+        cost.reshape(-1),
+        np.ascontiguousarray(room).reshape(-1),
+        np.ascontiguousarray(rays.full[box]).reshape(-1),
+        np.ascontiguousarray(rays.half[box]).reshape(-1),
+        int(w),
+        int((s[1] - y0) * w + s[0] - x0),
+        word,
         int((g[1] - y0) * w + g[0] - x0),
         half_orth,
         half_diag,
