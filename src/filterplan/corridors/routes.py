@@ -144,18 +144,13 @@ def sequence_route(
     mask, layer = _room(plan, pairs)
     mask[s[1], s[0]] = True
     mask[g[1], g[0]] = True
-    ys, xs = np.nonzero(mask)
-    y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
-    # one cell more each way: a diagonal step may pass a free corner outside the tube
-    y0, x0 = max(0, y0 - 1), max(0, x0 - 1)
-    y1, x1 = min(grid.height, y1 + 1), min(grid.width, x1 + 1)
-    box = (slice(y0, y1), slice(x0, x1))
+    box = _search_box(mask)
+    y0, x0, w = box[0].start, box[1].start, box[1].stop - box[1].start
     cost = np.ascontiguousarray(grid.cost[box], dtype=np.float64)
     if not np.isfinite(grid.cost[s[1], s[0]]):
         raise InputError(f"start {s} is inside an obstacle")
     room = mask[box] & np.isfinite(cost)
     lay, seeds = _layers(layer[box], s, box, own_start=start is None)
-    w = x1 - x0
     half_orth, half_diag = half_steps(grid.resolution)
     flat, total = cut_route(
         cost.reshape(-1),
@@ -196,15 +191,10 @@ def _homotopy_route(
     mask = plan.region_mask()
     mask[s[1], s[0]] = True
     mask[g[1], g[0]] = True
-    ys, xs = np.nonzero(mask)
-    y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
-    # one cell more each way: a diagonal step may pass a free corner outside the region
-    y0, x0 = max(0, y0 - 1), max(0, x0 - 1)
-    y1, x1 = min(grid.height, y1 + 1), min(grid.width, x1 + 1)
-    box = (slice(y0, y1), slice(x0, x1))
+    box = _search_box(mask)
+    y0, x0, w = box[0].start, box[1].start, box[1].stop - box[1].start
     cost = np.ascontiguousarray(grid.cost[box], dtype=np.float64)
     room = mask[box] & np.isfinite(cost)
-    w = x1 - x0
     half_orth, half_diag = half_steps(grid.resolution)
     flat, total = word_route(
         cost.reshape(-1),
@@ -241,3 +231,12 @@ def _layers(
     if seeds.size > 1 and (lay[sy, sx] == 0 or not own_start):
         seeds[1] = True
     return lay, seeds
+
+
+def _search_box(mask: np.ndarray) -> tuple[slice, slice]:
+    """The bounding box of ``mask``'s cells and one cell more each way (a diagonal step may
+    pass a free corner outside it), where a route is searched."""
+    ys, xs = np.nonzero(mask)
+    y0, x0 = max(0, int(ys.min()) - 1), max(0, int(xs.min()) - 1)
+    y1, x1 = min(mask.shape[0], int(ys.max()) + 2), min(mask.shape[1], int(xs.max()) + 2)
+    return slice(y0, y1), slice(x0, x1)
