@@ -197,3 +197,25 @@ def test_without_uncertainty_filter_drives_the_optimum_where_crossing_costs_misl
     f = run_mission(clear, "filter", 299, prepared=cp, world=quiet, check=False)
     m = run_mission(clear, "moveto", 299, world=quiet, check=False)
     assert f.success and f.mission_time == pytest.approx(m.mission_time, rel=0.005)
+
+
+@pytest.mark.parametrize("world", [205, 241])
+def test_without_uncertainty_filter_drives_the_optimum_across_an_open_link(shared_data, world):
+    """Worlds 205 and 241 of the default family (AcrosstheCape) with nothing uncertain: the
+    optimum runs through the cells of a short link across an open junction that the cheapest
+    sequence does not use, across its cross-cut, so the tube route of that sequence is dearer
+    (+0.6 and +1.7 %: filter lost as much to moveto). The rover drives routes by homotopy class
+    (``manager.routing.ROUTES``): filter's time is moveto's."""
+    from dataclasses import replace
+
+    from filterplan.manager.simulation import World
+    from filterplan.missions.run import prepare_mission, run_mission
+
+    w = sample_world_of(load_family(DEFAULT_FAMILY), world)
+    grid = w.mission.grid.copy(unknown=np.zeros(w.mission.grid.shape, dtype=bool))
+    clear = replace(w.mission, regions=[], grid=grid)
+    quiet = World(clear.grid, [], {})
+    cp = prepare_mission(clear, plan=w.plan)
+    f = run_mission(clear, "filter", world, prepared=cp, world=quiet, check=False)
+    m = run_mission(clear, "moveto", world, world=quiet, check=False)
+    assert f.success and f.mission_time == pytest.approx(m.mission_time, rel=0.005)

@@ -258,6 +258,9 @@ def chain_word(
         head = rays.head
     else:
         head = _nearest(tuple(start), chain, rays.filled)
+        if not (chain == head[-1]).all(axis=1).any():
+            # a cell the region does not reach (a rover beside it): the fewest steps anywhere
+            head = _nearest(tuple(start), chain, np.ones_like(rays.filled))
         hit = np.flatnonzero((chain == head[-1]).all(axis=1))
         chain = chain[int(hit[0]) :]
     return reduced(word_of(np.concatenate([head, chain]), rays))

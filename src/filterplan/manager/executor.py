@@ -41,7 +41,7 @@ from filterplan.manager.decisions import (
 from filterplan.manager.model import PlanGraph
 from filterplan.manager.policies import ChoiceView, OptionView, Policy, get_policy
 from filterplan.manager.repair import Fallback, known_grid, regraft, replan
-from filterplan.manager.routing import place_marks, route_cost
+from filterplan.manager.routing import ROUTES, place_marks, route_cost
 from filterplan.manager.simulation import Drive, UavSpec, World, drive, flight_time
 
 __all__ = ["Executor", "Execution", "MAX_WAITS_PER_PLACE", "MAX_WAIT_SHARE", "HERE"]
@@ -669,14 +669,14 @@ class Executor:
             raise NoPathError("the sequence does not reach the goal")  # no way on from there
         if not back:
             try:
-                return plan.route(seq, grid, start=self.cell)
+                return plan.route(seq, grid, start=self.cell, by=ROUTES)
             except NoPathError:
                 came = self.arrived_by
                 if came is None or came not in plan.corridor or any(c == came for c, _ in seq):
                     raise
                 # the rover may still stand in the corridor it came by (a short one whose
                 # cross-cut runs between it and the rest of the junction): its cells are room too
-                return plan.route([(came, 1), *seq], grid, start=self.cell)
+                return plan.route([(came, 1), *seq], grid, start=self.cell, by=ROUTES)
         cells = np.asarray(self.driven[::-1], dtype=np.int64).reshape(-1, 2)
         # back to where the rover left the zone of the end region it came from
         cid, d = seq[0]
@@ -685,7 +685,7 @@ class Executor:
         inside = np.flatnonzero(np.isin(cells[:, 1] * w + cells[:, 0], zone[:, 1] * w + zone[:, 0]))
         cells = cells[: int(inside[0]) + 1] if inside.size else cells
         cost = float(route_cost(grid, cells)[-1])
-        rest = plan.route(seq[1:], grid, start=tuple(cells[-1])) if seq[1:] else None
+        rest = plan.route(seq[1:], grid, start=tuple(cells[-1]), by=ROUTES) if seq[1:] else None
         tail = [] if rest is None else [tuple(c) for c in rest.cells[1:]]
         extra = 0.0 if rest is None else rest.cost
         return GridPath(cells=[tuple(c) for c in cells.tolist()] + tail, cost=cost + extra)

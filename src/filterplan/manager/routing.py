@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 from scipy import ndimage
@@ -31,7 +31,13 @@ __all__ = [
     "region_cuts",
     "place_marks",
     "route_cost",
+    "ROUTES",
 ]
+
+#: the route rule the rover drives by (``CorridorPlan.route``'s ``by``): round the route choices
+#: as each sequence's chain goes, so that a link across an open junction is no wall to the
+#: sequences that do not use it (docs/corridors.md, "Accuracy")
+ROUTES: Final = "homotopy"
 
 
 def corridor_route(
@@ -267,7 +273,7 @@ def route_hits(
         return []
     try:
         best = next(iter(plan.sequences(1)))
-        route = plan.route(best, grid)
+        route = plan.route(best, grid, by=ROUTES)
     except (NoPathError, StopIteration):
         return []
     seq = list(zip(best.corridors, best.directions, strict=True))
@@ -287,11 +293,11 @@ def route_hits(
         js = min(int(np.searchsorted(ends, seen)), j)
         lo = int(ends[j - 1]) if j else 0
         try:
-            known = plan.route(seq, free).cost - route.cost
+            known = plan.route(seq, free, by=ROUTES).cost - route.cost
         except NoPathError:
             continue
         try:
-            rest = plan.route(seq[js:], free, start=tuple(cells[seen])).cost
+            rest = plan.route(seq[js:], free, start=tuple(cells[seen]), by=ROUTES).cost
             late = max(known, float(cum[seen]) + rest - route.cost)
         except NoPathError:
             late = known
