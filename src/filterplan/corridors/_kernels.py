@@ -310,7 +310,6 @@ def word_route(
     h = n // w
     nk = word.shape[0] + 1
     dist = np.full(n * nk, np.inf)
-    pred = np.full(n * nk, -1, dtype=np.int64)
     keys, nodes = _heap_new(64)
     dist[start] = 0.0
     _heap_push(keys, nodes, 0, 0.0, start)
@@ -359,22 +358,83 @@ def word_route(
                 t = kk * n + v
                 if nd < dist[t]:
                     dist[t] = nd
-                    pred[t] = s
                     _heap_push(keys, nodes, size, nd, t)
                     size += 1
     if not dist[target] < np.inf:
         return np.empty(0, dtype=np.int64), np.inf
+    return _descend_word(cost, full, half, w, word, dist, target, half_orth, half_diag), dist[
+        target
+    ]
+
+
+@njit(cache=True, nogil=True)
+def _descend_word(
+    cost, full, half, w, word, dist, target, half_orth, half_diag
+):  # pragma: no cover
+    """The cells of the optimal path to ``target`` (a state of ``word_route``), start first:
+    each step back goes to the cheapest predecessor state, ties broken as the navigation
+    descent breaks them (straight steps first), so that equal-cost routes look alike."""
+    n = cost.shape[0]
+    h = n // w
+    nk = word.shape[0] + 1
+    dxs = (0, -1, 1, 0, -1, 1, -1, 1)
+    dys = (-1, 0, 0, 1, -1, -1, 1, 1)
+    out = np.empty(64, dtype=np.int64)
     m = 0
     s = target
-    while s >= 0:
+    while True:
+        if m == out.shape[0]:
+            out = np.concatenate((out, np.empty(m, dtype=np.int64)))
+        k = s // n
+        u = s - k * n
+        out[m] = u
         m += 1
-        s = pred[s]
-    out = np.empty(m, dtype=np.int64)
-    s = target
-    for i in range(m - 1, -1, -1):
-        out[i] = s % n
-        s = pred[s]
-    return out, dist[target]
+        cur = dist[s]
+        if cur == 0.0:
+            break
+        y = u // w
+        x = u - y * w
+        best = np.inf
+        pick = -1
+        for j in range(8):
+            xx = x + dxs[j]
+            yy = y + dys[j]
+            if xx < 0 or yy < 0 or xx >= w or yy >= h:
+                continue
+            v = yy * w + xx
+            if j >= 4:
+                if not (cost[y * w + xx] < np.inf and cost[yy * w + x] < np.inf):
+                    continue
+                step = (cost[u] + cost[v]) * half_diag
+            else:
+                step = (cost[u] + cost[v]) * half_orth
+            a = _letter(full, half, w, xx, yy, x, y)  # the step v -> u
+            for back in (0, 1, 2):
+                # the state before: the same k (no ray), k - 1 (read a), k + 1 (undid a)
+                if back == 0:
+                    if a >= 0:
+                        continue
+                    kk = k
+                elif back == 1:
+                    if a < 0 or k == 0 or word[k - 1] != a:
+                        continue
+                    kk = k - 1
+                else:
+                    if a < 0 or k >= nk - 1 or word[k] != (a ^ 1):
+                        continue
+                    kk = k + 1
+                t = kk * n + v
+                val = dist[t] + step
+                if val < best and dist[t] < cur:
+                    best = val
+                    pick = t
+        if pick < 0:
+            break
+        s = pick
+    res = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        res[i] = out[m - 1 - i]
+    return res
 
 
 @njit(cache=True, nogil=True)
