@@ -125,7 +125,6 @@ def sequence_route(
     from filterplan.corridors._kernels import cut_route
     from filterplan.maps.grid import CostGrid
     from filterplan.navigation.dijkstra import half_steps
-    from filterplan.navigation.paths import GridPath
 
     if not isinstance(grid, CostGrid):
         raise InputError(f"grid must be a CostGrid, got {type(grid).__name__}")
@@ -163,10 +162,7 @@ def sequence_route(
         half_orth,
         half_diag,
     )
-    if not np.isfinite(total):
-        raise NoPathError(f"no path from {s} to the goal inside the sequence's corridors")
-    cells = [(int(i % w + x0), int(i // w + y0)) for i in flat.tolist()]
-    return GridPath(cells=cells, cost=float(total))
+    return _grid_path(flat, total, box, s)
 
 
 def _homotopy_route(
@@ -181,7 +177,6 @@ def _homotopy_route(
     from filterplan.corridors._kernels import word_route
     from filterplan.corridors.homotopy import chain_word
     from filterplan.navigation.dijkstra import half_steps
-    from filterplan.navigation.paths import GridPath
 
     g = plan.goal
     if not np.isfinite(grid.cost[s[1], s[0]]):
@@ -208,10 +203,7 @@ def _homotopy_route(
         half_orth,
         half_diag,
     )
-    if not np.isfinite(total):
-        raise NoPathError(f"no path from {s} to the goal inside the sequence's corridors")
-    cells = [(int(i % w + x0), int(i // w + y0)) for i in flat.tolist()]
-    return GridPath(cells=cells, cost=float(total))
+    return _grid_path(flat, total, box, s)
 
 
 def _layers(
@@ -240,3 +232,15 @@ def _search_box(mask: np.ndarray) -> tuple[slice, slice]:
     y0, x0 = max(0, int(ys.min()) - 1), max(0, int(xs.min()) - 1)
     y1, x1 = min(mask.shape[0], int(ys.max()) + 2), min(mask.shape[1], int(xs.max()) + 2)
     return slice(y0, y1), slice(x0, x1)
+
+
+def _grid_path(flat: np.ndarray, total: float, box: tuple[slice, slice], s: Any) -> GridPath:
+    """A kernel's answer (flat indices in ``box``, cost) as a GridPath on the map; NoPathError
+    when it found none from ``s``."""
+    from filterplan.navigation.paths import GridPath
+
+    if not np.isfinite(total):
+        raise NoPathError(f"no path from {s} to the goal inside the sequence's corridors")
+    w, x0, y0 = box[1].stop - box[1].start, box[1].start, box[0].start
+    cells = [(int(i % w + x0), int(i // w + y0)) for i in flat.tolist()]
+    return GridPath(cells=cells, cost=float(total))
