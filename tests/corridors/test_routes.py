@@ -147,6 +147,22 @@ def test_homotopy_routes_cross_a_link_whose_cut_walls_off_the_optimum(shared_dat
     assert plan.route(best, grid, by="homotopy").cost == pytest.approx(optimum, rel=1e-9)
 
 
+@pytest.mark.parametrize("world", [137, 243, 246])
+def test_a_corridor_whose_cells_ring_an_obstacle_is_measured_across_its_cut(shared_data, world):
+    """In these worlds of the default mission family a corridor's cells go right round an
+    obstacle that its cut does not reach, so the cut left them in one piece and the crossing's
+    regret was not measured: the median's travel time stood in and put a sequence first whose
+    route was +1.4 %, +25.9 % and +10.8 % above the optimum. The ring is now split along the
+    median (costs._split_along) and the first sequence's route is the optimum."""
+    from filterplan.missions.family import DEFAULT_FAMILY, load_family, sample_world_of
+
+    w = sample_world_of(load_family(DEFAULT_FAMILY), world)
+    plan, grid = w.plan.plan, w.mission.grid
+    optimum = shortest_path(grid, tuple(w.mission.start), tuple(w.mission.goal)).cost
+    for by in ("cuts", "homotopy"):
+        assert plan.route(plan.best(), grid, by=by).cost == pytest.approx(optimum, rel=1e-3)
+
+
 def test_a_homotopy_route_from_a_cell_of_the_route_carries_on():
     """A rover under way on a route by homotopy, anywhere along it (in a junction's zone, a
     neighbour's cells): the route on costs what the rest of the route costs."""

@@ -143,9 +143,35 @@ def _sides(
     after = [lab[med[j, 1], med[j, 0]] for j in range(hit[-1] + 1, len(med)) if inside[j]]
     side_a = next((v for v in before if v), 0)
     side_b = next((v for v in after if v), 0)
-    if not side_a or not side_b or side_a == side_b:
+    if not side_a or not side_b:
         return None
+    if side_a == side_b:
+        return _split_along(own & ~on_cut, med, inside, hit) + (on_cut,)
     return lab == side_a, lab == side_b, on_cut
+
+
+def _split_along(cells: np.ndarray, med: np.ndarray, inside: np.ndarray, hit: np.ndarray):
+    """A corridor's cells that go round the end of its cut (a ring round an obstacle that
+    the cut does not reach) split by where along the median each cell is nearest (through the
+    cells): before the cut is the a side, after it the b side.
+
+    >>> cells = np.ones((1, 5), bool); cells[0, 2] = False
+    >>> med = np.array([[0, 0], [1, 0], [2, 0], [3, 0], [4, 0]])
+    >>> a, b = _split_along(cells, med, np.ones(5, bool), np.array([2]))
+    >>> a.astype(int).tolist(), b.astype(int).tolist()
+    ([[1, 1, 0, 0, 0]], [[0, 0, 0, 1, 1]])
+    """
+    from filterplan.corridors._kernels import geodesic_nearest
+
+    along = np.full(cells.shape, -1, dtype=np.int64)
+    keep = np.flatnonzero(inside)
+    keep = keep[cells[med[keep, 1], med[keep, 0]]]
+    along[med[keep, 1], med[keep, 0]] = keep
+    seeds = along >= 0
+    near = geodesic_nearest(seeds, np.ascontiguousarray(cells | seeds))
+    pos = np.where(cells & (near >= 0), along.ravel()[np.maximum(near, 0)], -1)
+    pos = pos.reshape(cells.shape)
+    return (pos >= 0) & (pos < hit[0]), pos > hit[-1]
 
 
 def _bridge_regrets(topo: Topology, k: int, margin_s: float) -> tuple[float, float]:
