@@ -20,6 +20,7 @@ from filterplan.corridors.costs import crossing_costs, crossing_regrets
 from filterplan.corridors.cuts import bridges, cut_maps
 from filterplan.corridors.enumeration import paused_gc
 from filterplan.corridors.model import CorridorPlan, choose_cost_scale
+from filterplan.corridors.optimum import optimum_first
 from filterplan.corridors.partition import nearest_skeleton, voronoi_partition
 from filterplan.corridors.region import NavigationRegion, plan_region
 from filterplan.corridors.significance import DEFAULT_SIGNIFICANCE, path_length, route_choices
@@ -221,7 +222,15 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     plan, partition = assemble(
         grid, reg, start, goal, counted, portals, skel, near, dist, choices, cuts, scale, options
     )
+    mended = optimum_first(plan, _start_to_goal(path, start), h)
+    if mended is not plan:
+        plan, partition = mended, mended.corridor_partition()
     return PlanningResult(plan=plan, region=reg, skeleton=skel, corridor_of_cell=partition)
+
+
+def _start_to_goal(path: np.ndarray, start: Cell) -> np.ndarray:
+    """The optimal path's cells from the start on."""
+    return path if tuple(path[0]) == tuple(start) else path[::-1]
 
 
 def _anchors(topo: Topology, start: Cell, goal: Cell) -> dict[int, list[tuple[Cell, bool]]]:

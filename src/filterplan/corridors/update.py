@@ -26,10 +26,10 @@ from filterplan.maps.grid import CostGrid
 if TYPE_CHECKING:
     from filterplan.corridors.model import Corridor, CorridorPlan
 
-__all__ = ["update_plan", "renamed"]
+__all__ = ["update_plan", "renamed", "plan_topology", "recounted"]
 
 
-def _topology(plan: CorridorPlan) -> tuple[Topology, dict[str, int]]:
+def plan_topology(plan: CorridorPlan) -> tuple[Topology, dict[str, int]]:
     """The plan's end regions and corridors as drafts (region index by id)."""
     ids = {r.id: n for n, r in enumerate(plan.end_regions)}
     regions = [
@@ -101,7 +101,7 @@ def update_plan(plan: CorridorPlan, blocked: np.ndarray, grid: CostGrid) -> Corr
     if not math.isfinite(optimal):
         raise NoPathError("the blockage leaves no way to the goal inside the plan's region")
     usable = np.isfinite(cost) & np.isfinite(g) & np.isfinite(h)
-    topo, _ = _topology(plan)
+    topo, _ = plan_topology(plan)
     from filterplan.corridors.parts import labels_decode
 
     shape = (plan.map.height, plan.map.width)
@@ -116,7 +116,7 @@ def update_plan(plan: CorridorPlan, blocked: np.ndarray, grid: CostGrid) -> Corr
     portals = np.array([r.rep for r in topo.regions], dtype=np.int64).reshape(-1, 2)
     margin_units = int((plan.bound - optimal) * plan.cost_scale)
     costs, pot = crossing_costs(topo, regrets, portals, h, plan.cost_scale, margin_units)
-    return _recounted(plan, topo, costs, int(pot[topo.start]), h, optimal)
+    return recounted(plan, topo, costs, h, optimal)
 
 
 def _cut_by(blocked, part, usable, topo: Topology) -> list[int]:
@@ -158,22 +158,29 @@ def _end_label(lab: np.ndarray, own: np.ndarray, end: tuple[int, int]) -> int:
     return 0
 
 
-def _recounted(plan, topo, costs, optimum_units, h, optimal) -> CorridorPlan:
-    """Count within the plan's own bound, drop what no sequence uses, write the new plan."""
+def recounted(plan, topo, costs, h, optimal, bound_units: int | None = None) -> CorridorPlan:
+    """The plan with new crossing costs: counted within ``bound_units`` (default the plan's
+    own bound), what no sequence uses dropped, corridors renamed c1..cN in their order."""
     from filterplan.corridors.enumeration import count_sequences, min_cost_to
     from filterplan.corridors.simplify import _crossings
 
+    bound = plan.sequence_bound_units if bound_units is None else int(bound_units)
     cs = _crossings(costs, topo.corridors)
     s, t = f"R{topo.start}", f"R{topo.goal}"
     best = min_cost_to(cs, t).get(s)
-    if best is None or best > plan.sequence_bound_units:
+    if best is None or best > bound:
         raise NoPathError("after the blockage no corridor sequence stays within the plan's bound")
-    counts = count_sequences(cs, s, t, plan.sequence_bound_units)
+    counts = count_sequences(cs, s, t, bound)
     # a least-cost sequence within the bound exists (best above), so the count found one
     assert counts.best_cost is not None
-    counted = prune(Counted(topo, costs, counts, int(counts.best_cost), plan.sequence_bound_units))
+    counted = prune(Counted(topo, costs, counts, int(counts.best_cost), bound))
     kept = [c.pieces[0] for c in counted.topo.corridors]
-    return _rewritten(plan, counted, kept, h, optimal)
+    out = _rewritten(plan, counted, kept, h, optimal)
+    return (
+        out
+        if bound == plan.sequence_bound_units
+        else out.model_copy(update={"sequence_bound_units": bound})
+    )
 
 
 def _rewritten(plan, counted: Counted, kept: list[int], h, optimal) -> CorridorPlan:
@@ -181,7 +188,7 @@ def _rewritten(plan, counted: Counted, kept: list[int], h, optimal) -> CorridorP
 
     scale = plan.cost_scale
     total = counted.counts.total
-    assert counted.counts.best_cost is not None  # _recounted's count found a sequence
+    assert counted.counts.best_cost is not None  # recounted's count found a sequence
     old = plan.corridors
 
     def hv(cell) -> float:

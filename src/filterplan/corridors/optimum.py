@@ -1,0 +1,109 @@
+"""The optimum's own sequence first: crossing costs mended where a cut misreads the optimum.
+
+Crossing regrets are measured across the corridors' cuts (:mod:`filterplan.corridors.costs`).
+Where a cut does not reach from the hole on one side to the hole on the other (partition cells
+past its end, a start or goal inside a corridor's cells), the optimal path slips round it: the
+sequence it stands for shows regrets it does not have, another one is enumerated first, and that
+one's route is dearer than the optimum. The optimal path's word of ray crossings
+(:mod:`filterplan.corridors.homotopy`) names its sequence whatever the cuts say, and every
+crossing of that sequence has regret 0 by definition (the best path through it is the optimum).
+So those regrets are set to 0 and the plan is counted again: the optimum's sequence comes first,
+and each sequence that shares its crossings loses what was wrongly charged to them.
+
+Most plans need none of it: when the optimal path crosses exactly the cuts of the first
+sequence's corridors it is that sequence's, and nothing else is computed.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from filterplan.corridors.parts import BACKWARD, FORWARD, labels_decode
+
+if TYPE_CHECKING:
+    from filterplan.corridors.model import CorridorPlan, Sequence
+
+__all__ = ["LOOKAHEAD", "optimum_first", "optimum_sequence"]
+
+#: how many sequences, in crossing-cost order, are searched for the optimum's own
+LOOKAHEAD = 256
+
+
+def _pairs(seq: Sequence) -> list[tuple[str, int]]:
+    return list(zip(seq.corridors, seq.directions, strict=True))
+
+
+def _crosses_its_cuts(plan: CorridorPlan, seq: Sequence, path: np.ndarray) -> bool:
+    """Whether ``path`` steps on the cuts of the sequence's corridors (those that have one)
+    and on no other cut: then the optimum goes the sequence's way by the cuts' own account."""
+    cut = labels_decode(plan.cuts, (plan.map.height, plan.map.width))
+    hit = {int(k) for k in np.unique(cut[path[:, 1], path[:, 0]]) if k >= 0}
+    index = {c.id: k for k, c in enumerate(plan.corridors)}
+    own = {index[c] for c in seq.corridors}
+    has_cut = set(np.unique(cut[cut >= 0]).tolist())
+    return hit <= own and (own & has_cut) <= hit
+
+
+def optimum_sequence(
+    plan: CorridorPlan, path: np.ndarray, *, limit: int = LOOKAHEAD
+) -> Sequence | None:
+    """The sequence whose chain goes round the route choices as ``path`` (cells (x, y), start
+    to goal) does, the first of the ``limit`` cheapest by crossing costs; None if none does.
+
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> from filterplan.navigation import shortest_path
+    >>> cost = np.ones((40, 60)); cost[12:28, 25:35] = np.inf   # one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 22), "30%")
+    >>> south = np.asarray(shortest_path(grid, (2, 20), (57, 22)).cells)
+    >>> optimum_sequence(plan, south).corridors == plan.best().corridors
+    True
+    """
+    from filterplan.corridors.homotopy import chain_word, reduced, word_of
+
+    rays = plan.rays
+    word = reduced(word_of(np.asarray(path, dtype=np.int64).reshape(-1, 2), rays))
+    for seq in plan.sequences(limit=limit):
+        if chain_word(plan, _pairs(seq), rays) == word:
+            return seq
+    return None
+
+
+def optimum_first(plan: CorridorPlan, path: np.ndarray, h: np.ndarray) -> CorridorPlan:
+    """The plan with the optimal path's own sequence first (itself when it already is).
+
+    ``path``: an optimal grid path, cells (x, y) from start to goal; ``h``: the cost to goal
+    the plan was made with. The crossings of the optimum's sequence get regret 0, the crossing
+    costs and the count are made again within optimum + margin
+    (:func:`filterplan.corridors.update.recounted`); nothing else changes.
+
+    >>> optimum_first(plan, path, h) is plan   # the cuts agree with the optimum  # doctest: +SKIP
+    True
+    """
+    from filterplan.corridors.costs import crossing_costs
+    from filterplan.corridors.update import plan_topology, recounted
+
+    path = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+    first = plan.best()
+    if first is None or _crosses_its_cuts(plan, first, path):
+        return plan
+    seq = optimum_sequence(plan, path)
+    if seq is None or seq.cost_units == first.cost_units:
+        return plan  # not among the cheapest, or first already (a tie)
+    on = set(_pairs(seq))
+    regrets: list[tuple[float | None, float | None]] = [
+        (
+            0.0 if (c.id, FORWARD) in on else c.regret,
+            0.0 if (c.id, BACKWARD) in on else c.backward_regret,
+        )
+        for c in plan.corridors
+    ]
+    topo, _ = plan_topology(plan)
+    portals = np.array([r.rep for r in topo.regions], dtype=np.int64).reshape(-1, 2)
+    margin_units = int(np.floor(plan.margin_s * plan.cost_scale + 1e-9))
+    costs, pot = crossing_costs(topo, regrets, portals, h, plan.cost_scale, margin_units)
+    bound = int(pot[topo.start]) + margin_units
+    return recounted(plan, topo, costs, h, plan.optimal_cost, bound)

@@ -1,0 +1,73 @@
+"""The optimum's own sequence comes first (filterplan.corridors.optimum)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from filterplan.corridors import plan_corridors
+from filterplan.corridors.costs import crossing_costs
+from filterplan.corridors.optimum import optimum_first, optimum_sequence
+from filterplan.corridors.update import plan_topology, recounted
+from filterplan.maps import CostGrid
+from filterplan.maps.synthetic import blob_terrain, corner_cells, forest_terrain
+from filterplan.navigation import navigation_function, shortest_path
+
+
+@pytest.mark.parametrize("world", [259, 299, 302])
+def test_the_optimum_goes_first_where_a_cut_misread_it(shared_data, world):
+    """In these worlds of the default mission family the optimal path slips round the end of a
+    cut (a corridor's partition cells past it; a goal inside another corridor's cells), so its
+    own sequence showed regrets and came second or third, +0.7, +4.8 and +2.3 % above the
+    optimum. Its regrets are now 0, its crossing cost is the optimum's and its route the
+    optimum, by either rule."""
+    from filterplan.missions.family import DEFAULT_FAMILY, load_family, sample_world_of
+
+    w = sample_world_of(load_family(DEFAULT_FAMILY), world)
+    plan, grid = w.plan.plan, w.mission.grid
+    optimum = shortest_path(grid, tuple(w.mission.start), tuple(w.mission.goal)).cost
+    best = plan.best()
+    assert best.cost == pytest.approx(optimum, rel=1e-3)
+    for by in ("cuts", "homotopy"):
+        assert plan.route(best, grid, by=by).cost == pytest.approx(optimum, rel=1e-3)
+    assert plan.recount() == plan.num_sequences
+
+
+def _planned(make, seed: int, margin: str = "10%"):
+    cost = make(120, seed, 0.1)
+    grid = CostGrid(cost)
+    start, goal = corner_cells(cost)
+    return grid, start, goal, plan_corridors(grid, start, goal, margin)
+
+
+@pytest.mark.parametrize("make", [blob_terrain, forest_terrain])
+def test_a_plan_recounted_with_its_own_regrets_is_the_same_plan(make):
+    """The mending recounts from the corridors' regrets (update.recounted): with nothing
+    changed it gives back the plan's sequences at the same costs, its count and bound. (The
+    potentials may differ: the plan's were made with corridors that no sequence kept.)"""
+    for seed in range(3):
+        grid, start, goal, plan = _planned(make, seed)
+        h = navigation_function(grid, goal)
+        topo, _ = plan_topology(plan)
+        regrets = [(c.regret, c.backward_regret) for c in plan.corridors]
+        portals = np.array([r.rep for r in topo.regions], dtype=np.int64).reshape(-1, 2)
+        margin = int(np.floor(plan.margin_s * plan.cost_scale + 1e-9))
+        costs, _ = crossing_costs(topo, regrets, portals, h, plan.cost_scale, margin)
+        again = recounted(plan, topo, costs, h, plan.optimal_cost)
+        seqs = [(s.corridors, s.directions, s.cost_units) for s in again.sequences(limit=60)]
+        assert seqs == [(s.corridors, s.directions, s.cost_units) for s in plan.sequences(limit=60)]
+        assert again.num_sequences == plan.num_sequences
+        assert again.sequence_bound_units == plan.sequence_bound_units
+
+
+@pytest.mark.parametrize("make", [blob_terrain, forest_terrain])
+def test_the_first_sequence_is_the_optimal_paths_own(make):
+    """On cluttered maps the first sequence goes round the route choices as the optimal path
+    does, and mending a plan whose first sequence is the optimum's changes nothing."""
+    for seed in range(3):
+        grid, start, goal, plan = _planned(make, seed)
+        path = np.asarray(shortest_path(grid, start, goal).cells)
+        seq = optimum_sequence(plan, path)
+        assert seq is not None and seq.corridors == plan.best().corridors
+        h = navigation_function(grid, goal)
+        assert optimum_first(plan, path, h) is plan
