@@ -14,13 +14,13 @@ from filterplan.maps.synthetic import blob_terrain, corner_cells, forest_terrain
 from filterplan.navigation import navigation_function, shortest_path
 
 
-@pytest.mark.parametrize("world", [259, 299, 302])
+@pytest.mark.parametrize("world", [89, 259, 299, 302])
 def test_the_optimum_goes_first_where_a_cut_misread_it(shared_data, world):
     """In these worlds of the default mission family the optimal path slips round the end of a
     cut (a corridor's partition cells past it; a goal inside another corridor's cells), so its
     own sequence showed regrets and came second or third, +0.7, +4.8 and +2.3 % above the
-    optimum. Its regrets are now 0, its crossing cost is the optimum's and its route the
-    optimum, by either rule."""
+    optimum (in 89 it tied with one whose route is +0.3 %). Its regrets are now 0, its
+    crossing cost is the optimum's and its route the optimum, by either rule."""
     from filterplan.missions.family import DEFAULT_FAMILY, load_family, sample_world_of
 
     w = sample_world_of(load_family(DEFAULT_FAMILY), world)
@@ -70,4 +70,20 @@ def test_the_first_sequence_is_the_optimal_paths_own(make):
         seq = optimum_sequence(plan, path)
         assert seq is not None and seq.corridors == plan.best().corridors
         h = navigation_function(grid, goal)
-        assert optimum_first(plan, path, h) is plan
+        assert optimum_first(plan, grid, path, h) is plan
+
+
+def test_a_tie_at_regret_zero_goes_the_optimums_way():
+    """A 200² forest (seed 9, 15 % trees, corner to corner, 10 %): the cut of c2 read the
+    optimum as crossing it, so [c1, c2, c4] tied with the optimum's [c1, c3, c4] at regret 0
+    and came first, its route 0.5 % dearer. It is now charged that excess: the optimum's
+    sequence comes first, and the other's crossing cost is its route's."""
+    cost = forest_terrain(200, 9, 0.15)
+    grid = CostGrid(cost)
+    start, goal = corner_cells(cost)
+    optimum = shortest_path(grid, start, goal).cost
+    plan = plan_corridors(grid, start, goal, "10%")
+    first, second = plan.k_best(2)
+    for by in ("cuts", "homotopy"):
+        assert plan.route(first, grid, by=by).cost == pytest.approx(optimum, rel=1e-3)
+    assert second.cost == pytest.approx(plan.route(second, grid).cost, rel=1e-3)

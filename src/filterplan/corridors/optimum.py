@@ -8,7 +8,10 @@ one's route is dearer than the optimum. The optimal path's word of ray crossings
 (:mod:`filterplan.corridors.homotopy`) names its sequence whatever the cuts say, and every
 crossing of that sequence has regret 0 by definition (the best path through it is the optimum).
 So those regrets are set to 0 and the plan is counted again: the optimum's sequence comes first,
-and each sequence that shares its crossings loses what was wrongly charged to them.
+and each sequence that shares its crossings loses what was wrongly charged to them. Where the
+cut read a crossing that the optimum does not take as the optimum's own (regret 0 too), the two
+sequences tie; the other one's crossings are then charged what its route costs above the
+optimum, which is what its regrets should have said.
 
 Most plans need none of it: when the optimal path crosses exactly the cuts of the first
 sequence's corridors it is that sequence's, and nothing else is computed.
@@ -23,7 +26,8 @@ import numpy as np
 from filterplan.corridors.parts import BACKWARD, FORWARD, labels_decode
 
 if TYPE_CHECKING:
-    from filterplan.corridors.model import CorridorPlan, Sequence
+    from filterplan.corridors.model import Corridor, CorridorPlan, Sequence
+    from filterplan.maps.grid import CostGrid
 
 __all__ = ["LOOKAHEAD", "optimum_first", "optimum_sequence"]
 
@@ -72,38 +76,62 @@ def optimum_sequence(
     return None
 
 
-def optimum_first(plan: CorridorPlan, path: np.ndarray, h: np.ndarray) -> CorridorPlan:
+def optimum_first(
+    plan: CorridorPlan, grid: CostGrid, path: np.ndarray, h: np.ndarray
+) -> CorridorPlan:
     """The plan with the optimal path's own sequence first (itself when it already is).
 
     ``path``: an optimal grid path, cells (x, y) from start to goal; ``h``: the cost to goal
-    the plan was made with. The crossings of the optimum's sequence get regret 0, the crossing
-    costs and the count are made again within optimum + margin
-    (:func:`filterplan.corridors.update.recounted`); nothing else changes.
+    the plan was made with. The crossings of the optimum's sequence get regret 0 and the
+    crossing costs and the count are made again within optimum + margin
+    (:func:`filterplan.corridors.update.recounted`). Should another sequence then still tie
+    with it, that one's own crossings are charged what its route costs above the optimum
+    (at most ``_ROUNDS`` times; a route that costs the optimum too is a true tie).
 
-    >>> optimum_first(plan, path, h) is plan   # the cuts agree with the optimum  # doctest: +SKIP
+    >>> optimum_first(plan, grid, path, h) is plan   # the cuts read the optimum  # doctest: +SKIP
     True
     """
+    path = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+    for _ in range(_ROUNDS):
+        first = plan.best()
+        if first is None or _crosses_its_cuts(plan, first, path):
+            return plan
+        seq = optimum_sequence(plan, path)
+        if seq is None or _pairs(seq) == _pairs(first):
+            return plan
+        regrets = {p: r for c in plan.corridors for p, r in _regrets_of(c)}
+        on = set(_pairs(seq))
+        regrets.update(dict.fromkeys(on, 0.0))
+        if seq.cost_units == first.cost_units:  # a tie that goes the other way
+            excess = plan.route(first, grid, by="homotopy").cost - plan.optimal_cost
+            extra = [p for p in _pairs(first) if p not in on]
+            if excess <= 1e-9 * plan.optimal_cost or not extra:
+                return plan
+            for p in extra:
+                regrets[p] = max(float(regrets[p] or 0.0), excess / len(extra))
+        plan = _recosted(plan, regrets, h)
+    return plan
+
+
+#: how many times a plan is mended at most (each round settles one sequence that came first)
+_ROUNDS = 3
+
+
+def _regrets_of(c: Corridor) -> list[tuple[tuple[str, int], float | None]]:
+    return [((c.id, FORWARD), c.regret), ((c.id, BACKWARD), c.backward_regret)]
+
+
+def _recosted(
+    plan: CorridorPlan, regrets: dict[tuple[str, int], float | None], h: np.ndarray
+) -> CorridorPlan:
+    """The plan with these regrets (seconds per (corridor id, direction)), counted again."""
     from filterplan.corridors.costs import crossing_costs
     from filterplan.corridors.update import plan_topology, recounted
 
-    path = np.asarray(path, dtype=np.int64).reshape(-1, 2)
-    first = plan.best()
-    if first is None or _crosses_its_cuts(plan, first, path):
-        return plan
-    seq = optimum_sequence(plan, path)
-    if seq is None or seq.cost_units == first.cost_units:
-        return plan  # not among the cheapest, or first already (a tie)
-    on = set(_pairs(seq))
-    regrets: list[tuple[float | None, float | None]] = [
-        (
-            0.0 if (c.id, FORWARD) in on else c.regret,
-            0.0 if (c.id, BACKWARD) in on else c.backward_regret,
-        )
-        for c in plan.corridors
-    ]
     topo, _ = plan_topology(plan)
+    pairs = [(regrets[(c.id, FORWARD)], regrets[(c.id, BACKWARD)]) for c in plan.corridors]
     portals = np.array([r.rep for r in topo.regions], dtype=np.int64).reshape(-1, 2)
     margin_units = int(np.floor(plan.margin_s * plan.cost_scale + 1e-9))
-    costs, pot = crossing_costs(topo, regrets, portals, h, plan.cost_scale, margin_units)
+    costs, pot = crossing_costs(topo, pairs, portals, h, plan.cost_scale, margin_units)
     bound = int(pot[topo.start]) + margin_units
     return recounted(plan, topo, costs, h, plan.optimal_cost, bound)

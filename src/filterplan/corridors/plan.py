@@ -222,7 +222,7 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     plan, partition = assemble(
         grid, reg, start, goal, counted, portals, skel, near, dist, choices, cuts, scale, options
     )
-    mended = optimum_first(plan, _start_to_goal(path, start), h)
+    mended = optimum_first(plan, grid, _start_to_goal(path, start), h)
     if mended is not plan:
         plan, partition = mended, mended.corridor_partition()
     return PlanningResult(plan=plan, region=reg, skeleton=skel, corridor_of_cell=partition)
