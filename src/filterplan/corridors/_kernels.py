@@ -14,7 +14,7 @@ from numba import njit
 
 from filterplan.navigation._kernels import _heap_grow, _heap_new, _heap_pop, _heap_push
 
-__all__ = ["geodesic_nearest", "path_bits", "cut_route", "word_route", "unit_path"]
+__all__ = ["geodesic_nearest", "tree_order", "tree_bits", "cut_route", "word_route", "unit_path"]
 
 
 @njit(cache=True, nogil=True)
@@ -99,45 +99,91 @@ def geodesic_nearest(skel, mask):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def path_bits(cost, dist, order, mark, w, half_orth, half_diag):  # pragma: no cover - compiled
-    """For every cell, the OR of ``mark`` over the cells of its optimal path to the source.
+def _parent(cost, dist, u, w, h, half_orth, half_diag):  # pragma: no cover - compiled
+    """The neighbour that cell u's optimal value comes from (-1 at a source)."""
+    y = u // w
+    x = u - y * w
+    du = dist[u]
+    best = np.inf
+    parent = -1
+    for dy in (-1, 0, 1):
+        yy = y + dy
+        if yy < 0 or yy >= h:
+            continue
+        for dx in (-1, 0, 1):
+            xx = x + dx
+            if (dx == 0 and dy == 0) or xx < 0 or xx >= w:
+                continue
+            v = yy * w + xx
+            if not dist[v] < du:
+                continue
+            if dx != 0 and dy != 0:
+                if not (cost[y * w + xx] < np.inf and cost[yy * w + x] < np.inf):
+                    continue
+                step = (cost[u] + cost[v]) * half_diag
+            else:
+                step = (cost[u] + cost[v]) * half_orth
+            if dist[v] + step < best:
+                best = dist[v] + step
+                parent = v
+    return parent
 
-    ``dist`` is a navigation function (flat), ``order`` the cells to walk by increasing value
-    (each one's optimal path to the source among them), ``mark`` one int64 bit set per cell of
-    ``order`` (aligned with it; 0 for none). Each cell takes its parent's bits (the neighbour
-    its optimal value comes from) and adds its own; cells not in ``order`` get 0.
+
+@njit(cache=True, nogil=True)
+def tree_order(cost, dist, cells, w, half_orth, half_diag):  # pragma: no cover - compiled
+    """The shortest-path tree of a navigation function on some cells, parents first.
+
+    ``dist`` is a navigation function (flat), ``cells`` flat indices. Returns ``order`` (the
+    cells, each after its parent when the parent is among them) and ``par`` (each one's parent,
+    the neighbour its optimal value comes from; -1 at a source): one walk up from each cell
+    not yet placed, no sort.
     """
     n = cost.shape[0]
     h = n // w
+    m = cells.shape[0]
+    member = np.zeros(n, dtype=np.bool_)
+    for i in range(m):
+        member[cells[i]] = True
+    placed = np.zeros(n, dtype=np.bool_)
+    order = np.empty(m, dtype=np.int64)
+    par = np.empty(m, dtype=np.int64)
+    stack = np.empty(m, dtype=np.int64)
+    stack_par = np.empty(m, dtype=np.int64)
+    k = 0
+    for i in range(m):
+        if placed[cells[i]]:
+            continue
+        top = 0
+        v = cells[i]
+        while True:
+            p = _parent(cost, dist, v, w, h, half_orth, half_diag)
+            stack[top] = v
+            stack_par[top] = p
+            top += 1
+            placed[v] = True
+            if p < 0 or not member[p] or placed[p]:
+                break
+            v = p
+        while top > 0:
+            top -= 1
+            order[k] = stack[top]
+            par[k] = stack_par[top]
+            k += 1
+    return order, par
+
+
+@njit(cache=True, nogil=True)
+def tree_bits(order, par, mark, n):  # pragma: no cover - compiled
+    """For every cell, the OR of ``mark`` over the cells of its optimal path to the source.
+
+    ``order`` and ``par`` from :func:`tree_order`, ``mark`` one int64 bit set per cell of
+    ``order`` (aligned with it; 0 for none); cells not in ``order`` get 0, and so do parents
+    outside it.
+    """
     bits = np.zeros(n, dtype=np.int64)
     for i in range(order.shape[0]):
-        u = order[i]
-        y = u // w
-        x = u - y * w
-        du = dist[u]
-        best = np.inf
-        parent = -1
-        for dy in (-1, 0, 1):
-            yy = y + dy
-            if yy < 0 or yy >= h:
-                continue
-            for dx in (-1, 0, 1):
-                xx = x + dx
-                if (dx == 0 and dy == 0) or xx < 0 or xx >= w:
-                    continue
-                v = yy * w + xx
-                if not dist[v] < du:
-                    continue
-                if dx != 0 and dy != 0:
-                    if not (cost[y * w + xx] < np.inf and cost[yy * w + x] < np.inf):
-                        continue
-                    step = (cost[u] + cost[v]) * half_diag
-                else:
-                    step = (cost[u] + cost[v]) * half_orth
-                if dist[v] + step < best:
-                    best = dist[v] + step
-                    parent = v
-        bits[u] = mark[i] | (bits[parent] if parent >= 0 else 0)
+        p = par[i]
+        bits[order[i]] = mark[i] | (bits[p] if p >= 0 else 0)
     return bits
 
 

@@ -266,7 +266,7 @@ def _clear_of_own_cut(grid, cut, g, h, cut_ids, bound) -> Iterator[tuple[int, _C
     Only the region's cells (g + h <= bound) are read, and every cell of an optimal path from
     the start (to the goal) to a region cell is a region cell too, so the trees are walked on
     the region alone (a small tolerance keeps ties at its edge in)."""
-    from filterplan.corridors._kernels import path_bits
+    from filterplan.corridors._kernels import tree_bits, tree_order
     from filterplan.navigation import half_steps
 
     half_orth, half_diag = half_steps(grid.resolution)
@@ -274,20 +274,19 @@ def _clear_of_own_cut(grid, cut, g, h, cut_ids, bound) -> Iterator[tuple[int, _C
     flat = cut.ravel()
     total = (np.asarray(g, dtype=np.float64) + np.asarray(h, dtype=np.float64)).ravel()
     inside = np.flatnonzero(total <= bound + 1e-9 * max(1.0, abs(bound)))
-    trees = []
+    trees = []  # (cells parents first, their parents): walked once, used by every pass
     for dist in (g, h):
         d = np.ascontiguousarray(dist, dtype=np.float64).ravel()
-        # any order by value will do: a parent's value is strictly less than its child's
-        trees.append((d, inside[np.argsort(d[inside])]))
-    labels = [flat[order] + 1 for _, order in trees]  # 0: on no cut
+        trees.append(tree_order(cost, d, inside, grid.width, half_orth, half_diag))
+    labels = [flat[order] + 1 for order, _ in trees]  # 0: on no cut
     for at in range(0, len(cut_ids), 62):
         chunk = cut_ids[at : at + 62]
         lut = np.zeros(int(flat.max()) + 2 if flat.size else 1, dtype=np.int64)
         for bit, k in enumerate(chunk):
             lut[k + 1] = 1 << bit
         bits = [
-            path_bits(cost, d, order, lut[lab], grid.width, half_orth, half_diag)
-            for (d, order), lab in zip(trees, labels, strict=True)
+            tree_bits(order, par, lut[lab], flat.size)
+            for (order, par), lab in zip(trees, labels, strict=True)
         ]
         maps = (bits[0].reshape(grid.shape), bits[1].reshape(grid.shape))
         for bit, k in enumerate(chunk):
