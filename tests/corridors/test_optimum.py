@@ -87,3 +87,19 @@ def test_a_tie_at_regret_zero_goes_the_optimums_way():
     for by in ("cuts", "homotopy"):
         assert plan.route(first, grid, by=by).cost == pytest.approx(optimum, rel=1e-3)
     assert second.cost == pytest.approx(plan.route(second, grid).cost, rel=1e-3)
+
+
+def test_mending_never_makes_the_default_route_of_the_first_sequence_worse():
+    """Blob clutter 1024², 20 %, corner to corner, 5 %: the optimum's own sequence (by its
+    word) has a route through its cuts 1.3 % above the optimum, the first sequence's 0.4 %; the
+    cuts and the homotopy class disagree there, and the plan stays as the cuts made it."""
+    cost = blob_terrain(1024, seed=0, coverage=0.2)
+    grid = CostGrid(cost)
+    start, goal = corner_cells(cost)
+    optimum = shortest_path(grid, start, goal).cost
+    plan = plan_corridors(grid, start, goal, "5%")
+    path = np.asarray(shortest_path(grid, start, goal).cells)
+    seq = optimum_sequence(plan, path)
+    assert seq is not None and seq.corridors != plan.best().corridors
+    assert plan.route(seq, grid).cost > plan.route(plan.best(), grid).cost
+    assert plan.route(plan.best(), grid).cost < optimum * 1.005

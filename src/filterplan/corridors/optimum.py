@@ -13,6 +13,11 @@ cut read a crossing that the optimum does not take as the optimum's own (regret 
 sequences tie; the other one's crossings are then charged what its route costs above the
 optimum, which is what its regrets should have said.
 
+Not where the optimum's sequence has a dearer route through its cuts (``CorridorPlan.route``'s
+default) than the first one: there a cut is crossed from the side and the two rules disagree
+about which sequence the optimum is; the plan stays as the cuts made it, so that mending never
+makes the default route of the first sequence worse.
+
 Most plans need none of it: when the optimal path crosses exactly the cuts of the first
 sequence's corridors it is that sequence's, and nothing else is computed.
 """
@@ -97,7 +102,7 @@ def optimum_first(
         if first is None or _crosses_its_cuts(plan, first, path):
             return plan
         seq = optimum_sequence(plan, path)
-        if seq is None or _pairs(seq) == _pairs(first):
+        if seq is None or _pairs(seq) == _pairs(first) or _tube_dearer(plan, grid, seq, first):
             return plan
         regrets = {p: r for c in plan.corridors for p, r in _regrets_of(c)}
         on = set(_pairs(seq))
@@ -111,6 +116,13 @@ def optimum_first(
                 regrets[p] = max(float(regrets[p] or 0.0), excess / len(extra))
         plan = _recosted(plan, regrets, h)
     return plan
+
+
+def _tube_dearer(plan: CorridorPlan, grid: CostGrid, seq: Sequence, first: Sequence) -> bool:
+    """Whether the optimum's sequence has a dearer route through its cuts (``route``'s
+    default) than the first one: then the cuts and the homotopy class disagree about it, and
+    putting it first would make the default route of the first sequence worse, not better."""
+    return plan.route(seq, grid).cost > plan.route(first, grid).cost * (1 + 1e-9)
 
 
 #: how many times a plan is mended at most (each round settles one sequence that came first)
