@@ -212,8 +212,14 @@ def median_cost(grid: CostGrid, cells: np.ndarray) -> tuple[float, float]:
 @njit(cache=True, nogil=True)
 def paint_discs(mask, x0, y0, centres, radii):  # pragma: no cover - compiled
     """Set ``mask`` (a window whose top-left cell is (x0, y0)) inside every disc: centres (n, 2)
-    cells (x, y), radii in cells."""
+    cells (x, y), radii in cells.
+
+    Each disc adds one span per row to a per-row difference array, and one pass sums them: the
+    work is the discs' heights plus the window, not their areas (a junction's discs overlap
+    almost entirely, and at 4096² they are hundreds of cells wide).
+    """
     h, w = mask.shape
+    diff = np.zeros((h, w + 1), dtype=np.int32)
     px, py, pr = -(10**9), -(10**9), -1.0
     for k in range(centres.shape[0]):
         cx, cy, r = centres[k, 0] - x0, centres[k, 1] - y0, radii[k]
@@ -226,7 +232,15 @@ def paint_discs(mask, x0, y0, centres, radii):  # pragma: no cover - compiled
         for y in range(max(0, cy - ri), min(h, cy + ri + 1)):
             dy = y - cy
             half = int(math.sqrt(max(0.0, r2 - dy * dy)))
-            for x in range(max(0, cx - half), min(w, cx + half + 1)):
+            lo, hi = max(0, cx - half), min(w, cx + half + 1)
+            if lo < hi:
+                diff[y, lo] += 1
+                diff[y, hi] -= 1
+    for y in range(h):
+        run = 0
+        for x in range(w):
+            run += diff[y, x]
+            if run > 0:
                 mask[y, x] = True
 
 
