@@ -39,6 +39,9 @@ __all__ = ["LOOKAHEAD", "optimum_first", "optimum_sequence"]
 #: how many sequences, in crossing-cost order, are searched for the optimum's own
 LOOKAHEAD = 256
 
+#: how many times a plan is mended at most (each round settles one sequence that came first)
+_ROUNDS = 3
+
 
 def _pairs(seq: Sequence) -> list[tuple[str, int]]:
     return list(zip(seq.corridors, seq.directions, strict=True))
@@ -93,7 +96,14 @@ def optimum_first(
     with it, that one's own crossings are charged what its route costs above the optimum
     (at most ``_ROUNDS`` times; a route that costs the optimum too is a true tie).
 
-    >>> optimum_first(plan, grid, path, h) is plan   # the cuts read the optimum  # doctest: +SKIP
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> from filterplan.navigation import navigation_function, shortest_path
+    >>> cost = np.ones((40, 60)); cost[12:28, 25:35] = np.inf   # one way north, one south
+    >>> grid = CostGrid(cost)
+    >>> plan = plan_corridors(grid, (2, 20), (57, 22), "30%")
+    >>> path = np.asarray(shortest_path(grid, (2, 20), (57, 22)).cells)
+    >>> optimum_first(plan, grid, path, navigation_function(grid, (57, 22))) is plan
     True
     """
     path = np.asarray(path, dtype=np.int64).reshape(-1, 2)
@@ -123,10 +133,6 @@ def _tube_dearer(plan: CorridorPlan, grid: CostGrid, seq: Sequence, first: Seque
     default) than the first one: then the cuts and the homotopy class disagree about it, and
     putting it first would make the default route of the first sequence worse, not better."""
     return plan.route(seq, grid).cost > plan.route(first, grid).cost * (1 + 1e-9)
-
-
-#: how many times a plan is mended at most (each round settles one sequence that came first)
-_ROUNDS = 3
 
 
 def _regrets_of(c: Corridor) -> list[tuple[tuple[str, int], float | None]]:
