@@ -99,6 +99,19 @@ def geodesic_nearest(skel, mask):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
+def _step(cost, w, x, y, xx, yy, half_orth, half_diag):  # pragma: no cover - compiled
+    """The cost of the step between neighbours (x, y) and (xx, yy) (flat ``cost``, width w):
+    the step's length times the mean of the two cells' costs; +inf for a diagonal step past
+    an obstacle corner (no corner cutting, the map's rule)."""
+    a, b = y * w + x, yy * w + xx
+    if x != xx and y != yy:
+        if not (cost[y * w + xx] < np.inf and cost[yy * w + x] < np.inf):
+            return np.inf
+        return (cost[a] + cost[b]) * half_diag
+    return (cost[a] + cost[b]) * half_orth
+
+
+@njit(cache=True, nogil=True)
 def _parent(cost, dist, u, w, h, half_orth, half_diag):  # pragma: no cover - compiled
     """The neighbour that cell u's optimal value comes from (-1 at a source)."""
     y = u // w
@@ -117,12 +130,7 @@ def _parent(cost, dist, u, w, h, half_orth, half_diag):  # pragma: no cover - co
             v = yy * w + xx
             if not dist[v] < du:
                 continue
-            if dx != 0 and dy != 0:
-                if not (cost[y * w + xx] < np.inf and cost[yy * w + x] < np.inf):
-                    continue
-                step = (cost[u] + cost[v]) * half_diag
-            else:
-                step = (cost[u] + cost[v]) * half_orth
+            step = _step(cost, w, x, y, xx, yy, half_orth, half_diag)  # inf past a corner
             if dist[v] + step < best:
                 best = dist[v] + step
                 parent = v
@@ -252,12 +260,7 @@ def cut_route(
                             continue
                 elif c >= 0 and c != layer - 1 and not soft:
                     continue
-                if dx != 0 and dy != 0:
-                    if not (cost[y * w + xx] < np.inf and cost[yy * w + x] < np.inf):
-                        continue
-                    nd = d + (cost[u] + cost[v]) * half_diag
-                else:
-                    nd = d + (cost[u] + cost[v]) * half_orth
+                nd = d + _step(cost, w, x, y, xx, yy, half_orth, half_diag)  # inf past a corner
                 t = nl * n + v
                 if nd < dist[t]:
                     dist[t] = nd
@@ -303,12 +306,7 @@ def _descend_layers(cost, lay, w, dist, target, half_orth, half_diag):  # pragma
             if xx < 0 or yy < 0 or xx >= w or yy >= h:
                 continue
             v = yy * w + xx
-            if k >= 4:
-                if not (cost[y * w + xx] < np.inf and cost[yy * w + x] < np.inf):
-                    continue
-                step = (cost[u] + cost[v]) * half_diag
-            else:
-                step = (cost[u] + cost[v]) * half_orth
+            step = _step(cost, w, x, y, xx, yy, half_orth, half_diag)  # inf past a corner
             for back in (0, 1):
                 if back == 1 and not (layer > 0 and c == layer - 1):
                     continue
@@ -395,12 +393,7 @@ def word_route(
                         kk = k - 1
                     else:
                         continue
-                if dx != 0 and dy != 0:
-                    if not (cost[y * w + xx] < np.inf and cost[yy * w + x] < np.inf):
-                        continue
-                    nd = d + (cost[u] + cost[v]) * half_diag
-                else:
-                    nd = d + (cost[u] + cost[v]) * half_orth
+                nd = d + _step(cost, w, x, y, xx, yy, half_orth, half_diag)  # inf past a corner
                 t = kk * n + v
                 if nd < dist[t]:
                     dist[t] = nd
@@ -448,12 +441,7 @@ def _descend_word(
             if xx < 0 or yy < 0 or xx >= w or yy >= h:
                 continue
             v = yy * w + xx
-            if j >= 4:
-                if not (cost[y * w + xx] < np.inf and cost[yy * w + x] < np.inf):
-                    continue
-                step = (cost[u] + cost[v]) * half_diag
-            else:
-                step = (cost[u] + cost[v]) * half_orth
+            step = _step(cost, w, x, y, xx, yy, half_orth, half_diag)  # inf past a corner
             a = _letter(full, half, w, xx, yy, x, y)  # the step v -> u
             for back in (0, 1, 2):
                 # the state before: the same k (no ray), k - 1 (read a), k + 1 (undid a)
