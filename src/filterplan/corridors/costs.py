@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +31,8 @@ __all__ = [
     "Zone",
     "CrossingCost",
     "junction_zones",
+    "PathTrees",
+    "path_trees",
     "crossing_regrets",
     "crossing_costs",
 ]
@@ -258,27 +261,55 @@ def _through(grid, usable, part, box, cut, k, c, g, h, bound, clear) -> tuple[fl
     return out[0], out[1]
 
 
-def _clear_of_own_cut(grid, cut, g, h, cut_ids, bound) -> Iterator[tuple[int, _Clear]]:
-    """Per corridor with a cut: where the optimal path from the start, and the one to the
-    goal, do not cross that cut (bit sets along the two shortest-path trees, 62 cuts a pass,
-    yielded pass by pass so that only one pass's bit maps are alive at a time).
+@dataclass(frozen=True)
+class PathTrees:
+    """The shortest-path trees of the cost from the start and of the cost to the goal on the
+    region's cells, each as (cells parents first, their parents) (:func:`path_trees`)."""
 
-    Only the region's cells (g + h <= bound) are read, and every cell of an optimal path from
-    the start (to the goal) to a region cell is a region cell too, so the trees are walked on
-    the region alone (a small tolerance keeps ties at its edge in)."""
-    from filterplan.corridors._kernels import tree_bits, tree_order
+    from_start: tuple[np.ndarray, np.ndarray]
+    to_goal: tuple[np.ndarray, np.ndarray]
+
+
+def path_trees(grid: CostGrid, g: np.ndarray, h: np.ndarray, bound: float) -> PathTrees:
+    """The two shortest-path trees :func:`crossing_regrets` walks, on the region's cells.
+
+    They depend on the region alone, so a plan computes them (compiled, without the GIL) while
+    its corridors are being built. Only the region's cells (g + h <= bound) are kept: every
+    cell of an optimal path from the start (to the goal) to a region cell is a region cell
+    too (a small tolerance keeps ties at its edge in).
+
+    >>> from filterplan.navigation import navigation_function
+    >>> grid = CostGrid(np.ones((5, 8)))
+    >>> g, h = navigation_function(grid, (0, 2)), navigation_function(grid, (7, 2))
+    >>> order, par = path_trees(grid, g, h, 7.0).from_start
+    >>> int(par[0]), len(order)                          # the start first, no parent
+    (-1, 21)
+    """
+    from filterplan.corridors._kernels import tree_order
     from filterplan.navigation import half_steps
 
     half_orth, half_diag = half_steps(grid.resolution)
     cost = np.ascontiguousarray(grid.cost, dtype=np.float64).ravel()
-    flat = cut.ravel()
     total = (np.asarray(g, dtype=np.float64) + np.asarray(h, dtype=np.float64)).ravel()
     inside = np.flatnonzero(total <= bound + 1e-9 * max(1.0, abs(bound)))
-    trees = []  # (cells parents first, their parents): walked once, used by every pass
+    trees = []
     for dist in (g, h):
         d = np.ascontiguousarray(dist, dtype=np.float64).ravel()
         trees.append(tree_order(cost, d, inside, grid.width, half_orth, half_diag))
-    labels = [flat[order] + 1 for order, _ in trees]  # 0: on no cut
+    return PathTrees(trees[0], trees[1])
+
+
+def _clear_of_own_cut(
+    grid: CostGrid, cut: np.ndarray, trees: PathTrees, cut_ids: list[int]
+) -> Iterator[list[tuple[int, _Clear]]]:
+    """Per corridor with a cut: where the optimal path from the start, and the one to the
+    goal, do not cross that cut (bit sets along the two shortest-path trees, 62 cuts a pass,
+    yielded pass by pass so that only one pass's bit maps are alive at a time)."""
+    from filterplan.corridors._kernels import tree_bits
+
+    flat = cut.ravel()
+    both = (trees.from_start, trees.to_goal)
+    labels = [flat[order] + 1 for order, _ in both]  # 0: on no cut
     for at in range(0, len(cut_ids), 62):
         chunk = cut_ids[at : at + 62]
         lut = np.zeros(int(flat.max()) + 2 if flat.size else 1, dtype=np.int64)
@@ -286,11 +317,10 @@ def _clear_of_own_cut(grid, cut, g, h, cut_ids, bound) -> Iterator[tuple[int, _C
             lut[k + 1] = 1 << bit
         bits = [
             tree_bits(order, par, lut[lab], flat.size)
-            for (order, par), lab in zip(trees, labels, strict=True)
+            for (order, par), lab in zip(both, labels, strict=True)
         ]
         maps = (bits[0].reshape(grid.shape), bits[1].reshape(grid.shape))
-        for bit, k in enumerate(chunk):
-            yield k, _Clear(maps, bit)
+        yield [(k, _Clear(maps, bit)) for bit, k in enumerate(chunk)]
 
 
 class _Clear:
@@ -318,8 +348,11 @@ def crossing_regrets(
     h: np.ndarray,
     optimal: float,
     margin_s: float,
+    trees: PathTrees | None = None,
 ) -> list[tuple[float | None, float | None]]:
     """The regret of crossing each corridor a -> b and b -> a (None: not measurable).
+
+    ``trees``: :func:`path_trees` of g and h at this bound, when already computed.
 
     Crossing corridor c from a to b has a *through cost*: the best path from the start that
     steps across c's cross-cut from its a side to its b side, then on to the goal. The cost from
@@ -336,10 +369,20 @@ def crossing_regrets(
     cut_ids = [k for k in range(len(topo.corridors)) if k < len(boxes) and boxes[k] is not None]
     through: list[tuple[float, float] | None] = [None] * len(topo.corridors)
     own_boxes = ndimage.find_objects(part + 1)  # each corridor's cells, all in one pass
-    for k, clear in _clear_of_own_cut(grid, cut, g, h, cut_ids, bound):
+    if trees is None:
+        trees = path_trees(grid, g, h, bound)
+
+    def through_of(kc: tuple[int, _Clear]) -> tuple[float, float] | None:
+        k, clear = kc
         box = own_boxes[k] if k < len(own_boxes) else None
         c = topo.corridors[k]
-        through[k] = _through(grid, usable, part, box, cut, k, c, g, h, bound, clear)
+        return _through(grid, usable, part, box, cut, k, c, g, h, bound, clear)
+
+    # the sweeps are compiled and release the GIL: two corridors at a time
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        for batch in _clear_of_own_cut(grid, cut, trees, cut_ids):
+            for (k, _), t in zip(batch, pool.map(through_of, batch), strict=True):
+                through[k] = t
     best = dict.fromkeys(range(len(topo.regions)), math.inf)
     best[topo.start] = optimal
     for c, t in zip(topo.corridors, through, strict=True):

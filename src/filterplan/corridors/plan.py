@@ -16,7 +16,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from filterplan.corridors.assemble import assemble, trivial_plan
-from filterplan.corridors.costs import crossing_costs, crossing_regrets
+from filterplan.corridors.costs import crossing_costs, crossing_regrets, path_trees
 from filterplan.corridors.cuts import bridges, cut_maps
 from filterplan.corridors.enumeration import paused_gc
 from filterplan.corridors.model import CorridorPlan, choose_cost_scale
@@ -185,6 +185,11 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     h = reg.to_goal
     path = np.asarray(extract_path(grid, h, start).cells, dtype=np.int64)[::-1]
     usable = reg.mask & grid.passable & np.isfinite(h) & np.isfinite(reg.from_start)
+    # what the crossing costs need of the region alone, and the partition of the region among
+    # skeleton cells, are computed (compiled, without the GIL) while the corridors are built
+    pool = ThreadPoolExecutor(max_workers=1)
+    bound = reg.optimal + reg.margin_s
+    trees_job = pool.submit(path_trees, grid, reg.from_start, h, bound)
 
     choices = route_choices(
         reg.mask, path_length(path), significance=opts.significance,
@@ -192,9 +197,6 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     )  # fmt: skip
     skel, border = medial_skeleton(choices.mask)
     skel = attach_to_skeleton(skel, grid, usable, [start, goal], path)
-    # the partition of the region among skeleton cells is only needed for crossing costs:
-    # it is computed (compiled, without the GIL) while the corridors are being built
-    pool = ThreadPoolExecutor(max_workers=1)
     near_job = pool.submit(nearest_skeleton, skel, choices.mask)
     pool.shutdown(wait=False)
     dist = SkeletonDistance(border, skel)
@@ -211,8 +213,9 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     ends = [(c.a, c.b) for c in topo.corridors]
     cuts = cut_maps(medians, skel, border, part, bridges(ends), _anchors(topo, start, goal))
     regrets = crossing_regrets(
-        grid, usable, part, cuts.own, topo, reg.from_start, h, reg.optimal, reg.margin_s
-    )
+        grid, usable, part, cuts.own, topo, reg.from_start, h, reg.optimal, reg.margin_s,
+        trees_job.result(),
+    )  # fmt: skip
     portals = np.array([r.rep for r in topo.regions], dtype=np.int64).reshape(-1, 2)
     margin_units = int(math.floor(reg.margin_s * scale + 1e-9))
     costs, pot = crossing_costs(topo, regrets, portals, h, scale, margin_units)
