@@ -282,8 +282,8 @@ def path_trees(grid: CostGrid, g: np.ndarray, h: np.ndarray, bound: float) -> Pa
     >>> grid = CostGrid(np.ones((5, 8)))
     >>> g, h = navigation_function(grid, (0, 2)), navigation_function(grid, (7, 2))
     >>> order, par = path_trees(grid, g, h, 7.0).from_start
-    >>> int(par[0]), len(order)                          # the start first, no parent
-    (-1, 21)
+    >>> int(order[0]), int(par[0]), len(order)  # the start first; at bound 7 only its row
+    (16, -1, 8)
     """
     from filterplan.corridors._kernels import tree_order
     from filterplan.navigation import half_steps
