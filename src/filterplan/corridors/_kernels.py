@@ -12,9 +12,24 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from filterplan.navigation._kernels import _heap_grow, _heap_new, _heap_pop, _heap_push
+from filterplan.navigation._kernels import (
+    _heap_grow,
+    _heap_new,
+    _heap_pop,
+    _heap_push,
+    descend,
+    dijkstra_heap,
+)
 
-__all__ = ["geodesic_nearest", "tree_order", "tree_bits", "cut_route", "word_route", "unit_path"]
+__all__ = [
+    "geodesic_nearest",
+    "local_path",
+    "tree_order",
+    "tree_bits",
+    "cut_route",
+    "word_route",
+    "unit_path",
+]
 
 
 @njit(cache=True, nogil=True)
@@ -96,6 +111,39 @@ def geodesic_nearest(skel, mask):  # pragma: no cover - compiled
                 qy = q // pw - 1
                 near[y, x] = qy * ww + (q - (qy + 1) * pw - 1)
     return near
+
+
+@njit(cache=True, nogil=True)
+def local_path(cost, usable, px, py, qx, qy, pad, half_orth, half_diag):  # pragma: no cover
+    """The cheapest path (x, y) cells from p to q over ``usable`` cells of a window ``pad``
+    cells round them (2-D ``cost``, inf = obstacle); empty when there is none.
+
+    The median repairs call it hundreds of times per plan on small windows: one call here
+    instead of a window copy, a Dijkstra and a descent from Python each time.
+    """
+    hh, ww = usable.shape
+    x0 = max(0, min(px, qx) - pad)
+    x1 = min(ww, max(px, qx) + pad + 1)
+    y0 = max(0, min(py, qy) - pad)
+    y1 = min(hh, max(py, qy) + pad + 1)
+    sw = x1 - x0
+    sub = np.empty((y1 - y0, sw))
+    for y in range(y0, y1):
+        for x in range(x0, x1):
+            sub[y - y0, x - x0] = cost[y, x] if usable[y, x] else np.inf
+    src = np.array([(py - y0) * sw + px - x0], dtype=np.int64)
+    dst = (qy - y0) * sw + qx - x0
+    dist = np.full(sub.size, np.inf)
+    dijkstra_heap(
+        sub.ravel(), sw, src, half_orth, half_diag, np.inf, dst, dist, 1.0, 0.0, np.empty(0)
+    )
+    if not dist[dst] < np.inf:
+        return np.empty((0, 2), dtype=np.int64)
+    cells = descend(sub, dist.reshape(sub.shape), qx - x0, qy - y0, half_orth, half_diag)
+    for i in range(cells.shape[0]):
+        cells[i, 0] += x0
+        cells[i, 1] += y0
+    return cells
 
 
 @njit(cache=True, nogil=True)

@@ -53,22 +53,26 @@ def line_cells(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     >>> line_cells(np.array([0, 0]), np.array([2, 1])).tolist()
     [[0, 0], [1, 0], [1, 1], [2, 1]]
     """
-    p = np.asarray(p, dtype=np.int64)
-    q = np.asarray(q, dtype=np.int64)
-    d = q - p
-    n = int(abs(d[0]) + abs(d[1]))
-    if n == 0:
-        return p.reshape(1, 2)
-    out = [p.copy()]
-    cur = p.copy()
-    sx, sy = int(np.sign(d[0])), int(np.sign(d[1]))
+    px, py = int(p[0]), int(p[1])
+    dx, dy = int(q[0]) - px, int(q[1]) - py
+    n = abs(dx) + abs(dy)
+    sx, sy = (dx > 0) - (dx < 0), (dy > 0) - (dy < 0)
+    out = [(px, py)]
+    x, y = px, py
     for _ in range(n):
-        # step along the axis whose move keeps the cell nearest to the segment
-        cand = [cur + (sx, 0), cur + (0, sy)] if sx and sy else [cur + (sx, sy)]
-        dist = [abs(int(d[0]) * int(c[1] - p[1]) - int(d[1]) * int(c[0] - p[0])) for c in cand]
-        cur = cand[int(np.argmin(dist))]
-        out.append(cur.copy())
-    return np.asarray(out, dtype=np.int64)
+        # step along the axis whose move keeps the cell nearest to the segment (x first on a
+        # tie); plain ints: cuts call this thousands of steps per plan
+        if sx and sy:
+            ex = abs(dx * (y - py) - dy * (x + sx - px))
+            ey = abs(dx * (y + sy - py) - dy * (x - px))
+            if ex <= ey:
+                x += sx
+            else:
+                y += sy
+        else:
+            x, y = x + sx, y + sy
+        out.append((x, y))
+    return np.asarray(out, dtype=np.int64).reshape(-1, 2)
 
 
 def _sides(mask: np.ndarray) -> np.ndarray:

@@ -36,36 +36,17 @@ def valid_steps(grid_ok: np.ndarray, cells: np.ndarray) -> np.ndarray:
 def _local_path(
     grid: CostGrid, usable: np.ndarray, p: np.ndarray, q: np.ndarray, pad: int
 ) -> np.ndarray | None:
-    """The cheapest path from p to q over usable cells of a window ``pad`` cells round them.
-
-    Called hundreds of times per plan on small windows: the navigation kernels directly,
-    without the public functions' checks (p and q are usable cells of this grid).
-    """
-    from filterplan.navigation import _kernels
+    """The cheapest path from p to q over usable cells of a window ``pad`` cells round them
+    (p and q are usable cells of this grid; a compiled kernel does the whole search)."""
+    from filterplan.corridors._kernels import local_path
     from filterplan.navigation.dijkstra import half_steps
 
-    h, w = usable.shape
-    x0 = max(0, min(p[0], q[0]) - pad)
-    x1 = min(w, max(p[0], q[0]) + pad + 1)
-    y0 = max(0, min(p[1], q[1]) - pad)
-    y1 = min(h, max(p[1], q[1]) + pad + 1)
-    cost = np.where(usable[y0:y1, x0:x1], grid.cost[y0:y1, x0:x1], np.inf)
-    ww = x1 - x0
-    src = np.array([(p[1] - y0) * ww + p[0] - x0], dtype=np.int64)
-    dst = int((q[1] - y0) * ww + q[0] - x0)
     half_orth, half_diag = half_steps(grid.resolution)
-    dist = np.full(cost.size, np.inf)
-    _kernels.dijkstra_heap(
-        cost.reshape(-1), ww, src, half_orth, half_diag, np.inf, dst, dist, 1.0, 0.0, np.empty(0)
-    )
-    if not np.isfinite(dist[dst]):
-        return None
-    cells = _kernels.descend(
-        cost, dist.reshape(cost.shape), int(q[0] - x0), int(q[1] - y0), half_orth, half_diag
-    )
-    if cells.shape[0] == 0:
-        return None
-    return cells + np.array([x0, y0], dtype=np.int64)
+    cells = local_path(
+        grid.cost, usable, int(p[0]), int(p[1]), int(q[0]), int(q[1]), int(pad),
+        half_orth, half_diag,
+    )  # fmt: skip
+    return cells if cells.shape[0] else None
 
 
 def repair_median(grid: CostGrid, usable: np.ndarray, cells: np.ndarray) -> np.ndarray | None:

@@ -71,10 +71,8 @@ def rle_encode(mask: np.ndarray) -> list[int]:
     flat = np.asarray(mask, dtype=bool).ravel()
     change = np.flatnonzero(np.diff(flat.astype(np.int8))) + 1
     bounds = np.concatenate([[0], change, [flat.size]])
-    runs = np.diff(bounds).tolist()
-    if flat.size and flat[0]:
-        runs = [0, *runs]
-    return [int(r) for r in runs]
+    runs: list[int] = np.diff(bounds).tolist()  # Python ints already
+    return [0, *runs] if flat.size and flat[0] else runs
 
 
 def rle_decode(runs: list[int], shape: tuple[int, int]) -> np.ndarray:

@@ -19,6 +19,7 @@ from filterplan.corridors.assemble import assemble, trivial_plan
 from filterplan.corridors.costs import crossing_costs, crossing_regrets, path_trees
 from filterplan.corridors.cuts import bridges, cut_maps
 from filterplan.corridors.enumeration import paused_gc
+from filterplan.corridors.geometry import repair_median
 from filterplan.corridors.model import CorridorPlan, choose_cost_scale
 from filterplan.corridors.optimum import optimum_first
 from filterplan.corridors.partition import nearest_skeleton, voronoi_partition
@@ -269,3 +270,6 @@ def warm_up() -> None:
     plan.route(best, CostGrid(cost))
     plan.route(best, CostGrid(cost), by="homotopy")
     assert plan.zones  # junction discs, for executors
+    # a median repair's detour round a rock (the plan above needs none)
+    median = np.array([[x, 12] for x in range(15, 45)], dtype=np.int64)
+    assert repair_median(CostGrid(cost), np.isfinite(cost), median) is not None

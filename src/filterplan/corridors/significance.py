@@ -108,8 +108,11 @@ def route_choices(
     width = filled_area / max(optimal_length, 1.0)
     threshold = significance * width
     keep = hole & (sizes >= max(min_hole_area, 1))
-    boxes = ndimage.find_objects(labels)
-    for i in np.flatnonzero(keep):
+    # boxes of the candidates only: clutter makes tens of thousands of one-cell holes
+    candidates = np.flatnonzero(keep)
+    if candidates.size:
+        boxes = ndimage.find_objects(np.where(keep[labels], labels, 0), int(candidates[-1]))
+    for i in candidates:
         sl = boxes[i - 1]
         h, w = sl[0].stop - sl[0].start, sl[1].stop - sl[1].start
         # a way round is at least the box's longer side and at most its half-perimeter
