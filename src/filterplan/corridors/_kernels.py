@@ -229,17 +229,18 @@ def tree_order(cost, dist, cells, w, half_orth, half_diag):  # pragma: no cover 
 
 
 @njit(cache=True, nogil=True)
-def tree_bits(order, par, mark, n):  # pragma: no cover - compiled
-    """For every cell, the OR of ``mark`` over the cells of its optimal path to the source.
+def tree_bits(order, par, labels, lut, n):  # pragma: no cover - compiled
+    """For every cell, the OR of the marks of the cells of its optimal path to the source.
 
-    ``order`` and ``par`` from :func:`tree_order`, ``mark`` one int64 bit set per cell of
-    ``order`` (aligned with it; 0 for none); cells not in ``order`` get 0, and so do parents
-    outside it.
+    ``order`` and ``par`` from :func:`tree_order`; a cell's mark is ``lut[labels[cell] + 1]``
+    (``labels`` flat, -1 on no cut; ``lut`` one int64 bit set per label + 1). Cells not in
+    ``order`` get 0, and so do parents outside it.
     """
     bits = np.zeros(n, dtype=np.int64)
     for i in range(order.shape[0]):
         p = par[i]
-        bits[order[i]] = mark[i] | (bits[p] if p >= 0 else 0)
+        u = order[i]
+        bits[u] = lut[labels[u] + 1] | (bits[p] if p >= 0 else 0)
     return bits
 
 

@@ -307,18 +307,16 @@ def _clear_of_own_cut(
     yielded pass by pass so that only one pass's bit maps are alive at a time)."""
     from filterplan.corridors._kernels import tree_bits
 
-    flat = cut.ravel()
+    flat = np.ascontiguousarray(cut.ravel(), dtype=np.int32)
     both = (trees.from_start, trees.to_goal)
-    labels = [flat[order] + 1 for order, _ in both]  # 0: on no cut
     for at in range(0, len(cut_ids), 62):
         chunk = cut_ids[at : at + 62]
         lut = np.zeros(int(flat.max()) + 2 if flat.size else 1, dtype=np.int64)
         for bit, k in enumerate(chunk):
-            lut[k + 1] = 1 << bit
-        bits = [
-            tree_bits(order, par, lut[lab], flat.size)
-            for (order, par), lab in zip(both, labels, strict=True)
-        ]
+            lut[k + 1] = 1 << bit  # lut[0]: on no cut
+        with ThreadPoolExecutor(max_workers=2) as pool:  # compiled, without the GIL
+            jobs = [pool.submit(tree_bits, o, p, flat, lut, flat.size) for o, p in both]
+            bits = [job.result() for job in jobs]
         maps = (bits[0].reshape(grid.shape), bits[1].reshape(grid.shape))
         yield [(k, _Clear(maps, bit)) for bit, k in enumerate(chunk)]
 

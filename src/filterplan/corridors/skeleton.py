@@ -195,9 +195,18 @@ def attach_to_skeleton(
 
 
 def _degree(skel: np.ndarray) -> np.ndarray:
-    k = np.ones((3, 3), dtype=np.int32)
-    k[1, 1] = 0
-    return ndimage.convolve(skel.astype(np.int32), k, mode="constant") * skel
+    """Skeleton neighbours of every skeleton cell (0 elsewhere): counted at the skeleton's
+    cells only, a few per cent of the map."""
+    ys, xs = np.nonzero(skel)
+    pad = np.pad(skel, 1)
+    count = np.zeros(ys.size, dtype=np.int32)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dx or dy:
+                count += pad[ys + 1 + dy, xs + 1 + dx]
+    deg = np.zeros(skel.shape, dtype=np.int32)
+    deg[ys, xs] = count
+    return deg
 
 
 @njit(cache=True, nogil=True)
