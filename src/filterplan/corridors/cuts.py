@@ -13,6 +13,8 @@ ends, stretches every route takes) get no cut.
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Iterator
 from typing import NamedTuple
 
 import numpy as np
@@ -53,15 +55,19 @@ def line_cells(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     >>> line_cells(np.array([0, 0]), np.array([2, 1])).tolist()
     [[0, 0], [1, 0], [1, 1], [2, 1]]
     """
+    return np.asarray(list(_staircase(p, q)), dtype=np.int64).reshape(-1, 2)
+
+
+def _staircase(p: np.ndarray, q: np.ndarray) -> Iterator[tuple[int, int]]:
+    """The cells of :func:`line_cells`, one at a time (a caller may stop early)."""
     px, py = int(p[0]), int(p[1])
     dx, dy = int(q[0]) - px, int(q[1]) - py
-    n = abs(dx) + abs(dy)
     sx, sy = (dx > 0) - (dx < 0), (dy > 0) - (dy < 0)
-    out = [(px, py)]
     x, y = px, py
-    for _ in range(n):
+    yield x, y
+    for _ in range(abs(dx) + abs(dy)):
         # step along the axis whose move keeps the cell nearest to the segment (x first on a
-        # tie); plain ints: cuts call this thousands of steps per plan
+        # tie); plain ints: cuts take thousands of steps per plan
         if sx and sy:
             ex = abs(dx * (y - py) - dy * (x + sx - px))
             ey = abs(dx * (y + sy - py) - dy * (x - px))
@@ -71,8 +77,7 @@ def line_cells(p: np.ndarray, q: np.ndarray) -> np.ndarray:
                 y += sy
         else:
             x, y = x + sx, y + sy
-        out.append((x, y))
-    return np.asarray(out, dtype=np.int64).reshape(-1, 2)
+        yield x, y
 
 
 def _sides(mask: np.ndarray) -> np.ndarray:
@@ -117,12 +122,14 @@ def _cut_line(
     v = (mid - p1).astype(np.float64)
     r = max(float(np.linalg.norm(v)), 1.0)
     far = np.rint(mid + v / r * (4.0 * r + 10.0)).astype(np.int64)
-    beyond = line_cells(mid, far)[1:]
     hh, ww = own.shape
-    inside = (beyond[:, 0] >= 0) & (beyond[:, 1] >= 0) & (beyond[:, 0] < ww) & (beyond[:, 1] < hh)
-    inside[inside] = own[beyond[inside, 1], beyond[inside, 0]]
-    stop = len(beyond) if inside.all() else int(np.argmin(inside))
-    return np.concatenate([line_cells(p1, mid), beyond[:stop]])
+    beyond = []
+    for x, y in itertools.islice(_staircase(mid, far), 1, None):
+        if not (0 <= x < ww and 0 <= y < hh and own[y, x]):
+            break  # the line has left the corridor's own cells
+        beyond.append((x, y))
+    rest = np.asarray(beyond, dtype=np.int64).reshape(-1, 2)
+    return np.concatenate([line_cells(p1, mid), rest])
 
 
 class Cuts(NamedTuple):
