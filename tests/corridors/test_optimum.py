@@ -8,7 +8,7 @@ import pytest
 from filterplan.corridors import plan_corridors
 from filterplan.corridors.costs import crossing_costs
 from filterplan.corridors.optimum import optimum_first, optimum_sequence
-from filterplan.corridors.update import plan_topology, recounted
+from filterplan.corridors.recount import plan_topology, recounted
 from filterplan.maps import CostGrid
 from filterplan.maps.synthetic import blob_terrain, corner_cells, forest_terrain
 from filterplan.navigation import navigation_function, shortest_path
@@ -42,7 +42,7 @@ def _planned(make, seed: int, margin: str = "10%"):
 
 @pytest.mark.parametrize("make", [blob_terrain, forest_terrain])
 def test_a_plan_recounted_with_its_own_regrets_is_the_same_plan(make):
-    """The mending recounts from the corridors' regrets (update.recounted): with nothing
+    """The mending recounts from the corridors' regrets (recount.recounted): with nothing
     changed it gives back the plan's sequences at the same costs, its count and bound. (The
     potentials may differ: the plan's were made with corridors that no sequence kept.)"""
     for seed in range(3):

@@ -114,3 +114,33 @@ def test_renamed_follows_corridors_whose_ids_shift_when_one_is_dropped():
     for old, new in names.items():
         assert plan.corridor[old].median == up.corridor[new].median
     assert renamed(up, plan) == {v: k for k, v in names.items()}
+
+
+def test_a_corridor_cut_away_leaves_its_twin_without_a_cut():
+    """Two corridors from the start's region to the next one, a blockage cuts one: the other
+    is on no cycle any more, so (as in a replan) its cut no longer binds its route, and the
+    dropped corridor's cut no longer blocks what is left of its cells. Before, the updated
+    plan's first route was 4 % above the blocked map's optimum (a cut that the optimum goes
+    round), and its cost 4 % above its route."""
+    from filterplan.maps.synthetic import blob_terrain, corner_cells
+
+    cost = blob_terrain(200, seed=18, coverage=0.1)
+    start, goal = corner_cells(cost)
+    grid = CostGrid(cost)
+    plan = plan_corridors(grid, start, goal, "10%")
+    assert [(c.entry, c.exit) for c in plan.corridors] == [
+        ("rstart", "r1"), ("rstart", "r1"), ("r1", "rgoal")
+    ]  # fmt: skip
+    yy, xx = np.mgrid[0:200, 0:200]
+    blocked = (xx - 50) ** 2 + (yy - 75) ** 2 <= 49
+    up = plan.update(blocked, grid)
+    assert len(up.corridors) == 2
+    inner = CostGrid(np.where(blocked | ~plan.region_mask(), np.inf, cost))
+    optimum = shortest_path(inner, start, goal).cost
+    best = up.best()
+    route = up.route(best, inner)
+    assert route.cost == pytest.approx(optimum, rel=1e-9)
+    assert best.cost == pytest.approx(route.cost, rel=1e-3)
+    assert not any(blocked[y, x] for x, y in route.cells)
+    re, _ = _replan(plan, grid, blocked)
+    assert re.best().cost == pytest.approx(best.cost, rel=1e-3)

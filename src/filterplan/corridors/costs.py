@@ -34,6 +34,7 @@ __all__ = [
     "PathTrees",
     "path_trees",
     "crossing_regrets",
+    "bridge_regrets",
     "crossing_costs",
 ]
 
@@ -177,8 +178,14 @@ def _split_along(cells: np.ndarray, med: np.ndarray, inside: np.ndarray, hit: np
     return (pos >= 0) & (pos < hit[0]), pos > hit[-1]
 
 
-def _bridge_regrets(topo: Topology, k: int, margin_s: float) -> tuple[float, float]:
-    """A corridor on no cycle: crossed towards the goal's side at no regret, never back."""
+def bridge_regrets(topo: Topology, k: int, margin_s: float) -> tuple[float, float]:
+    """A corridor on no cycle: crossed towards the goal's side at no regret, never back.
+
+    >>> from filterplan.corridors.topology import CorridorDraft
+    >>> one = CorridorDraft(0, 1, np.zeros((1, 2), dtype=np.int64), 1.0, 1.0, (0,))
+    >>> bridge_regrets(Topology([None, None], [one], 0, 1), 0, 10.0)
+    (0.0, 11.0)
+    """
     import networkx as nx
 
     c = topo.corridors[k]
@@ -393,7 +400,7 @@ def crossing_regrets(
     for k, (c, t) in enumerate(zip(topo.corridors, through, strict=True)):
         has_cut = k < len(boxes) and boxes[k] is not None
         if t is None:
-            out.append((None, None) if has_cut else _bridge_regrets(topo, k, margin_s))
+            out.append((None, None) if has_cut else bridge_regrets(topo, k, margin_s))
             continue
         pair: list[float | None] = []
         for v, r in ((t[0], c.a), (t[1], c.b)):

@@ -28,7 +28,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from filterplan.corridors.costs import crossing_costs
 from filterplan.corridors.parts import BACKWARD, FORWARD, labels_decode
+from filterplan.corridors.recount import plan_topology, recounted
 
 if TYPE_CHECKING:
     from filterplan.corridors.model import Corridor, CorridorPlan, Sequence
@@ -92,7 +94,7 @@ def optimum_first(
     ``path``: an optimal grid path, cells (x, y) from start to goal; ``h``: the cost to goal
     the plan was made with. The crossings of the optimum's sequence get regret 0 and the
     crossing costs and the count are made again within optimum + margin
-    (:func:`filterplan.corridors.update.recounted`). Should another sequence then still tie
+    (:func:`filterplan.corridors.recount.recounted`). Should another sequence then still tie
     with it, that one's own crossings are charged what its route costs above the optimum
     (at most ``_ROUNDS`` times; a route that costs the optimum too is a true tie).
 
@@ -143,9 +145,6 @@ def _recosted(
     plan: CorridorPlan, regrets: dict[tuple[str, int], float | None], h: np.ndarray
 ) -> CorridorPlan:
     """The plan with these regrets (seconds per (corridor id, direction)), counted again."""
-    from filterplan.corridors.costs import crossing_costs
-    from filterplan.corridors.update import plan_topology, recounted
-
     topo, _ = plan_topology(plan)
     pairs = [(regrets[(c.id, FORWARD)], regrets[(c.id, BACKWARD)]) for c in plan.corridors]
     portals = np.array([r.rep for r in topo.regions], dtype=np.int64).reshape(-1, 2)
