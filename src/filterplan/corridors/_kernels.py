@@ -29,6 +29,8 @@ __all__ = [
     "cut_route",
     "word_route",
     "unit_path",
+    "unit_tree",
+    "unit_trace",
 ]
 
 
@@ -521,11 +523,10 @@ def _descend_word(
 
 
 @njit(cache=True, nogil=True)
-def unit_path(mask, w, start, targets, corners):  # pragma: no cover - compiled
-    """The fewest-steps 8-connected path inside ``mask`` (flat bool) from ``start`` to the
-    nearest cell with ``targets`` set (diagonal steps past a corner outside ``mask`` only with
-    ``corners``: along a line of skeleton cells); flat indices, start first, empty when none
-    is reachable."""
+def _unit_search(mask, w, start, targets, corners, wanted):  # pragma: no cover - compiled
+    """Breadth-first from ``start`` inside ``mask`` until ``wanted`` cells with ``targets``
+    set have come off the queue (or all cells): (predecessors, the last of them or -1).
+    Predecessors are -1 at the start, -2 where not reached."""
     n = mask.shape[0]
     h = n // w
     pred = np.full(n, -2, dtype=np.int64)
@@ -534,13 +535,13 @@ def unit_path(mask, w, start, targets, corners):  # pragma: no cover - compiled
     tail = 1
     queue[0] = start
     pred[start] = -1
-    found = -1
     while head < tail:
         u = queue[head]
         head += 1
         if targets[u]:
-            found = u
-            break
+            wanted -= 1
+            if wanted <= 0:
+                return pred, u
         y = u // w
         x = u - y * w
         for dy in (-1, 0, 1):
@@ -564,7 +565,14 @@ def unit_path(mask, w, start, targets, corners):  # pragma: no cover - compiled
                 pred[v] = u
                 queue[tail] = v
                 tail += 1
-    if found < 0:
+    return pred, -1
+
+
+@njit(cache=True, nogil=True)
+def unit_trace(pred, found):  # pragma: no cover - compiled
+    """The path from the search's start to ``found`` along predecessors (start first); empty
+    when ``found`` is -1 or was not reached."""
+    if found < 0 or pred[found] == -2:
         return np.empty(0, dtype=np.int64)
     m = 0
     s = found
@@ -577,3 +585,22 @@ def unit_path(mask, w, start, targets, corners):  # pragma: no cover - compiled
         out[i] = s
         s = pred[s]
     return out
+
+
+@njit(cache=True, nogil=True)
+def unit_path(mask, w, start, targets, corners):  # pragma: no cover - compiled
+    """The fewest-steps 8-connected path inside ``mask`` (flat bool) from ``start`` to the
+    nearest cell with ``targets`` set (diagonal steps past a corner outside ``mask`` only with
+    ``corners``: along a line of skeleton cells); flat indices, start first, empty when none
+    is reachable."""
+    pred, found = _unit_search(mask, w, start, targets, corners, 1)
+    return unit_trace(pred, found)
+
+
+@njit(cache=True, nogil=True)
+def unit_tree(mask, w, start, targets, corners):  # pragma: no cover - compiled
+    """The predecessors of the fewest-steps paths from ``start`` to the cells with
+    ``targets`` set, as :func:`unit_path` finds each of them (:func:`unit_trace` reads one);
+    the search stops once all are reached."""
+    pred, _ = _unit_search(mask, w, start, targets, corners, int(targets.sum()))
+    return pred

@@ -116,16 +116,20 @@ def _drawing(
 ) -> tuple[dict[tuple[str, int], np.ndarray], np.ndarray, np.ndarray]:
     """The arms of the plan's drawing (see :class:`Rays`), its head and its tail."""
     zones = plan.zones
-    arms = {}
+    ends: dict[str, list[tuple[int, ...]]] = {}  # per region: the cells its rep is joined to
+    keys = []
     for c in plan.corridors:
         for end, region in ((0, c.entry), (1, c.exit)):
-            rep = tuple(plan.end_region[region].cell)
-            arms[(c.id, end)] = join(rep, tuple(c.median[-end]), filled, zones[region])
+            ends.setdefault(region, []).append(tuple(c.median[-end]))
+            keys.append((c.id, end, region, len(ends[region]) - 1))
+    ends.setdefault(plan.goal_region, []).append(tuple(plan.goal))
+    paths = {
+        r: joins(tuple(plan.end_region[r].cell), bs, filled, zones[r]) for r, bs in ends.items()
+    }
+    arms = {(cid, end): paths[r][i] for cid, end, r, i in keys}
     head = join(tuple(plan.start), tuple(plan.end_region[plan.start_region].cell), filled,
                 zones[plan.start_region])  # fmt: skip
-    tail = join(tuple(plan.end_region[plan.goal_region].cell), tuple(plan.goal), filled,
-                zones[plan.goal_region])  # fmt: skip
-    return arms, head, tail
+    return arms, head, paths[plan.goal_region][-1]
 
 
 def word_of(cells: np.ndarray, rays: Rays) -> list[int]:
@@ -184,6 +188,51 @@ def join(
         if path.size and tuple(path[-1]) == tuple(b):
             return path
     return _nearest(a, b_, filled)
+
+
+def joins(
+    a: tuple[int, ...], bs: list[tuple[int, ...]], filled: np.ndarray, zone: np.ndarray | None
+) -> list[np.ndarray]:
+    """``[join(a, b, filled, zone) for b in bs]``, with one search of the zone from ``a`` for
+    all the b that lie in it (an end region's corridor ends, mostly): the same paths.
+
+    >>> zone = np.array([[x, y] for x in range(5) for y in range(3)])
+    >>> [p.tolist() for p in joins((0, 0), [(2, 2), (4, 0)], np.ones((7, 7), bool), zone)]
+    [[[0, 0], [1, 1], [2, 2]], [[0, 0], [1, 0], [2, 0], [3, 0], [4, 0]]]
+    """
+    from filterplan.corridors._kernels import unit_trace, unit_tree
+
+    if zone is None or not len(zone):
+        return [join(a, b, filled, zone) for b in bs]
+    cells = np.asarray(zone, dtype=np.int64).reshape(-1, 2)
+    hh, ww = filled.shape
+    # the box and the cells a single join searches when b is a zone cell (then b adds none)
+    pts = np.concatenate([np.asarray([a], dtype=np.int64), cells])
+    x0, y0 = max(0, int(pts[:, 0].min()) - 1), max(0, int(pts[:, 1].min()) - 1)
+    x1, y1 = min(ww, int(pts[:, 0].max()) + 2), min(hh, int(pts[:, 1].max()) + 2)
+    w = x1 - x0
+    sub = np.zeros((y1 - y0, w), dtype=bool)
+    sub[cells[:, 1] - y0, cells[:, 0] - x0] = True
+    sub[a[1] - y0, a[0] - x0] = True
+    inside = [
+        b != a and 0 <= b[0] - x0 < w and 0 <= b[1] - y0 < y1 - y0 and sub[b[1] - y0, b[0] - x0]
+        for b in bs
+    ]
+    goal = np.zeros(sub.size, dtype=bool)
+    for b, ok in zip(bs, inside, strict=True):
+        goal[(b[1] - y0) * w + b[0] - x0] |= ok
+    pred = unit_tree(sub.reshape(-1), w, (a[1] - y0) * w + a[0] - x0, goal, False)
+    out = []
+    for b, ok in zip(bs, inside, strict=True):
+        if not ok:
+            out.append(join(a, b, filled, zone))
+            continue
+        flat = unit_trace(pred, (b[1] - y0) * w + b[0] - x0)
+        if flat.size:
+            out.append(np.stack([flat % w + x0, flat // w + y0], axis=1))
+        else:
+            out.append(_nearest(a, np.asarray([b], dtype=np.int64), filled))
+    return out
 
 
 def _nearest(
