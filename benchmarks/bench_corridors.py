@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/bench_corridors.py            # every map, margins 5/10/20 %
     .venv/bin/python benchmarks/bench_corridors.py --quick    # 1024² and the real maps, 10 %
     .venv/bin/python benchmarks/bench_corridors.py --json results.json   # raw numbers too
+    .venv/bin/python benchmarks/bench_corridors.py --only 4096   # the maps whose label has it
 
 Maps: blob clutter (``maps.synthetic.blob_terrain``: smooth cost 1-3 s/m, blobs covering 2, 5
 and 10 % of 1024², 10 % of 4096²), forest with lakes (``forest_terrain``: single-cell trees on
@@ -401,6 +402,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="1024² and the real maps, margin 10 %%")
     ap.add_argument("--json", type=Path, help="also write the raw results to this file")
+    ap.add_argument(
+        "--only", metavar="TEXT", help="only the maps whose label holds TEXT (e.g. 4096)"
+    )
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -409,6 +413,10 @@ def main() -> None:
         print(json.dumps(out))
         return
     specs = map_specs(args.quick)
+    if args.only:
+        specs = [s for s in specs if args.only in label(s)]
+        if not specs:
+            ap.error(f"--only {args.only!r}: no map's label holds it")
     if not SHARED.is_dir():
         print(f"note: {SHARED} not found, the real maps are skipped", file=sys.stderr)
         specs = [s for s in specs if s["kind"] in ("blob", "forest")]
