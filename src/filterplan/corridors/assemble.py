@@ -170,17 +170,8 @@ def _connections(counts: SequenceCounts, by_k: dict[int, Corridor], flip: dict[i
         dir1 = (FORWARD if d1 == 0 else BACKWARD) * (-1 if flip[k1] else 1)
         dir2 = (FORWARD if d2 == 0 else BACKWARD) * (-1 if flip[k2] else 1)
         c1, c2 = by_k[k1], by_k[k2]
-        out.append(
-            Connection(
-                region=c1.ends(dir1)[1],
-                from_corridor=c1.id,
-                from_direction=dir1,
-                to_corridor=c2.id,
-                to_direction=dir2,
-                usage=int(u),
-                turn_angle=_turn_angle(c1, dir1, c2, dir2),
-            )
-        )
+        turn = _turn_angle(c1, dir1, c2, dir2)
+        out.append(Connection.chaining(c1, dir1, c2, dir2, usage=u, turn_angle=turn))
     return sorted(out, key=lambda k: (k.region, k.from_corridor, k.to_corridor))
 
 

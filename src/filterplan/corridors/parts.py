@@ -243,6 +243,31 @@ class Connection(_Model):
     usage: int
     turn_angle: float = Field(description="degrees between arriving and leaving directions")
 
+    @classmethod
+    def chaining(
+        cls, c1: Corridor, dir1: int, c2: Corridor, dir2: int, usage: int, turn_angle: float
+    ) -> Connection:
+        """The connection from crossing ``c1`` in ``dir1`` to crossing ``c2`` in ``dir2``, in
+        the end region where the first crossing ends.
+
+        >>> import numpy as np
+        >>> from filterplan.corridors import plan_corridors
+        >>> from filterplan.maps import CostGrid
+        >>> cost = np.ones((40, 60)); cost[12:28, 25:35] = np.inf
+        >>> c = plan_corridors(CostGrid(cost), (2, 20), (57, 20), "30%").corridors[0]
+        >>> Connection.chaining(c, 1, c, -1, usage=1, turn_angle=180.0).region == c.exit
+        True
+        """
+        return cls(
+            region=c1.ends(dir1)[1],
+            from_corridor=c1.id,
+            from_direction=dir1,
+            to_corridor=c2.id,
+            to_direction=dir2,
+            usage=int(usage),
+            turn_angle=turn_angle,
+        )
+
 
 class Sequence(_Model):
     """One near-optimal corridor sequence.

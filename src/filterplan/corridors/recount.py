@@ -129,17 +129,7 @@ def _rewritten(
             ),
             0.0,
         )
-        conns.append(
-            Connection(
-                region=c1.ends(dir1)[1],
-                from_corridor=c1.id,
-                from_direction=dir1,
-                to_corridor=c2.id,
-                to_direction=dir2,
-                usage=int(u),
-                turn_angle=turn,
-            )
-        )
+        conns.append(Connection.chaining(c1, dir1, c2, dir2, usage=u, turn_angle=turn))
     used = {r for c in corridors for r in (c.entry, c.exit)} | {plan.start_region, plan.goal_region}
     regions = [
         r.model_copy(
