@@ -7,7 +7,9 @@ sweeps), the corridors' through costs at their cuts and regrets, the crossing co
 count. A corridor is kept while a way round the blockage remains inside it (its cost rises)
 and dropped when the blockage cuts it (no path steps across its cut) or when no sequence
 through it stays within the bound. A blockage never becomes a new choice: it is an obstacle
-inside a corridor, its route goes round it.
+inside a corridor, its route goes round it. Cuts that separate nothing any more (the cut-away
+corridor's, and those of corridors left on no cycle) are lifted, and the updated plan is mended
+as a new one is (:func:`filterplan.corridors.optimum.optimum_first`).
 """
 
 from __future__ import annotations
