@@ -182,3 +182,26 @@ def test_a_homotopy_route_from_a_cell_of_the_route_carries_on():
                 assert on.cost <= route.cost - done[i] + 1e-6, (seq.corridors, i)
                 checked += 1
     assert checked >= 60
+
+
+def test_joins_of_an_end_region_are_its_single_joins():
+    """One search per end region gives the same arms as one join per corridor end, also for
+    ends outside the zone (off its box too) and for the region's own cell."""
+    from filterplan.corridors.homotopy import join, joins
+    from filterplan.maps.synthetic import blob_terrain, corner_cells
+
+    cost = blob_terrain(200, seed=3, coverage=0.12)
+    start, goal = corner_cells(cost)
+    plan = plan_corridors(CostGrid(cost), start, goal, "20%")
+    filled = plan.corridor_partition() >= 0
+    checked = 0
+    for r in plan.end_regions:
+        a = tuple(r.cell)
+        ends = [tuple(c.median[0]) for c in plan.corridors if c.entry == r.id]
+        ends += [tuple(c.median[-1]) for c in plan.corridors if c.exit == r.id]
+        ends += [a, (0, 0), (199, 199)]  # itself; far corners, off the zone's box
+        got = joins(a, ends, filled, plan.zones[r.id])
+        for b, path in zip(ends, got, strict=True):
+            np.testing.assert_array_equal(path, join(a, b, filled, plan.zones[r.id]))
+            checked += 1
+    assert checked >= 3 * len(plan.end_regions) + 2

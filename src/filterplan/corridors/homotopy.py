@@ -219,8 +219,8 @@ def joins(
         for b in bs
     ]
     goal = np.zeros(sub.size, dtype=bool)
-    for b, ok in zip(bs, inside, strict=True):
-        goal[(b[1] - y0) * w + b[0] - x0] |= ok
+    for b in (b for b, ok in zip(bs, inside, strict=True) if ok):  # others may be off the box
+        goal[(b[1] - y0) * w + b[0] - x0] = True
     pred = unit_tree(sub.reshape(-1), w, (a[1] - y0) * w + a[0] - x0, goal, False)
     out = []
     for b, ok in zip(bs, inside, strict=True):
