@@ -103,3 +103,24 @@ def test_mending_never_makes_the_default_route_of_the_first_sequence_worse():
     assert seq is not None and seq.corridors != plan.best().corridors
     assert plan.route(seq, grid).cost > plan.route(plan.best(), grid).cost
     assert plan.route(plan.best(), grid).cost < optimum * 1.005
+
+
+@pytest.mark.parametrize(("seed", "margin"), [(12, "10%"), (4, "20%"), (23, "10%")])
+def test_the_first_sequence_costs_the_optimum_where_its_cuts_overcharged_it(seed, margin):
+    """Blob clutter 160², 15 % (8 % for seed 23), corner to corner: the optimal path steps on
+    the cuts of the first sequence's corridors and on no other, yet that sequence was charged
+    regrets (+3.85, +1.56, +1.0 % above the optimum: the optimum touches a merged corridor's
+    cuts several times, passing one's end). By the cuts' own account it is the optimum's
+    sequence, so its regrets are 0 and its crossing cost is the optimum's, as is its route by
+    homotopy class. (Its tube route is not, for seed 12: 457.7 s against 420.5 s, before this
+    mending too — the optimum steps on those cuts but not once each in the sequence's order.)"""
+    cost = blob_terrain(160, seed=seed, coverage=0.08 if seed == 23 else 0.15)
+    grid = CostGrid(cost)
+    start, goal = corner_cells(cost)
+    optimum = shortest_path(grid, start, goal).cost
+    plan = plan_corridors(grid, start, goal, margin)
+    best = plan.best()
+    tolerance = len(best.corridors) / plan.cost_scale  # each crossing rounded to a unit
+    assert abs(best.crossing_cost - optimum) <= tolerance
+    assert plan.route(best, grid, by="homotopy").cost == pytest.approx(optimum, rel=1e-3)
+    assert plan.recount() == plan.num_sequences

@@ -18,8 +18,13 @@ default) than the first one: there a cut is crossed from the side and the two ru
 about which sequence the optimum is; the plan stays as the cuts made it, so that mending never
 makes the default route of the first sequence worse.
 
-Most plans need none of it: when the optimal path crosses exactly the cuts of the first
-sequence's corridors it is that sequence's, and nothing else is computed.
+When the optimal path steps on exactly the cuts of the first sequence's corridors it is that
+sequence's by the cuts' own account, and no word is computed; most such plans need nothing.
+Where that sequence was charged regrets all the same (the optimum touches a merged corridor's
+cuts several times and passes one's end: the through costs, which leave out paths that cross a
+cut twice, miss it), those regrets are set to 0 as above, so that the first sequence's crossing
+cost is the optimum (in 32 of the 320 worlds of the default mission family it was 0.1-5.2 %
+above it; on random 160² blob clutter at 15 % up to 3.9 %).
 """
 
 from __future__ import annotations
@@ -111,15 +116,24 @@ def optimum_first(
     path = np.asarray(path, dtype=np.int64).reshape(-1, 2)
     for _ in range(_ROUNDS):
         first = plan.best()
-        if first is None or _crosses_its_cuts(plan, first, path):
-            return plan
-        seq = optimum_sequence(plan, path)
-        if seq is None or _pairs(seq) == _pairs(first) or _tube_dearer(plan, grid, seq, first):
+        if first is None:
             return plan
         regrets = {p: r for c in plan.corridors for p, r in _regrets_of(c)}
+        # the optimum steps on the first sequence's cuts and no other: it is the first's by
+        # the cuts' own account, without a word
+        seq = first if _crosses_its_cuts(plan, first, path) else optimum_sequence(plan, path)
+        if seq is None:
+            return plan
         on = set(_pairs(seq))
+        is_first = _pairs(seq) == _pairs(first)
+        # first already, but charged regrets that its route does not have (a cut it crosses
+        # from the side): they go, and so does what the sequences sharing them were charged
+        if is_first and all(not regrets[p] for p in on):
+            return plan
+        if not is_first and _tube_dearer(plan, grid, seq, first):
+            return plan
         regrets.update(dict.fromkeys(on, 0.0))
-        if seq.cost_units == first.cost_units:  # a tie that goes the other way
+        if not is_first and seq.cost_units == first.cost_units:  # a tie the other way
             excess = plan.route(first, grid, by="homotopy").cost - plan.optimal_cost
             extra = [p for p in _pairs(first) if p not in on]
             if excess <= 1e-9 * plan.optimal_cost or not extra:
