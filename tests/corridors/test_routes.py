@@ -205,3 +205,24 @@ def test_joins_of_an_end_region_are_its_single_joins():
             np.testing.assert_array_equal(path, join(a, b, filled, plan.zones[r.id]))
             checked += 1
     assert checked >= 3 * len(plan.end_regions) + 2
+
+
+def test_a_route_by_homotopy_makes_the_excursions_its_chain_makes():
+    """Blob clutter 160² (seed 3, 15 %, corner to corner, 10 %): the chain of [c1, c3, c7, c8,
+    c10, c12] crosses a ray and comes back (its letters 2 0 4 8 9), and the region leaves no
+    way to read 2 0 4 without that excursion. The route search once allowed only the letters
+    of the reduced word, found no path, and the rover lost that alternative (NoPathError);
+    every sequence now has a route, whose word is its chain's."""
+    from filterplan.corridors.homotopy import chain_word, reduced, word_of
+    from filterplan.maps.synthetic import blob_terrain, corner_cells
+
+    cost = blob_terrain(160, seed=3, coverage=0.15)
+    grid = CostGrid(cost)
+    start, goal = corner_cells(cost)
+    plan = plan_corridors(grid, start, goal, "10%")
+    for seq in plan.k_best(10):
+        pairs = list(zip(seq.corridors, seq.directions, strict=True))
+        route = plan.route(seq, grid, by="homotopy")
+        cells = np.asarray(route.cells)
+        assert reduced(word_of(cells, plan.rays)) == chain_word(plan, pairs, plan.rays)
+        assert route.cost == pytest.approx(path_cost(grid, route.cells))

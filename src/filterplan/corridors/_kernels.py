@@ -389,27 +389,44 @@ def _letter(full, half, w, x, y, xx, yy):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def word_route(
-    cost, room, full, half, w, start, word, goal, half_orth, half_diag
-):  # pragma: no cover - compiled
-    """The cheapest path from ``start`` to ``goal`` whose crossings of the rays read ``word``.
+def _read(parent, letter, k, a):  # pragma: no cover - compiled
+    """The state after reading letter ``a`` in state ``k`` of a word tree: back to the parent
+    when ``a`` undoes the letter that led to k, on to the child that ``a`` leads to, or -1
+    (a wall)."""
+    if k > 0 and letter[k] == (a ^ 1):
+        return parent[k]
+    for c in range(1, parent.shape[0]):
+        if parent[c] == k and letter[c] == a:
+            return c
+    return -1
 
-    States are (k, cell): the first k letters of ``word`` are read. A step that crosses a ray
-    reads its letter: the next one of the word moves to k + 1, the inverse of the last one read
-    moves back to k - 1 (the path crossed back), any other is a wall. ``room`` (flat bool) holds
-    the cells a path may stand on; ``cost`` (flat, inf = obstacle) decides corners (no corner
+
+@njit(cache=True, nogil=True)
+def word_route(
+    cost, room, full, half, w, start, parent, letter, last, goal, half_orth, half_diag
+):  # pragma: no cover - compiled
+    """The cheapest path from ``start`` to ``goal`` whose crossings of the rays read a word
+    that reduces to the word of state ``last`` of a word tree.
+
+    The tree's states are reduced words: state 0 the empty one, state k reached from
+    ``parent[k]`` by reading ``letter[k]``. A step that crosses a ray reads its letter and
+    moves to the child it leads to, or back to the parent when it undoes the last letter read;
+    any other is a wall. A chain of states is a plain word (crossing back undoes a letter); side
+    branches let a path make the excursions the sequence's own chain makes (cross a ray and
+    come back), where the region leaves no way round them. ``room`` (flat bool) holds the
+    cells a path may stand on; ``cost`` (flat, inf = obstacle) decides corners (no corner
     cutting). Returns the path's cells as flat indices (start first) and its cost; empty and
     inf when there is none.
     """
     n = cost.shape[0]
     h = n // w
-    nk = word.shape[0] + 1
+    nk = parent.shape[0]
     dist = np.full(n * nk, np.inf)
     keys, nodes = _heap_new(64)
     dist[start] = 0.0
     _heap_push(keys, nodes, 0, 0.0, start)
     size = 1
-    target = (nk - 1) * n + goal
+    target = last * n + goal
     while size > 0:
         d = keys[0]
         s = nodes[0]
@@ -436,14 +453,9 @@ def word_route(
                 if not room[v]:
                     continue
                 a = _letter(full, half, w, x, y, xx, yy)
-                kk = k
-                if a >= 0:
-                    if k < nk - 1 and word[k] == a:
-                        kk = k + 1
-                    elif k > 0 and word[k - 1] == (a ^ 1):
-                        kk = k - 1
-                    else:
-                        continue
+                kk = k if a < 0 else _read(parent, letter, k, a)
+                if kk < 0:
+                    continue
                 nd = d + _step(cost, w, x, y, xx, yy, half_orth, half_diag)  # inf past a corner
                 t = kk * n + v
                 if nd < dist[t]:
@@ -452,21 +464,20 @@ def word_route(
                     size += 1
     if not dist[target] < np.inf:
         return np.empty(0, dtype=np.int64), np.inf
-    return _descend_word(cost, full, half, w, word, dist, target, half_orth, half_diag), dist[
-        target
-    ]
+    cells = _descend_word(cost, full, half, w, parent, letter, dist, target, half_orth, half_diag)
+    return cells, dist[target]
 
 
 @njit(cache=True, nogil=True)
 def _descend_word(
-    cost, full, half, w, word, dist, target, half_orth, half_diag
+    cost, full, half, w, parent, letter, dist, target, half_orth, half_diag
 ):  # pragma: no cover
     """The cells of the optimal path to ``target`` (a state of ``word_route``), start first:
     each step back goes to the cheapest predecessor state, ties broken as the navigation
     descent breaks them (straight steps first), so that equal-cost routes look alike."""
     n = cost.shape[0]
     h = n // w
-    nk = word.shape[0] + 1
+    nk = parent.shape[0]
     dxs = (0, -1, 1, 0, -1, 1, -1, 1)
     dys = (-1, 0, 0, 1, -1, -1, 1, 1)
     out = np.empty(64, dtype=np.int64)
@@ -494,20 +505,13 @@ def _descend_word(
             v = yy * w + xx
             step = _step(cost, w, x, y, xx, yy, half_orth, half_diag)  # inf past a corner
             a = _letter(full, half, w, xx, yy, x, y)  # the step v -> u
-            for back in (0, 1, 2):
-                # the state before: the same k (no ray), k - 1 (read a), k + 1 (undid a)
-                if back == 0:
-                    if a >= 0:
+            # the states before: the same k (no ray), or any state that reading a took to k
+            for kk in range(nk):
+                if a < 0:
+                    if kk != k:
                         continue
-                    kk = k
-                elif back == 1:
-                    if a < 0 or k == 0 or word[k - 1] != a:
-                        continue
-                    kk = k - 1
-                else:
-                    if a < 0 or k >= nk - 1 or word[k] != (a ^ 1):
-                        continue
-                    kk = k + 1
+                elif _read(parent, letter, kk, a) != k:
+                    continue
                 t = kk * n + v
                 val = dist[t] + step
                 if val < best and dist[t] < cur:

@@ -27,7 +27,16 @@ import numpy as np
 if TYPE_CHECKING:
     from filterplan.corridors.model import CorridorPlan
 
-__all__ = ["Rays", "ray_maps", "word_of", "reduced", "chain_word"]
+__all__ = [
+    "Rays",
+    "ray_maps",
+    "word_of",
+    "reduced",
+    "word_tree",
+    "chain_letters",
+    "chain_word",
+    "chain_tree",
+]
 
 #: how far (cells) past two cells a joining path may look for a way between them
 _JOIN_MARGIN = 48
@@ -278,11 +287,7 @@ def chain_word(
     rays: Rays,
     start: tuple[int, int] | None = None,
 ) -> list[int]:
-    """The reduced word of a sequence's chain: from ``start`` (default the plan's start) along
-    its corridors' medians in order, joined inside the end regions, to the goal. From a
-    ``start`` of its own (a rover under way) the chain begins where the fewest steps from
-    there meet it: on the median of the corridor the rover stands in (a cell belongs to the
-    corridor whose median is nearest) when the sequence has it, else the nearest of its own.
+    """The reduced word of a sequence's chain (:func:`chain_letters`, reduced).
 
     >>> from filterplan.corridors import plan_corridors
     >>> from filterplan.maps import CostGrid
@@ -290,6 +295,73 @@ def chain_word(
     >>> plan = plan_corridors(CostGrid(cost), (2, 20), (57, 20), "30%")
     >>> sorted(chain_word(plan, list(zip(s.corridors, s.directions, strict=True)), plan.rays)
     ...        for s in plan.sequences())                       # the south one crosses the ray
+    [[], [0]]
+    """
+    return reduced(chain_letters(plan, pairs, rays, start))
+
+
+def chain_tree(
+    plan: CorridorPlan,
+    pairs: list[tuple[str, int]],
+    rays: Rays,
+    start: tuple[int, int] | None = None,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """The word tree of a sequence's chain, for ``_kernels.word_route``: ``(parent, letter,
+    last)``, one state per reduced word the chain passes through as it reads its letters
+    (state 0 the empty word; state k reached from ``parent[k]`` by ``letter[k]``), ``last``
+    the state of its whole reduced word. A chain that crosses a ray and comes back leaves a
+    side branch: its route may make that excursion too where the region leaves no way round.
+
+    >>> from filterplan.corridors.homotopy import word_tree
+    >>> word_tree([2, 0, 4, 8, 9])
+    (array([-1,  0,  1,  2,  3]), array([-1,  2,  0,  4,  8]), 3)
+    """
+    return word_tree(chain_letters(plan, pairs, rays, start))
+
+
+def word_tree(letters: list[int]) -> tuple[np.ndarray, np.ndarray, int]:
+    """The word tree of a sequence of letters (see :func:`chain_tree`).
+
+    >>> word_tree([0, 2, 3, 4])
+    (array([-1,  0,  1,  1]), array([-1,  0,  2,  4]), 3)
+    """
+    parent, letter = [-1], [-1]
+    index: dict[tuple[int, ...], int] = {(): 0}
+    stack: list[int] = []
+    k = 0
+    for a in letters:
+        if stack and stack[-1] == a ^ 1:
+            stack.pop()
+            k = parent[k]
+            continue
+        stack.append(a)
+        key = tuple(stack)
+        if key not in index:
+            index[key] = len(parent)
+            parent.append(k)
+            letter.append(a)
+        k = index[key]
+    return np.asarray(parent, dtype=np.int64), np.asarray(letter, dtype=np.int64), k
+
+
+def chain_letters(
+    plan: CorridorPlan,
+    pairs: list[tuple[str, int]],
+    rays: Rays,
+    start: tuple[int, int] | None = None,
+) -> list[int]:
+    """The letters (not reduced) a sequence's chain reads: from ``start`` (default the plan's
+    start) along its corridors' medians in order, joined inside the end regions, to the goal.
+    From a ``start`` of its own (a rover under way) the chain begins where the fewest steps
+    from there meet it: on the median of the corridor the rover stands in (a cell belongs to
+    the corridor whose median is nearest) when the sequence has it, else the nearest of its own.
+
+    >>> from filterplan.corridors import plan_corridors
+    >>> from filterplan.maps import CostGrid
+    >>> cost = np.ones((40, 60)); cost[12:28, 25:35] = np.inf   # one way north, one south
+    >>> plan = plan_corridors(CostGrid(cost), (2, 20), (57, 20), "30%")
+    >>> sorted(chain_letters(plan, list(zip(s.corridors, s.directions, strict=True)), plan.rays)
+    ...        for s in plan.sequences())
     [[], [0]]
     """
     pieces = []
@@ -312,4 +384,4 @@ def chain_word(
             head = _nearest(tuple(start), chain, np.ones_like(rays.filled))
         hit = np.flatnonzero((chain == head[-1]).all(axis=1))
         chain = chain[int(hit[0]) :]
-    return reduced(word_of(np.concatenate([head, chain]), rays))
+    return word_of(np.concatenate([head, chain]), rays)

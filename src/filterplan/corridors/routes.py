@@ -175,14 +175,14 @@ def _homotopy_route(
     """The cheapest path from ``s`` to the goal through the region whose word of ray
     crossings is the chain's of ``pairs`` (``start``: the cell given, or None)."""
     from filterplan.corridors._kernels import word_route
-    from filterplan.corridors.homotopy import chain_word
+    from filterplan.corridors.homotopy import chain_tree
     from filterplan.navigation.dijkstra import half_steps
 
     g = plan.goal
     if not np.isfinite(grid.cost[s[1], s[0]]):
         raise InputError(f"start {s} is inside an obstacle")
     rays = plan.rays
-    word = np.asarray(chain_word(plan, pairs, rays, start=start), dtype=np.int64)
+    parent, letter, last = chain_tree(plan, pairs, rays, start=start)
     mask = plan.region_mask()
     mask[s[1], s[0]] = True
     mask[g[1], g[0]] = True
@@ -198,7 +198,9 @@ def _homotopy_route(
         np.ascontiguousarray(rays.half[box]).reshape(-1),
         int(w),
         int((s[1] - y0) * w + s[0] - x0),
-        word,
+        parent,
+        letter,
+        last,
         int((g[1] - y0) * w + g[0] - x0),
         half_orth,
         half_diag,
