@@ -127,8 +127,9 @@ def optimum_first(
         on = set(_pairs(seq))
         is_first = _pairs(seq) == _pairs(first)
         # first already, but charged regrets that its route does not have (a cut it crosses
-        # from the side): they go, and so does what the sequences sharing them were charged
-        if is_first and all(not regrets[p] for p in on):
+        # from the side; None: not measured, the median's time stood in): they go, and so does
+        # what the sequences sharing them were charged
+        if is_first and all(regrets[p] == 0.0 for p in on):
             return plan
         if not is_first and _tube_dearer(plan, grid, seq, first):
             return plan
