@@ -114,10 +114,11 @@ def optimum_first(
     True
     """
     path = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+    mended: list[tuple[str, int]] | None = None
     for _ in range(_ROUNDS):
         first = plan.best()
-        if first is None:
-            return plan
+        if first is None or _pairs(first) == mended:
+            return plan  # the sequence just mended comes first: nothing more to look at
         regrets = {p: r for c in plan.corridors for p, r in _regrets_of(c)}
         # the optimum steps on the first sequence's cuts and no other: it is the first's by
         # the cuts' own account, without a word
@@ -141,7 +142,7 @@ def optimum_first(
                 return plan
             for p in extra:
                 regrets[p] = max(float(regrets[p] or 0.0), excess / len(extra))
-        plan = _recosted(plan, regrets, h)
+        plan, mended = _recosted(plan, regrets, h), _pairs(seq)
     return plan
 
 
