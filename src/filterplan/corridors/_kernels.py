@@ -506,11 +506,9 @@ def _descend_word(
             step = _step(cost, w, x, y, xx, yy, half_orth, half_diag)  # inf past a corner
             a = _letter(full, half, w, xx, yy, x, y)  # the step v -> u
             # the states before: the same k (no ray), or any state that reading a took to k
-            for kk in range(nk):
-                if a < 0:
-                    if kk != k:
-                        continue
-                elif _read(parent, letter, kk, a) != k:
+            lo, hi = (k, k + 1) if a < 0 else (0, nk)
+            for kk in range(lo, hi):
+                if a >= 0 and _read(parent, letter, kk, a) != k:
                     continue
                 t = kk * n + v
                 val = dist[t] + step

@@ -312,7 +312,9 @@ def chain_tree(
     the state of its whole reduced word. A chain that crosses a ray and comes back leaves a
     side branch: its route may make that excursion too where the region leaves no way round.
 
-    >>> from filterplan.corridors.homotopy import word_tree
+    A chain that reads 2 0 4 8 9 (ray 4 crossed and crossed back): states [], [2], [2 0],
+    [2 0 4] and the side branch [2 0 4 8]; its word is state 3.
+
     >>> word_tree([2, 0, 4, 8, 9])
     (array([-1,  0,  1,  2,  3]), array([-1,  2,  0,  4,  8]), 3)
     """
