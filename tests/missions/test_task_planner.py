@@ -125,3 +125,53 @@ def test_a_joint_goal_makes_the_planner_survey_both_regions():
         problem, names = survey_problem(uav, sites, goals, step=1.0, horizon=12.0, resolution=1.0)
         picks = {names[a][1] for a in _solve(problem, "fast-downward-opt", 60.0) if a in names}
         assert picks == want, budget
+
+
+def _puddle_mission(**uav):
+    """Crossroads with a small puddle on the northern channel's route, a way round it in the
+    channel: its blockage changes no choice, so the decision model values its survey at 0."""
+    from filterplan.missions.run import run_mission
+
+    sc = load_scenario(CROSSROADS)
+    regions = [
+        {"name": "north-channel", "rect": [70, 8, 90, 20], "p_blocked": 0.3},
+        {"name": "puddle", "rect": [110, 17, 113, 20], "p_blocked": 0.05},
+    ]
+    sc = sc.derive(uncertain=regions, robots={"uav": uav} if uav else None)
+    mp = prepare_mission(sc)
+    runs = {}
+    for seed in range(6):  # worlds with the channel clear and blocked
+        r = run_mission(sc, "filter", seed, prepared=mp)
+        runs.setdefault(r.world["north-channel"], r)
+    return mp, runs
+
+
+def _surveyed(r) -> list[str]:
+    return [d["region"] for d in r.decisions if d["kind"] == "survey"]
+
+
+def test_an_idle_uav_surveys_what_lies_on_the_rovers_route():
+    """The engine plans the valued survey only; once it is done and nothing valued is left,
+    the UAV does not idle with budget in hand: it surveys the next unknown region on the
+    route the rover took after the result (not the one it was on before)."""
+    mp, runs = _puddle_mission()
+    assert [s.region for s in mp.surveys] == ["north-channel"]
+    assert all(v == 0.0 for _, v in mp.task_plan.values["puddle"])
+    clear, blocked = runs[False], runs[True]
+    assert _surveyed(clear) == ["north-channel", "puddle"]
+    # blocked: the rover turns to the southern channel, which the puddle is not on
+    assert _surveyed(blocked) == ["north-channel"]
+    assert clear.mission_time == pytest.approx(mp.ctx.plan.best(grid=mp.ctx.grid).cost)
+
+
+def test_the_route_ahead_is_surveyed_within_the_budget():
+    """The start-to-channel flight and survey fit the budget, the flight on to the puddle
+    does not: the puddle is not surveyed."""
+    m = Mission.of(load_scenario(CROSSROADS))
+    uav = m.uavs["uav"]
+    from filterplan.manager.simulation import flight_time
+
+    to_channel = flight_time(uav.start, (80.0, 14.0), m.grid.resolution, uav.speed)
+    budget = to_channel + uav.survey_time + 1.0
+    _, runs = _puddle_mission(flight_budget=budget)
+    assert _surveyed(runs[False]) == ["north-channel"]

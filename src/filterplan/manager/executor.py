@@ -318,6 +318,17 @@ class Executor:
         # a decision already made at this time (after the news) started a drive: nothing to do
         if not self.done and self._moving is None:
             self._decide(reason)
+        self._uavs_after_decision()
+
+    def _uavs_after_decision(self) -> None:
+        """UAVs whose survey result just came ask the task planner once the rover has reacted
+        to it (its new route and situation are what the next surveys are valued against)."""
+        for uav, st in self._uav.items():
+            task = st.pop("after_decision", None)
+            if task is None or self.done:
+                continue
+            self._replan_surveys(uav, task)
+            self._at(self.t, "uav_next", uav)
 
     def _here_edges(self) -> list[Edge]:
         """Inside a corridor: the rest of the crossing under way, and the way back (not when
@@ -402,6 +413,12 @@ class Executor:
         return opts
 
     def _decide(self, reason: str) -> None:
+        """Value every option and take the policy's pick (:meth:`_choose`); then the UAVs
+        waiting for it plan their next surveys."""
+        self._choose(reason)
+        self._uavs_after_decision()
+
+    def _choose(self, reason: str) -> None:
         """Value every option and take the policy's pick.
 
         The rollouts run on the crossing graph, whose costs are the plan's; each option's value
@@ -768,6 +785,7 @@ class Executor:
             self.log("switch", f"new route {' '.join(_label(x) for x in seq)}", cost=route.cost)
         returning = self.leg is not None and self.leg.back and self.place is None
         self.leg = _Leg(seq, cells, marks, places, back=back or returning, chosen=tuple(chosen))
+        self._idle_uavs_think()  # a new route: an idle UAV may have something on it to look at
         if back:
             self._turn_back(first)
         elif self.place is not None:
@@ -875,11 +893,12 @@ class Executor:
             )
 
     def _idle_uavs_think(self) -> None:
-        """News from the rover's own sensing: idle UAVs ask the task planner again."""
+        """News from the rover (its sensing, a new route): idle UAVs ask the task planner again."""
         if self.survey_planner is None or self.done:
             return
         for uav, st in self._uav.items():
-            if st["current"] is None and not st["queue"] and st["budget"] > 0:
+            idle = st["current"] is None and not st["queue"] and "after_decision" not in st
+            if idle and st["budget"] > 0:
                 parent = f"UAV::Surveys({uav})"
                 done = self.pg.event_of(parent, "success")
                 if parent in self.pg.g and self.pg.node(done)["status"] == "emitted":
@@ -1143,8 +1162,12 @@ class Executor:
             task=task,
         )
         if self.survey_planner is not None and not self.done:
-            self._replan_surveys(uav, task)
-        self._on_uav_next(uav)
+            if known_before:
+                self._replan_surveys(uav, task)
+            else:  # news: the rover decides first, then the task planner is asked again
+                st["after_decision"] = task
+        if "after_decision" not in st:
+            self._on_uav_next(uav)
         if not known_before:
             self.interrupt(f"survey of {region} reported {'blocked' if reported else 'clear'}")
 

@@ -56,6 +56,8 @@ __all__ = [
     "joint_values",
     "survey_problem",
     "plan_surveys",
+    "replan_surveys",
+    "route_ahead",
     "ENGINES",
     "LEVELS",
     "VALUE_POINTS",
@@ -494,13 +496,16 @@ def replan_surveys(ex: Any, uav: str, *, levels: int = LEVELS, timeout: float = 
     """The regions ``uav`` surveys next, in order: the same compilation as
     :func:`plan_surveys`, made again from the mission as it stands (the rover where it is, what
     is known, the UAV where it is with what is left of its budget, the other UAVs' surveys
-    under way). The plan manager calls it whenever the UAV finishes a survey. ``timeout`` is a
-    safeguard as in :func:`plan_surveys`: a replan cut short by a busy machine would end the
-    UAV's surveys, and the mission's outcome would depend on the load.
-    """
-    from dataclasses import replace
+    under way). The plan manager calls it whenever the UAV finishes a survey, and for an idle
+    UAV when the rover takes a new route. ``timeout`` is a safeguard as in
+    :func:`plan_surveys`: a replan cut short by a busy machine would end the UAV's surveys, and
+    the mission's outcome would depend on the load.
 
-    st, spec = ex._uav[uav], ex.uavs[uav]
+    When the engine's answer is no survey at all (the decision model values none of the
+    regions left, or the engine fails), the UAV's budget is not left idle: it surveys the next
+    unknown region on the rover's route ahead that it can afford (:func:`route_ahead`).
+    """
+    st = ex._uav[uav]
     busy = {ex.pg.node(s["current"])["region"] for n, s in ex._uav.items() if s["current"]}
     known = busy | set(ex.reported) | set(ex.sensed)  # a result in: the executor skips it
     todo = [
@@ -510,6 +515,13 @@ def replan_surveys(ex: Any, uav: str, *, levels: int = LEVELS, timeout: float = 
     ]
     if not todo or st["budget"] <= 0:
         return []
+    return _valued_surveys(ex, uav, todo, levels, timeout) or route_ahead(ex, uav, todo)
+
+
+def _valued_surveys(ex: Any, uav: str, todo: list, levels: int, timeout: float) -> list[str]:
+    from dataclasses import replace
+
+    st, spec = ex._uav[uav], ex.uavs[uav]
     nominal = ex.survey_values(uav, {})[0]
     if not math.isfinite(nominal):
         return []
@@ -540,3 +552,31 @@ def replan_surveys(ex: Any, uav: str, *, levels: int = LEVELS, timeout: float = 
     except InputError:
         return []
     return [names[a][1] for a in actions if a in names]
+
+
+def route_ahead(ex: Any, uav: str, todo: list) -> list[str]:
+    """The first of ``todo`` (uncertain regions without a result) that the rover's current
+    route enters, among those ``uav`` can still fly to and survey within its budget; [] if none.
+
+    The decision model sees a region through the crossings it lies on, and values little a
+    blockage whose way round stays inside the corridor; yet a result that comes before the
+    rover sees the region lets it take the way round early. A UAV whose engine plans nothing
+    more spends what is left on that, as MoveTo-scout's UAVs do.
+
+    >>> route_ahead(ex, "uav1", [])  # doctest: +SKIP
+    []
+    """
+    leg = ex.leg
+    if leg is None or not len(leg.cells):
+        return []
+    st, spec = ex._uav[uav], ex.uavs[uav]
+    hits = []
+    for r in todo:
+        inside = np.flatnonzero(r.contains(leg.cells))
+        if inside.size:
+            hits.append((int(inside[0]), r.name, r.centre))
+    for _, name, centre in sorted(hits):
+        need = flight_time(st["pos"], centre, ex.world.grid.resolution, spec.speed)
+        if need + spec.survey_time <= st["budget"] + 1e-9:
+            return [name]
+    return []
