@@ -2,9 +2,11 @@
 placed by hand), default options.
 
 For every world of the family (``missions.family.sample_world_of``; the map without its
-uncertain patches): the first sequence's tube route and route by homotopy class against the
-grid optimum, the first sequence's crossing cost against the optimum, and |crossing cost -
-route cost| / route cost over the 10 cheapest sequences (tube routes). One JSON line per world,
+uncertain patches): the first sequence's route (``CorridorPlan.route``'s default, the cheaper
+of the two rules), tube route and route by homotopy class against the grid optimum, the first
+sequence's crossing cost against the optimum, and |crossing cost - route cost| / route cost
+over the 10 cheapest sequences (default routes; ``over_tube``: the share over 0.5 % with tube
+routes). One JSON line per world,
 then a summary (docs/corridors.md, "Accuracy").
 
     .venv/bin/python benchmarks/bench_family_accuracy.py --json family-accuracy.jsonl
@@ -39,16 +41,20 @@ def measure(spec, index: int) -> dict:
     optimum = shortest_path(grid, m.start, m.goal).cost
     seqs = plan.k_best(LIMIT)
     routes = [plan.route(q, grid).cost for q in seqs]
+    tubes = [plan.route(q, grid, by="cuts").cost for q in seqs]
     err = [abs(q.crossing_cost - r) / r for q, r in zip(seqs, routes, strict=True)]
+    err_tube = [abs(q.crossing_cost - r) / r for q, r in zip(seqs, tubes, strict=True)]
     return {
         "world": index,
         "map": m.name.rsplit("-w", 1)[0],
         "first": routes[0] / optimum - 1,
+        "first_tube": tubes[0] / optimum - 1,
         "first_homotopy": plan.route(seqs[0], grid, by="homotopy").cost / optimum - 1,
         "first_crossing": seqs[0].crossing_cost / optimum - 1,
         "median": float(np.median(err)),
         "worst": float(max(err)),
         "over": float(np.mean(np.asarray(err) > 0.005)),
+        "over_tube": float(np.mean(np.asarray(err_tube) > 0.005)),
         "n": len(seqs),
     }
 
@@ -65,12 +71,14 @@ def summary(rows: list[dict]) -> str:
     return "\n".join(
         [
             f"worlds planned: {len(ok)} (of {len(rows)})",
-            f"first tube route > 0.1 % above the optimum: {above('first')}",
+            f"first route > 0.1 % above the optimum: {above('first')}",
+            f"first tube route > 0.1 % above: {above('first_tube')}",
             f"first route by homotopy > 0.1 % above: {above('first_homotopy')}",
             f"first crossing cost > 0.1 % above: {len(above('first_crossing'))} worlds",
             f"sequences over 0.5 % off their route: {100 * over.mean():.1f} % "
             f"(worlds with one: {int((worst > 0.005).sum())}); worst {100 * worst.max():.1f} %, "
             f"median of the worlds' medians {100 * np.median([r['median'] for r in ok]):.3f} %",
+            f"with tube routes: {100 * np.mean([r['over_tube'] for r in ok]):.1f} % over 0.5 %",
         ]
     )
 

@@ -143,8 +143,38 @@ def test_homotopy_routes_cross_a_link_whose_cut_walls_off_the_optimum(shared_dat
     plan, grid = w.plan.plan, w.mission.grid
     optimum = shortest_path(grid, tuple(w.mission.start), tuple(w.mission.goal)).cost
     best = plan.best()
-    assert plan.route(best, grid).cost > optimum * 1.005  # the tube's
+    assert plan.route(best, grid, by="cuts").cost > optimum * 1.005  # the tube's
     assert plan.route(best, grid, by="homotopy").cost == pytest.approx(optimum, rel=1e-9)
+    assert plan.route(best, grid).cost == pytest.approx(optimum, rel=1e-9)  # the default's
+
+
+@pytest.mark.parametrize(("seed", "margin", "k"), [(12, "10%", 6), (37, "20%", 10)])
+def test_the_default_route_is_the_cheaper_of_the_tube_and_the_homotopy_class(seed, margin, k):
+    """Blob clutter, 160², 15 %. Seed 12 at 10 %: the optimum passes c4's end regions without
+    entering c4's cells, so it steps on no cut of c4 or c5 and the first sequence's tube route
+    is 8.9 % dearer; its route by homotopy class is the optimum, and that is the route
+    ``route`` gives. Seed 37 at 20 %: c7 and c8 run side by side with no ray between them, so
+    [c2, c7, c9] and [c2, c8, c9] have one class route; it crosses c8's cut instead of c7's,
+    so it is [c2, c8, c9]'s, and [c2, c7, c9] keeps its tube route. Every route is one of the
+    two, never dearer than the tube's, the first is the optimum and no two share one."""
+    from filterplan.maps.synthetic import blob_terrain, corner_cells
+
+    cost = blob_terrain(160, seed=seed, coverage=0.15)
+    grid = CostGrid(cost)
+    start, goal = corner_cells(cost)
+    plan = plan_corridors(grid, start, goal, margin)
+    optimum = shortest_path(grid, start, goal).cost
+    seqs = plan.k_best(k)
+    assert plan.route(seqs[0], grid).cost == pytest.approx(optimum, rel=1e-9)
+    routes, cheaper_class = [], 0
+    for q in seqs:
+        tube, hom = (plan.route(q, grid, by=b) for b in ("cuts", "homotopy"))
+        r = plan.route(q, grid)
+        assert r.cells in (tube.cells, hom.cells) and r.cost <= tube.cost
+        cheaper_class += hom.cost < tube.cost * (1 - 1e-9)
+        routes.append(r)
+    assert cheaper_class > 0
+    assert len({tuple(r.cells) for r in routes}) == len(routes)
 
 
 @pytest.mark.parametrize("world", [137, 243, 246])

@@ -10,8 +10,8 @@ returned path's cost is its exact cost on the *unmodified* grid.
   ``radius``, around) the paths found so far.
 * ``homotopy``: the best path of each of the k cheapest homotopy classes within the corridor
   plan's cost bound (an exact, idealised stand-in for sampling homotopy planners).
-* ``corridors``: the corridor plan's sequences, each turned into the optimal grid path that
-  stays inside the cells of its corridors (:func:`sequence_path`).
+* ``corridors``: the corridor plan's sequences, each turned into its route
+  (:func:`sequence_path`).
 """
 
 from __future__ import annotations
@@ -492,8 +492,8 @@ def homotopy_classes(
 
 # -- corridor plan ---------------------------------------------------------------------------
 def sequence_path(grid: CostGrid, result: Any, sequence: Any) -> GridPath:
-    """The path a corridor sequence stands for: its route (:meth:`CorridorPlan.route`, the
-    cheapest path that crosses no cut of a corridor outside the sequence), its cost
+    """The path a corridor sequence stands for: its route (:meth:`CorridorPlan.route`'s
+    default, the cheaper of its tube route and its route by homotopy class), its cost
     re-evaluated on ``grid``. NoPathError if the sequence has no route.
 
     >>> import numpy as np

@@ -305,7 +305,7 @@ class CorridorPlan(_Model):
         grid: Any,
         *,
         start: Any = None,
-        by: Literal["cuts", "homotopy"] = "cuts",
+        by: Literal["best", "cuts", "homotopy"] = "best",
     ) -> Any:
         """The best grid path that stays in a sequence's corridors (a ``GridPath``).
 
@@ -313,9 +313,11 @@ class CorridorPlan(_Model):
         one, say); ``start`` a cell (default: the plan's start). The path is 8-connected, cuts
         no corner and uses only passable cells of the corridors and of their end regions'
         zones, from ``start`` to the plan's goal; NoPathError if they hold none. ``by``: what
-        "stays in" means — ``"cuts"`` (the default: never across the cross-cut of a corridor
-        the sequence does not use) or ``"homotopy"`` (round the route choices as the
-        sequence's chain of medians goes, anywhere in the region; docs/corridors.md).
+        "stays in" means — ``"cuts"`` (never across the cross-cut of a corridor the sequence
+        does not use), ``"homotopy"`` (round the route choices as the sequence's chain of
+        medians goes, anywhere in the region) or ``"best"`` (the default: the cheaper of the
+        two, since each misreads the optimum in places where the other does not;
+        docs/corridors.md).
 
         >>> plan.route(plan.best(), grid).cost  # doctest: +SKIP
         122.57

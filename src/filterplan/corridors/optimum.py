@@ -147,9 +147,9 @@ def optimum_first(
 
 
 def _tube_dearer(plan: CorridorPlan, grid: CostGrid, seq: Sequence, first: Sequence) -> bool:
-    """Whether the optimum's sequence has a dearer route through its cuts (``route``'s
-    default) than the first one: then the cuts and the homotopy class disagree about it, and
-    putting it first would make the default route of the first sequence worse, not better."""
+    """Whether the optimum's sequence has a dearer route (``route``'s default, the cheaper of
+    its tube route and its route by homotopy class) than the first one: then putting it first
+    would make the first sequence's route worse, not better."""
     return plan.route(seq, grid).cost > plan.route(first, grid).cost * (1 + 1e-9)
 
 

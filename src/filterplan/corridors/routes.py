@@ -7,7 +7,8 @@ the sequence's order. Without that last rule a route could slip round the end of
 cut through a neighbour's cells and stand for another sequence (two sequences, one route, and a
 sequence cost that is not its route's). The search runs on the tube's bounding box only.
 
-``by="homotopy"`` asks for the route by homotopy class instead: the cheapest path through the
+``by="homotopy"`` asks for the route by homotopy class instead, and ``by="best"`` (the default)
+for the cheaper of the two: the cheapest path through the
 region's passable cells that goes round the plan's route choices as the sequence's chain of
 medians does (its word of ray crossings, :mod:`filterplan.corridors.homotopy`), wherever the
 cuts lie — through the cells of a short link the sequence does not use, say, where the cut of
@@ -32,6 +33,8 @@ __all__ = ["sequence_route", "tube_mask"]
 
 #: cut layers from here on are soft: a stub in the cells of a corridor the route also uses
 SOFT = 1 << 20
+#: how many of the cheapest sequences may own a route by homotopy class by their cuts
+LOOKAHEAD = 256
 
 
 def _pairs(plan: CorridorPlan, sequence: Any) -> list[tuple[str, int]]:
@@ -101,12 +104,13 @@ def sequence_route(
     grid: CostGrid,
     *,
     start: Any = None,
-    by: str = "cuts",
+    by: str = "best",
 ) -> GridPath:
     """The cheapest path from ``start`` (default the plan's) to the goal inside the tube
-    (``by="cuts"``) or round the route choices as the sequence's chain goes
+    (``by="cuts"``), round the route choices as the sequence's chain goes
     (``by="homotopy"``: from a ``start`` of its own the chain is joined where the fewest steps
-    from there meet it, :func:`filterplan.corridors.homotopy.chain_word`).
+    from there meet it, :func:`filterplan.corridors.homotopy.chain_word`), or the cheaper of
+    the two (``by="best"``, the default).
 
     Examples
     --------
@@ -122,9 +126,7 @@ def sequence_route(
     >>> len({r.cells[len(r.cells) // 2][1] < 20 for r in routes})   # one north, one south
     2
     """
-    from filterplan.corridors._kernels import cut_route
     from filterplan.maps.grid import CostGrid
-    from filterplan.navigation.dijkstra import half_steps
 
     if not isinstance(grid, CostGrid):
         raise InputError(f"grid must be a CostGrid, got {type(grid).__name__}")
@@ -134,12 +136,90 @@ def sequence_route(
             f"{plan.map.width}x{plan.map.height} map"
         )
     s = plan.start if start is None else grid.check_cell(start, "start")
-    g = plan.goal
     pairs = _pairs(plan, sequence)
     if by == "homotopy":
         return _homotopy_route(plan, pairs, grid, s, start)
-    if by != "cuts":
-        raise InputError(f"by must be 'cuts' or 'homotopy', got {by!r}")
+    if by == "cuts":
+        return _tube_route(plan, pairs, grid, s, start)
+    if by != "best":
+        raise InputError(f"by must be 'best', 'cuts' or 'homotopy', got {by!r}")
+    return _best_route(plan, pairs, grid, s, start)
+
+
+def _best_route(
+    plan: CorridorPlan,
+    pairs: list[tuple[str, int]],
+    grid: CostGrid,
+    s: tuple[int, int],
+    start: Any,
+) -> GridPath:
+    """The cheaper of the tube route and the route by homotopy class (the tube's on a tie).
+
+    Each rule misreads the optimum where the other does not: the tube where the optimum
+    crosses an unused corridor's cut (a short link across an open junction), the class where
+    a cut and a small hole beside the median disagree about which sequence the optimum is.
+    Both stand for the sequence (its own cuts crossed, or its chain's way round the route
+    choices), so the cheaper one is its route — unless the route by homotopy class leaves the
+    sequence's tube and lies in another sequence's: two parallel corridors without a ray
+    between them have one class, and that route is the other one's."""
+    routes = []
+    for rule in (_tube_route, _homotopy_route):
+        try:
+            routes.append(rule(plan, pairs, grid, s, start))
+        except NoPathError:
+            continue
+    if len(routes) == 2 and _goes_another_way(plan, pairs, routes[1], own_start=start is None):
+        routes.pop()
+    if not routes:
+        raise NoPathError(f"no route in the corridors of {' '.join(c for c, _ in pairs)}")
+    return min(routes, key=lambda r: r.cost)  # stable: the tube route first
+
+
+def _goes_another_way(
+    plan: CorridorPlan, pairs: list[tuple[str, int]], route: GridPath, *, own_start: bool
+) -> bool:
+    """Whether ``route`` leaves the tube of ``pairs`` and lies in the tube of another of the
+    plan's ``LOOKAHEAD`` cheapest sequences: then it is that sequence's way by the cuts'
+    account. From a start of its own (a rover under way) a route is never another's."""
+    if not own_start:
+        return False
+    shape = (plan.map.height, plan.map.width)
+    cells = np.asarray(route.cells, dtype=np.int64).reshape(-1, 2)
+    xs, ys = cells[:, 0], cells[:, 1]
+    own = labels_decode(plan.cuts, shape)[ys, xs]
+    stub = labels_decode(plan.cut_stubs, shape)[ys, xs] if plan.cut_stubs else np.full(len(xs), -1)
+    part = labels_decode(plan.corridor_cells, shape)[ys, xs]
+    index = {c.id: k for k, c in enumerate(plan.corridors)}
+    n = len(plan.corridors)
+
+    def inside(ids: set[int]) -> bool:  # the test of _room, on the route's cells only
+        used = np.zeros(n + 2, dtype=bool)
+        used[list(ids)] = True
+        ok = (used[own] | (own < 0)) & (used[stub] | used[part] | (stub < 0))
+        return bool(ok.all())
+
+    mine = {index[cid] for cid, _ in pairs}
+    if inside(mine):
+        return False
+    for q in plan.sequences(limit=LOOKAHEAD):
+        ids = {index[c] for c in q.corridors}
+        if ids != mine and inside(ids):
+            return True
+    return False
+
+
+def _tube_route(
+    plan: CorridorPlan,
+    pairs: list[tuple[str, int]],
+    grid: CostGrid,
+    s: tuple[int, int],
+    start: Any,
+) -> GridPath:
+    """The cheapest path from ``s`` to the goal inside the tube of ``pairs``."""
+    from filterplan.corridors._kernels import cut_route
+    from filterplan.navigation.dijkstra import half_steps
+
+    g = plan.goal
     mask, layer = _room(plan, pairs)
     mask[s[1], s[0]] = True
     mask[g[1], g[0]] = True

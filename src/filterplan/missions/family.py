@@ -306,7 +306,8 @@ def sample_world_of(spec: FamilySpec, index: int) -> SampledWorld:
     plan = result.plan
     best = plan.best()
     assert best is not None  # plan_corridors_full found a plan: it has a sequence
-    route = np.asarray(plan.route(best, grid).cells, dtype=np.int64)
+    # the tube route, as when the spec was committed: a world's patches stay where they were
+    route = np.asarray(plan.route(best, grid, by="cuts").cells, dtype=np.int64)
     regions, on_route = _patches(spec, plan, route, rng, start, goal, grid.shape)
     steps = np.abs(np.diff(route, axis=0)).sum(axis=1)
     length = float(np.where(steps == 2, math.sqrt(2), 1.0).sum() * grid.resolution)
