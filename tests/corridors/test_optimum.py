@@ -89,20 +89,25 @@ def test_a_tie_at_regret_zero_goes_the_optimums_way():
     assert second.cost == pytest.approx(plan.route(second, grid).cost, rel=1e-3)
 
 
-def test_mending_never_makes_the_default_route_of_the_first_sequence_worse():
+def test_where_the_cuts_and_the_class_disagree_the_optimums_sequence_goes_first():
     """Blob clutter 1024², 20 %, corner to corner, 5 %: the optimum's own sequence (by its
-    word) has a route through its cuts 1.3 % above the optimum, the first sequence's 0.4 %; the
-    cuts and the homotopy class disagree there, and the plan stays as the cuts made it."""
+    word) has a tube route 1.3 % above the optimum, the first sequence by the cuts 0.4 %. While
+    ``route``'s default was the tube route, mending it first would have made the first route
+    worse, and the plan stayed as the cuts made it. With the cheaper of the tube route and the
+    route by homotopy class as the default its route is the optimum, so it is mended first:
+    first route and first crossing cost are the optimum's."""
     cost = blob_terrain(1024, seed=0, coverage=0.2)
     grid = CostGrid(cost)
     start, goal = corner_cells(cost)
     optimum = shortest_path(grid, start, goal).cost
     plan = plan_corridors(grid, start, goal, "5%")
     path = np.asarray(shortest_path(grid, start, goal).cells)
+    best = plan.best()
     seq = optimum_sequence(plan, path)
-    assert seq is not None and seq.corridors != plan.best().corridors
-    assert plan.route(seq, grid).cost > plan.route(plan.best(), grid).cost
-    assert plan.route(plan.best(), grid).cost < optimum * 1.005
+    assert seq is not None and seq.corridors == best.corridors
+    assert plan.route(best, grid, by="cuts").cost > optimum * 1.005
+    assert plan.route(best, grid).cost == pytest.approx(optimum, rel=1e-9)
+    assert abs(best.crossing_cost - optimum) <= len(best.corridors) / plan.cost_scale
 
 
 @pytest.mark.parametrize(("seed", "margin"), [(12, "10%"), (4, "20%"), (23, "10%")])
