@@ -132,7 +132,7 @@ def optimum_first(
         # what the sequences sharing them were charged
         if is_first and all(regrets[p] == 0.0 for p in on):
             return plan
-        if not is_first and _tube_dearer(plan, grid, seq, first):
+        if not is_first and _route_dearer(plan, grid, seq, first):
             return plan
         regrets.update(dict.fromkeys(on, 0.0))
         if not is_first and seq.cost_units == first.cost_units:  # a tie the other way
@@ -146,10 +146,19 @@ def optimum_first(
     return plan
 
 
-def _tube_dearer(plan: CorridorPlan, grid: CostGrid, seq: Sequence, first: Sequence) -> bool:
+def _route_dearer(plan: CorridorPlan, grid: CostGrid, seq: Sequence, first: Sequence) -> bool:
     """Whether the optimum's sequence has a dearer route (``route``'s default, the cheaper of
     its tube route and its route by homotopy class) than the first one: then putting it first
-    would make the first sequence's route worse, not better."""
+    would make the first sequence's route worse, not better. Its route by homotopy class costs
+    the optimum (the optimal path has its word), so that is the default route unless it is
+    another sequence's way by the cuts (``routes._goes_another_way``), and nothing else need be
+    searched."""
+    from filterplan.corridors.routes import _goes_another_way
+
+    by_class = plan.route(seq, grid, by="homotopy")
+    optimal = by_class.cost <= plan.optimal_cost * (1 + 1e-9)
+    if optimal and not _goes_another_way(plan, _pairs(seq), by_class, own_start=True):
+        return False  # the optimum: no route of the first sequence is cheaper
     return plan.route(seq, grid).cost > plan.route(first, grid).cost * (1 + 1e-9)
 
 
