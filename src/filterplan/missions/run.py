@@ -29,6 +29,8 @@ from filterplan.manager.build import CorridorContext, ScheduledSurvey, build_pla
 from filterplan.manager.regions import UncertainRegion
 
 if TYPE_CHECKING:  # pragma: no cover
+    from filterplan.manager.executor import Execution
+    from filterplan.manager.policies import Policy
     from filterplan.manager.simulation import World
     from filterplan.missions.scenario import Scenario
 
@@ -372,74 +374,106 @@ def run_mission(
     >>> round(run_mission(crossroads, "oracle", seed=2).mission_time, 1)
     113.4
     """
-    from filterplan.manager.executor import Executor
     from filterplan.manager.policies import get_policy
-    from filterplan.missions import strategies
 
     if strategy not in STRATEGIES:
         raise InputError(f"unknown strategy {strategy!r}; valid: {', '.join(STRATEGIES)}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed must be an integer >= 0, got {seed!r}")
     pol = get_policy(policy) if strategy == "filter" else None
-    if prepared is not None:
-        m = prepared.mission
-    elif isinstance(scenario, Mission):
-        m = scenario
-    else:
-        sc = _scenario(scenario)
-        m = Mission.of(sc)
-    if strategy == "filter" and prepared is None:
-        if isinstance(scenario, Mission):
-            prepared = prepare_mission(m, task_planner=task_planner)
-        else:
-            prepared = _prepared(m, (str(sc.base_dir), sc.model_dump_json()), task_planner)
+    m, prepared = _mission_and_plans(scenario, strategy, prepared, task_planner)
     if world is None:
         world = m.world(seed, noise)
-    rover, start, goal = m.rover, m.start, m.goal
-    sensing = m.sensing_range
-    scheduled: list[dict[str, Any]] = []
-    planner_used = None
+    if strategy == "filter":
+        assert prepared is not None and pol is not None
+        ex = _run_filter(prepared, world, pol, seed=seed, check=check)
+    else:
+        ex = _run_baseline(m, strategy, world)
+    return _result(m, strategy, pol, seed, world, ex, prepared if strategy == "filter" else None)
+
+
+def _mission_and_plans(
+    scenario: Any, strategy: str, prepared: MissionPlan | None, task_planner: str
+) -> tuple[Mission, MissionPlan | None]:
+    """The mission to run and, for the filter strategy, its plans (made once per scenario)."""
+    if prepared is not None:
+        return prepared.mission, prepared
+    if isinstance(scenario, Mission):
+        m = scenario
+        if strategy == "filter":
+            prepared = prepare_mission(m, task_planner=task_planner)
+        return m, prepared
+    sc = _scenario(scenario)
+    m = Mission.of(sc)
+    if strategy == "filter":
+        prepared = _prepared(m, (str(sc.base_dir), sc.model_dump_json()), task_planner)
+    return m, prepared
+
+
+def _run_baseline(m: Mission, strategy: str, world: World) -> Execution:
+    """One of the baselines of :mod:`filterplan.missions.strategies` on ``world``."""
+    from filterplan.manager.executor import Execution
+    from filterplan.missions import strategies
+
+    rover, start, goal, sensing = m.rover, m.start, m.goal, m.sensing_range
     if strategy == "moveto":
-        ex = strategies.run_moveto(world, start, goal, sensing_range=sensing, rover=rover)
-    elif strategy == "moveto-scout":
-        ex = strategies.run_moveto_scout(
+        return strategies.run_moveto(world, start, goal, sensing_range=sensing, rover=rover)
+    if strategy == "moveto-scout":
+        return strategies.run_moveto_scout(
             world, start, goal, m.uavs, sensing_range=sensing, rover=rover
         )
-    elif strategy == "oracle":
-        try:
-            ex = strategies.run_oracle(world, start, goal, rover=rover)
-        except NoPathError:
-            from filterplan.manager.executor import Execution
+    try:
+        return strategies.run_oracle(world, start, goal, rover=rover)
+    except NoPathError:  # the goal is cut off in this world: the oracle fails too
+        ex = Execution(success=False, mission_time=math.nan, distance=0.0)
+        ex.trajectories = {rover: [(0.0, float(start[0]), float(start[1]))]}
+        return ex
 
-            ex = Execution(success=False, mission_time=math.nan, distance=0.0)
-            ex.trajectories = {rover: [(0.0, float(start[0]), float(start[1]))]}
-    else:
-        assert prepared is not None and pol is not None
-        pg = build_plan_graph(
-            prepared.ctx, surveys=prepared.surveys, regions=prepared.regions, rover=rover
-        )
-        executor = Executor(
-            pg,
-            prepared.ctx,
-            world,
-            policy=pol,
-            rover=rover,
-            goal=goal,
-            margin=m.margin,
-            sensing_range=sensing,
-            uavs=m.uavs,
-            check=check,
-            seed=seed,
-            survey_planner=_survey_replanner(prepared),
-        )
-        ex = executor.run()
-        # the planning notes open the log, in the order they were written
-        ex.decisions[:0] = [{"time": 0.0, "kind": "note", "reason": n} for n in prepared.notes]
-        planner_used = prepared.task_planner
-        scheduled = [
-            {"region": s.region, "uav": s.uav, "start": s.start, "end": s.end}
-            for s in prepared.surveys
-        ]
+
+def _run_filter(
+    prepared: MissionPlan, world: World, pol: Policy, *, seed: int, check: bool
+) -> Execution:
+    """The plan manager executing the mission's plan graph on ``world``."""
+    from filterplan.manager.executor import Executor
+
+    m = prepared.mission
+    pg = build_plan_graph(
+        prepared.ctx, surveys=prepared.surveys, regions=prepared.regions, rover=m.rover
+    )
+    executor = Executor(
+        pg,
+        prepared.ctx,
+        world,
+        policy=pol,
+        rover=m.rover,
+        goal=m.goal,
+        margin=m.margin,
+        sensing_range=m.sensing_range,
+        uavs=m.uavs,
+        check=check,
+        seed=seed,
+        survey_planner=_survey_replanner(prepared),
+    )
+    ex = executor.run()
+    # the planning notes open the log, in the order they were written
+    ex.decisions[:0] = [{"time": 0.0, "kind": "note", "reason": n} for n in prepared.notes]
+    return ex
+
+
+def _result(
+    m: Mission,
+    strategy: str,
+    pol: Policy | None,
+    seed: int,
+    world: World,
+    ex: Execution,
+    prepared: MissionPlan | None,
+) -> MissionResult:
+    """What happened, as a :class:`MissionResult`."""
+    scheduled = [
+        {"region": s.region, "uav": s.uav, "start": s.start, "end": s.end}
+        for s in (prepared.surveys if prepared is not None else [])
+    ]
     return MissionResult(
         scenario=m.name,
         strategy=strategy,
@@ -456,7 +490,7 @@ def run_mission(
         turn_backs=ex.turn_backs,
         surveys=ex.surveys,
         world=dict(world.blocked),
-        task_planner=planner_used,
+        task_planner=None if prepared is None else prepared.task_planner,
         scheduled_surveys=scheduled,
         decisions=ex.decisions,
         trajectories={r: [(p[1], p[2]) for p in tr] for r, tr in ex.trajectories.items()},
