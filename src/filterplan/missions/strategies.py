@@ -180,43 +180,12 @@ def run_moveto_scout(
     for n, u in uavs.items():
         r.out.trajectories[n] = [(0.0, float(u.start[0]), float(u.start[1]))]
     surveyed: set[str] = set()
-    res = world.grid.resolution
-
-    def dispatch() -> None:
-        # each idle UAV takes the next region on the path it can afford, in path order
-        assert r.path is not None
-        taken = surveyed | set(r.sensed) | {s["busy"][1] for s in uav.values() if s["busy"]}
-        for n, st in uav.items():
-            if st["busy"] is not None:
-                continue
-            spec = uavs[n]
-            for name in _on_path(world, r.path, taken):
-                c = world.region(name).centre
-                dt = flight_time(st["pos"], c, res, spec.speed) + spec.survey_time
-                if dt <= st["budget"] + 1e-9:
-                    st["budget"] -= dt
-                    st["busy"] = (r.t + dt, name)
-                    st["pos"] = c
-                    r.out.trajectories[n] += [(r.t + dt - spec.survey_time, *c), (r.t + dt, *c)]
-                    taken.add(name)
-                    r.out.timeline.append(
-                        {
-                            "robot": n,
-                            "task": f"Survey({name})",
-                            "label": f"Survey({name})",
-                            "start": r.t,
-                            "end": r.t + dt,
-                            "status": "success",
-                        }
-                    )
-                    break
-
     for _ in range(10_000):
-        dispatch()
+        _dispatch(r, uav, uavs, surveyed)
         due = min((s["busy"] for s in uav.values() if s["busy"]), default=None)
         assert r.path is not None
         dr = drive(world, r.path, r.t, sensing_range, r.sensed)
-        if due is not None and due[0] < dr.end_time:
+        if due is not None and due[0] < dr.end_time:  # a report comes first: stop there
             i = int(np.searchsorted(dr.times, due[0] - 1e-9, side="left"))
             dr = Drive(
                 dr.cells[: i + 1],
@@ -228,26 +197,69 @@ def run_moveto_scout(
         r.record(dr)
         if dr.reached_end:
             return r.finish()
-        news = bool(dr.sensed and any(b for _, _, b in dr.sensed)) or dr.obstructed_by
-        for n, st in uav.items():
-            if st["busy"] is not None and st["busy"][0] <= r.t + 1e-9:
-                name = st["busy"][1]
-                st["busy"] = None
-                surveyed.add(name)
-                rep = world.survey_report(name, uavs[n].miss_rate)
-                r.out.surveys += 1
-                r.log(
-                    "survey",
-                    f"{n} surveyed {name}: reported {'blocked' if rep else 'clear'}",
-                    region=name,
-                    blocked=rep,
-                )
-                if rep:
-                    r.blocked.add(name)
-                news = True
-        if news and not r.plan("news"):
+        seen = any(b for _, _, b in dr.sensed) or dr.obstructed_by is not None
+        reported = _reports(r, uav, uavs, surveyed)  # every report due, whatever was seen
+        if (seen or reported) and not r.plan("news"):
             return r.out
     raise NoPathError("moveto did not reach the goal in 10000 drives")  # pragma: no cover
+
+
+def _dispatch(
+    r: _Rover, uav: dict[str, _UavState], specs: Mapping[str, UavSpec], surveyed: set[str]
+) -> None:
+    """Each idle UAV takes the next region on the rover's path it can afford, in path order."""
+    assert r.path is not None
+    res = r.world.grid.resolution
+    taken = surveyed | set(r.sensed) | {s["busy"][1] for s in uav.values() if s["busy"]}
+    for n, st in uav.items():
+        if st["busy"] is not None:
+            continue
+        spec = specs[n]
+        for name in _on_path(r.world, r.path, taken):
+            c = r.world.region(name).centre
+            dt = flight_time(st["pos"], c, res, spec.speed) + spec.survey_time
+            if dt <= st["budget"] + 1e-9:
+                st["budget"] -= dt
+                st["busy"] = (r.t + dt, name)
+                st["pos"] = c
+                r.out.trajectories[n] += [(r.t + dt - spec.survey_time, *c), (r.t + dt, *c)]
+                taken.add(name)
+                r.out.timeline.append(
+                    {
+                        "robot": n,
+                        "task": f"Survey({name})",
+                        "label": f"Survey({name})",
+                        "start": r.t,
+                        "end": r.t + dt,
+                        "status": "success",
+                    }
+                )
+                break
+
+
+def _reports(
+    r: _Rover, uav: dict[str, _UavState], specs: Mapping[str, UavSpec], surveyed: set[str]
+) -> bool:
+    """The surveys that end by now report (a region reported blocked becomes an obstacle);
+    True when any did (the rover replans on every result)."""
+    news = False
+    for n, st in uav.items():
+        if st["busy"] is not None and st["busy"][0] <= r.t + 1e-9:
+            name = st["busy"][1]
+            st["busy"] = None
+            surveyed.add(name)
+            rep = r.world.survey_report(name, specs[n].miss_rate)
+            r.out.surveys += 1
+            r.log(
+                "survey",
+                f"{n} surveyed {name}: reported {'blocked' if rep else 'clear'}",
+                region=name,
+                blocked=rep,
+            )
+            if rep:
+                r.blocked.add(name)
+            news = True
+    return news
 
 
 def run_oracle(world: World, start: Cell, goal: Cell, *, rover: str = "rover") -> Execution:
