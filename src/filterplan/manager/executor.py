@@ -460,29 +460,7 @@ class Executor:
             rng=np.random.default_rng(self.seed),
             reachable=self._reachable,
         )
-        dist, _ = graph.shortest(blocked)
-        views, shift = [], math.inf
-        for o, v in zip(options, values, strict=True):
-            if o.kind == "edge":
-                e, route = o.edge, routes[id(o)][1]
-                assert e is not None  # an "edge" option has its edge
-                model = e.cost_given(blocked) + dist.get(e.dst, math.inf)
-                corr = route.cost - model if math.isfinite(model) else 0.0
-                if route.cost <= best_route + 1e-9:
-                    shift = corr
-                width, count = self._option_facts(e)
-                # among equals: fewer crossings, and carrying on before turning back
-                tie = 1e-6 * len(routes[id(o)][0]) + (1e-4 if e.key[0] == "back" else 0.0)
-                views.append(
-                    OptionView(o.label, "edge", route.cost + tie, v + corr + tie, width, count)
-                )
-        for o, v in zip(options, values, strict=True):
-            if o.kind == "wait":
-                corr = 0.0 if not math.isfinite(shift) else shift
-                nominal = max(0.0, o.until - self.t) + best_route
-                views.append(OptionView(o.label, "wait", nominal, v + corr, wait_until=o.until))
-        order = {o.label: k for k, o in enumerate(options)}
-        views.sort(key=lambda ov: order[ov.name])
+        views = self._views(options, values, routes, graph, blocked, best_route)
         used = sorted(f"survey({r})" for r in self.reported)
         view = ChoiceView(here, self.t, views, informed_by=used)
         dec = self.policy.choose(view)
@@ -508,6 +486,43 @@ class Executor:
         seq, route = routes[id(chosen)]
         assert chosen.edge is not None  # not a wait: an "edge" option
         self._take(chosen.edge, seq, route)
+
+    def _views(
+        self,
+        options: list[Option],
+        values: list[float],
+        routes: dict[int, Any],
+        graph: Graph,
+        blocked: frozenset,
+        best_route: float,
+    ) -> list[OptionView]:
+        """What the policy sees of each option: its route's cost and its value carried over to
+        that route (the rollouts' value plus the route's cost above the model's), in the
+        options' order; waits are shifted as the best route is."""
+        dist, _ = graph.shortest(blocked)
+        views, shift = [], math.inf
+        for o, v in zip(options, values, strict=True):
+            if o.kind == "edge":
+                e, route = o.edge, routes[id(o)][1]
+                assert e is not None  # an "edge" option has its edge
+                model = e.cost_given(blocked) + dist.get(e.dst, math.inf)
+                corr = route.cost - model if math.isfinite(model) else 0.0
+                if route.cost <= best_route + 1e-9:
+                    shift = corr
+                width, count = self._option_facts(e)
+                # among equals: fewer crossings, and carrying on before turning back
+                tie = 1e-6 * len(routes[id(o)][0]) + (1e-4 if e.key[0] == "back" else 0.0)
+                views.append(
+                    OptionView(o.label, "edge", route.cost + tie, v + corr + tie, width, count)
+                )
+        for o, v in zip(options, values, strict=True):
+            if o.kind == "wait":
+                corr = 0.0 if not math.isfinite(shift) else shift
+                nominal = max(0.0, o.until - self.t) + best_route
+                views.append(OptionView(o.label, "wait", nominal, v + corr, wait_until=o.until))
+        order = {o.label: k for k, o in enumerate(options)}
+        views.sort(key=lambda ov: order[ov.name])
+        return views
 
     def _update_plan(self, blocked: frozenset) -> bool:
         """The corridor update operator, at an end region, once blockages are known: the plan
