@@ -175,3 +175,22 @@ def test_the_route_ahead_is_surveyed_within_the_budget():
     budget = to_channel + uav.survey_time + 1.0
     _, runs = _puddle_mission(flight_budget=budget)
     assert _surveyed(runs[False]) == ["north-channel"]
+
+
+def test_the_route_ahead_is_not_surveyed_when_the_rover_would_see_it_first():
+    """A puddle on the northern route, 27.5 s of driving from the start; nothing valued, so the
+    idle UAV looks at the route ahead. At 1 m/s its flight and survey end at 25 s, before the
+    rover sees the puddle: it goes. At 0.8 m/s they would end at 31 s, after: a result then
+    tells the rover nothing, and the UAV keeps its budget."""
+    from filterplan.missions.run import run_mission
+
+    sc = load_scenario(CROSSROADS)
+    puddle = [{"name": "puddle", "rect": [40, 17, 43, 20], "p_blocked": 0.05}]
+    for speed, flown in ((1.0, True), (0.8, False)):
+        m = sc.derive(uncertain=puddle, robots={"uav": {"speed": speed}})
+        r = run_mission(m, "filter", 0)
+        seen = next(d["time"] for d in r.decisions if d["kind"] == "sensed")
+        assert _surveyed(r) == (["puddle"] if flown else []), speed
+        if flown:
+            survey = next(d["time"] for d in r.decisions if d["kind"] == "survey")
+            assert survey < seen

@@ -556,7 +556,8 @@ def _valued_surveys(ex: Any, uav: str, todo: list, levels: int, timeout: float) 
 
 def route_ahead(ex: Any, uav: str, todo: list) -> list[str]:
     """The first of ``todo`` (uncertain regions without a result) that the rover's current
-    route enters, among those ``uav`` can still fly to and survey within its budget; [] if none.
+    route enters, among those ``uav`` can still fly to and survey within its budget before the
+    rover would see them itself; [] if none.
 
     The decision model sees a region through the crossings it lies on, and values little a
     blockage whose way round stays inside the corridor; yet a result that comes before the
@@ -566,17 +567,28 @@ def route_ahead(ex: Any, uav: str, todo: list) -> list[str]:
     >>> route_ahead(ex, "uav1", [])  # doctest: +SKIP
     []
     """
+    from filterplan.manager.simulation import sensing_index
+    from filterplan.navigation.paths import step_costs
+
     leg = ex.leg
     if leg is None or not len(leg.cells):
         return []
     st, spec = ex._uav[uav], ex.uavs[uav]
+    grid = ex.world.grid
+    cells = np.asarray(leg.cells, dtype=np.int64).reshape(-1, 2)
+    # when the rover sees each region, by the map's costs from the route's first cell (it is
+    # past that already: a result judged late is late)
+    eta = np.concatenate([[0.0], np.cumsum(step_costs(grid, cells))])
+    reach = max(float(ex.sensing_range), 1.5 * grid.resolution) / grid.resolution
+    sight = sensing_index(ex.world, cells, reach)
     hits = []
     for r in todo:
-        inside = np.flatnonzero(r.contains(leg.cells))
+        inside = np.flatnonzero(r.contains(cells))
         if inside.size:
             hits.append((int(inside[0]), r.name, r.centre))
     for _, name, centre in sorted(hits):
-        need = flight_time(st["pos"], centre, ex.world.grid.resolution, spec.speed)
-        if need + spec.survey_time <= st["budget"] + 1e-9:
+        need = flight_time(st["pos"], centre, grid.resolution, spec.speed) + spec.survey_time
+        seen = eta[sight.get(name, 0)]
+        if need <= st["budget"] + 1e-9 and need < seen:  # a result after sight tells nothing
             return [name]
     return []
