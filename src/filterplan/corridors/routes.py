@@ -162,17 +162,24 @@ def _best_route(
     choices), so the cheaper one is its route — unless the route by homotopy class leaves the
     sequence's tube and lies in another sequence's: two parallel corridors without a ray
     between them have one class, and that route is the other one's."""
-    routes = []
+    found: list[GridPath | None] = []
     for rule in (_tube_route, _homotopy_route):
         try:
-            routes.append(rule(plan, pairs, grid, s, start))
+            found.append(rule(plan, pairs, grid, s, start))
         except NoPathError:
-            continue
-    if len(routes) == 2 and _goes_another_way(plan, pairs, routes[1], own_start=start is None):
-        routes.pop()
-    if not routes:
+            found.append(None)
+    tube, by_class = found
+    if by_class is not None and (
+        tube is None
+        or (
+            by_class.cost < tube.cost
+            and not _goes_another_way(plan, pairs, by_class, own_start=start is None)
+        )
+    ):
+        return by_class
+    if tube is None:
         raise NoPathError(f"no route in the corridors of {' '.join(c for c, _ in pairs)}")
-    return min(routes, key=lambda r: r.cost)  # stable: the tube route first
+    return tube
 
 
 def _goes_another_way(
