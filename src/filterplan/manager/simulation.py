@@ -38,7 +38,7 @@ from filterplan.errors import InputError
 from filterplan.manager.regions import UncertainRegion
 from filterplan.maps.grid import CostGrid
 
-__all__ = ["World", "Drive", "drive", "UavSpec", "flight_time"]
+__all__ = ["World", "Drive", "drive", "sight_indices", "UavSpec", "flight_time"]
 
 Cell = tuple[int, int]
 
@@ -175,6 +175,23 @@ class Drive:
         return float(self.times[-1])
 
 
+def sight_indices(world: World, cells: Any, sensing_range: float) -> dict[str, int]:
+    """Region -> index of the first of ``cells`` from which a rover driving them sees it: within
+    ``sensing_range`` metres, and always the next cell (what :func:`drive` stops at).
+
+    >>> from filterplan.maps.grid import CostGrid
+    >>> from filterplan.manager.regions import UncertainRegion
+    >>> p = UncertainRegion(name="p", rect=(8, 0, 9, 4), p_blocked=0.5)
+    >>> w = World(CostGrid(np.ones((5, 12))), [p], {"p": False})
+    >>> sight_indices(w, [(x, 2) for x in range(12)], 2.0)
+    {'p': 6}
+    """
+    arr = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    res = world.grid.resolution
+    reach = max(float(sensing_range), 1.5 * res) / res  # cells; it always sees the next cell
+    return sensing_index(world, arr, reach)
+
+
 def sensing_index(world: World, arr: np.ndarray, reach_cells: float) -> dict[str, int]:
     """Region -> index of the first cell of ``arr`` from which it is within reach."""
     out = {}
@@ -224,9 +241,7 @@ def drive(
     the path enters. A path always ends before entering a blocked region.
     """
     arr = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
-    res = world.grid.resolution
-    reach = max(float(sensing_range), 1.5 * res) / res  # cells; it always sees the next cell
-    first = sensing_index(world, arr, reach)
+    first = sight_indices(world, arr, sensing_range)
     stop, by = len(arr) - 1, None
     hits = _obstructions(world, arr)
     for name, i in sorted(first.items(), key=lambda kv: (kv[1], kv[0])):

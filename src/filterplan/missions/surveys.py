@@ -567,7 +567,7 @@ def route_ahead(ex: Any, uav: str, todo: list) -> list[str]:
     >>> route_ahead(ex, "uav1", [])  # doctest: +SKIP
     []
     """
-    from filterplan.manager.simulation import sensing_index
+    from filterplan.manager.simulation import sight_indices
     from filterplan.navigation.paths import step_costs
 
     leg = ex.leg
@@ -579,8 +579,7 @@ def route_ahead(ex: Any, uav: str, todo: list) -> list[str]:
     # when the rover sees each region, by the map's costs from the route's first cell (it is
     # past that already: a result judged late is late)
     eta = np.concatenate([[0.0], np.cumsum(step_costs(grid, cells))])
-    reach = max(float(ex.sensing_range), 1.5 * grid.resolution) / grid.resolution
-    sight = sensing_index(ex.world, cells, reach)
+    sight = sight_indices(ex.world, cells, ex.sensing_range)
     hits = []
     for r in todo:
         inside = np.flatnonzero(r.contains(cells))
