@@ -82,7 +82,7 @@ def _room(plan: CorridorPlan, pairs: list[tuple[str, int]]) -> tuple[np.ndarray,
     part = labels_decode(plan.corridor_cells, shape)
     used = np.zeros(n + 2, dtype=bool)  # index n: a corridor no sequence uses; -1: none
     used[[index[cid] for cid, _ in pairs]] = True
-    mask = plan.region_mask() & (used[own] | (own < 0)) & (used[stub] | used[part] | (stub < 0))
+    mask = plan.region_mask() & _open(used, own, stub, part)
     layer = np.full(shape, -1, dtype=np.int32)
     k = 0
     for cid in dict.fromkeys(cid for cid, _ in pairs):  # a second visit adds no layer
@@ -146,6 +146,13 @@ def sequence_route(
     return _best_route(plan, pairs, grid, s, start)
 
 
+def _open(used: np.ndarray, own: np.ndarray, stub: np.ndarray, part: np.ndarray) -> np.ndarray:
+    """Where a sequence using the corridors ``used`` (bool by index) may go, given each cell's
+    cut (``own``), cut stub (``stub``) and corridor (``part``) labels: no cut of a corridor it
+    does not use, and no stub of one unless the stub lies in the cells of one it uses."""
+    return (used[own] | (own < 0)) & (used[stub] | used[part] | (stub < 0))
+
+
 def _best_route(
     plan: CorridorPlan,
     pairs: list[tuple[str, int]],
@@ -199,11 +206,10 @@ def _goes_another_way(
     index = {c.id: k for k, c in enumerate(plan.corridors)}
     n = len(plan.corridors)
 
-    def inside(ids: set[int]) -> bool:  # the test of _room, on the route's cells only
+    def inside(ids: set[int]) -> bool:  # _room's test, on the route's cells only
         used = np.zeros(n + 2, dtype=bool)
         used[list(ids)] = True
-        ok = (used[own] | (own < 0)) & (used[stub] | used[part] | (stub < 0))
-        return bool(ok.all())
+        return bool(_open(used, own, stub, part).all())
 
     mine = {index[cid] for cid, _ in pairs}
     if inside(mine):
