@@ -130,9 +130,16 @@ def test_sequences_well_formed_bounded_and_ordered():
             for c, d in steps
         )
         tol = len(steps) / plan.cost_scale + 1e-9
-        assert s.cost >= plan.optimal_cost + regrets - tol
+        assert s.crossing_cost >= plan.optimal_cost + regrets - tol
         if all(plan.corridor[c].units_of(d) > 0 for c, d in steps):
-            assert s.cost == pytest.approx(plan.optimal_cost + regrets, abs=tol)
+            assert s.crossing_cost == pytest.approx(plan.optimal_cost + regrets, abs=tol)
+        # without the map, its cost adds its connections' costs to its crossings'
+        chained = {
+            (k.from_corridor, k.from_direction, k.to_corridor, k.to_direction): k.cost
+            for k in plan.connections
+        }
+        extra = sum(chained[(*a, *b)] for a, b in zip(steps, steps[1:], strict=False))
+        assert s.cost == pytest.approx(s.crossing_cost + extra)
     # every corridor and connection is used by some sequence
     used = {c for s in seqs for c in s.corridors}
     assert used == {c.id for c in plan.corridors}

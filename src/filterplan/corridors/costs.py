@@ -33,6 +33,9 @@ __all__ = [
     "junction_zones",
     "PathTrees",
     "path_trees",
+    "Through",
+    "through_arrays",
+    "clear_of_own_cut",
     "crossing_regrets",
     "bridge_regrets",
     "crossing_costs",
@@ -201,17 +204,56 @@ def bridge_regrets(topo: Topology, k: int, margin_s: float) -> tuple[float, floa
     return (0.0, never) if c.a in reach else (never, 0.0)
 
 
+@dataclass(frozen=True)
+class Through:
+    """What :func:`through_arrays` measures round one corridor's cut, per direction (0: a -> b,
+    1: b -> a): the best cost from the start to each cut cell arriving from the direction's
+    source side (``to_cut``), and on from it to the goal through the other side (``on``)."""
+
+    win: tuple[slice, slice]  # the window round the corridor, on the map
+    sides: tuple[np.ndarray, np.ndarray]  # its cells on the a side and on the b side (window)
+    on_cut: np.ndarray  # bool, the cut's cells (window)
+    q: np.ndarray  # flat window indices of the cut's usable cells
+    to_cut: tuple[np.ndarray, np.ndarray]
+    on: tuple[np.ndarray, np.ndarray]
+
+    def cost(self, way: int, bound: float) -> float:
+        """The best cost through the cut one way (+inf past ``bound``)."""
+        best = float(np.min(self.to_cut[way] + self.on[way]))
+        return best if best <= bound else math.inf
+
+
+def _nearer_b(cells: np.ndarray, side_a: np.ndarray, side_b: np.ndarray, win) -> bool:
+    """Whether more of ``cells`` (x, y) lie on the b side than on the a side."""
+    ys, xs = cells[:, 1] - win[0].start, cells[:, 0] - win[1].start
+    ok = (ys >= 0) & (xs >= 0) & (ys < side_a.shape[0]) & (xs < side_a.shape[1])
+    ys, xs = ys[ok], xs[ok]
+    return int(side_b[ys, xs].sum()) > int(side_a[ys, xs].sum())
+
+
 def _through(grid, usable, part, box, cut, k, c, g, h, bound, clear) -> tuple[float, float] | None:
     """Best cost of a path from the start that crosses corridor k's cut a -> b (and b -> a),
-    then goes on to the goal; +inf past ``bound``; None if the cut has no two sides.
+    then goes on to the goal; +inf past ``bound``; None if the cut has no two sides."""
+    t = through_arrays(grid, usable, part, box, cut, k, c.cells, g, h, bound, clear)
+    return None if t is None else (t.cost(0, bound), t.cost(1, bound))
 
-    ``box``: the bounding box of the corridor's own cells (None: it has none). ``clear``
-    says where the optimal path from the start (to the goal) does not cross this
-    cut: there g (h) is also the best cost of a path that keeps to that side. In a
-    window round the corridor, the best cost to every cut cell from one side is a Dijkstra
-    seeded with g at those cells, kept off the other side; the best cost on from the cut to the
-    goal likewise with h on the other side; the crossing is the least sum over the cut's cells.
-    A path that crossed the cut to get somewhere and crosses back is a U-turn, not a crossing.
+
+def through_arrays(
+    grid, usable, part, box, cut, k, median, g, h, bound, clear, ways=(0, 1), a_cells=None
+) -> Through | None:
+    """Round corridor k's cut: the best cost from the start to each cut cell, and on from it to
+    the goal, both ways (:class:`Through`); None if the cut has no two sides.
+
+    ``box``: the bounding box of the corridor's own cells (None: it has none); ``median``: its
+    cells (n, 2), a to b. ``clear`` says where the optimal path from the start (to the goal)
+    does not cross this cut: there g (h) is also the best cost of a path that keeps to that
+    side. In a window round the corridor, the best cost to every cut cell from one side is a
+    Dijkstra seeded with g at those cells, kept off the other side; the best cost on from the
+    cut to the goal likewise with h on the other side; the crossing is the least sum over the
+    cut's cells. A path that crossed the cut to get somewhere and crosses back is a U-turn,
+    not a crossing. ``ways``: the directions wanted (the others are left +inf); ``a_cells``:
+    cells (k, 2) of end region a, when the median may not run from a to b all the way (a
+    finished plan's, mended), to tell the sides by.
     """
     from filterplan.navigation import navigation_function
 
@@ -224,10 +266,12 @@ def _through(grid, usable, part, box, cut, k, c, g, h, bound, clear) -> tuple[fl
         slice(max(0, box[0].start - py), min(hh, box[0].stop + py)),
         slice(max(0, box[1].start - px), min(ww, box[1].stop + px)),
     )
-    sides = _sides(part, cut, k, c.cells, win)
+    sides = _sides(part, cut, k, median, win)
     if sides is None:
         return None
     side_a, side_b, on_cut = sides
+    if a_cells is not None and _nearer_b(a_cells, side_a, side_b, win):
+        side_a, side_b = side_b, side_a
     ok = usable[win]
     from_start, to_goal = clear.window(win)
     gw, hw = g[win], h[win]
@@ -259,13 +303,15 @@ def _through(grid, usable, part, box, cut, k, c, g, h, bound, clear) -> tuple[fl
         d = navigation_function(sub, sources=seeds[keep, ::-1], initial=init[keep], bound=limit)
         return d.ravel()[q]
 
-    out = []
-    for src, dst in ((side_a, side_b), (side_b, side_a)):
-        to_cut = sweep(dst, from_start, gw, bound - h_cut)  # from the start, src's side, to the cut
-        on = sweep(src, to_goal, hw, bound - g_cut)  # from each cut cell, dst's side, to the goal
-        best = float(np.min(to_cut + on)) if q.size else math.inf
-        out.append(best if best <= bound else math.inf)
-    return out[0], out[1]
+    to_cut, on = [], []
+    for way, (src, dst) in enumerate(((side_a, side_b), (side_b, side_a))):
+        if way not in ways:
+            to_cut.append(np.full(q.size, np.inf))
+            on.append(np.full(q.size, np.inf))
+            continue
+        to_cut.append(sweep(dst, from_start, gw, bound - h_cut))  # from the start, to the cut
+        on.append(sweep(src, to_goal, hw, bound - g_cut))  # from each cut cell on to the goal
+    return Through(win, (side_a, side_b), on_cut, q, (to_cut[0], to_cut[1]), (on[0], on[1]))
 
 
 @dataclass(frozen=True)
@@ -306,7 +352,7 @@ def path_trees(grid: CostGrid, g: np.ndarray, h: np.ndarray, bound: float) -> Pa
     return PathTrees(trees[0], trees[1])
 
 
-def _clear_of_own_cut(
+def clear_of_own_cut(
     grid: CostGrid, cut: np.ndarray, trees: PathTrees, cut_ids: list[int]
 ) -> Iterator[list[tuple[int, _Clear]]]:
     """Per corridor with a cut: where the optimal path from the start, and the one to the
@@ -385,7 +431,7 @@ def crossing_regrets(
 
     # the sweeps are compiled and release the GIL: two corridors at a time
     with ThreadPoolExecutor(max_workers=2) as pool:
-        for batch in _clear_of_own_cut(grid, cut, trees, cut_ids):
+        for batch in clear_of_own_cut(grid, cut, trees, cut_ids):
             for (k, _), t in zip(batch, pool.map(through_of, batch), strict=True):
                 through[k] = t
     best = dict.fromkeys(range(len(topo.regions)), math.inf)

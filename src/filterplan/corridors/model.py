@@ -132,7 +132,9 @@ class CorridorPlan(_Model):
     options: dict[str, Any] = Field(default_factory=dict)
 
     # -- derived views --------------------------------------------------------------------
-    _CACHED = ("corridor", "end_region", "crossings", "graph", "zones", "rays")
+    _CACHED = (
+        "corridor", "end_region", "crossings", "graph", "zones", "rays", "connection_cost"
+    )  # fmt: skip
 
     def model_copy(self, *, update: Mapping[str, Any] | None = None, deep: bool = False):
         """A copy (pydantic's), without the cached views of the original."""
@@ -149,6 +151,16 @@ class CorridorPlan(_Model):
     @cached_property
     def end_region(self) -> dict[str, EndRegion]:
         return {r.id: r for r in self.end_regions}
+
+    @cached_property
+    def connection_cost(self) -> dict[tuple[str, int, str, int], float]:
+        """Each connection's cost (seconds, :mod:`filterplan.corridors.connections`) by
+        (from corridor, from direction, to corridor, to direction); only those not 0."""
+        return {
+            (k.from_corridor, k.from_direction, k.to_corridor, k.to_direction): k.cost
+            for k in self.connections
+            if k.cost
+        }
 
     @property
     def best_cost(self) -> float:
@@ -274,11 +286,15 @@ class CorridorPlan(_Model):
         With ``grid`` (the map the plan was made on) each sequence's ``cost`` is its route's
         (:meth:`route`): what the robot drives. The order stays that of the crossing costs,
         which count exactly and which a symbolic planner adds up; the first sequence's route is
-        the grid optimum. Without it, ``cost`` is the sum of its crossing costs.
+        the grid optimum. Without it, ``cost`` is the sum of its crossing costs and of its
+        connections' costs (:mod:`filterplan.corridors.connections`): the estimate of its
+        route's cost that the plan file alone gives.
 
         >>> [round(s.cost, 1) for s in plan.sequences(limit=2, grid=grid)]  # doctest: +SKIP
         [122.6, 131.0]
         """
+        from filterplan.corridors.connections import sequence_estimate
+
         if limit is not None and limit < 0:
             raise InputError(f"limit must be >= 0, got {limit}")
         cs = self.crossings
@@ -293,7 +309,11 @@ class CorridorPlan(_Model):
                 corridors=[c.corridor for c in seq],
                 directions=[c.direction for c in seq],
                 places=[self.start_region, *[c.dst for c in seq]],
-                cost=crossing if grid is None else self.route(pairs, grid).cost,
+                cost=(
+                    sequence_estimate(self, pairs, crossing)
+                    if grid is None
+                    else self.route(pairs, grid).cost
+                ),
                 crossing_cost=crossing,
                 cost_units=units,
                 travel_cost=float(sum(self.corridor[c.corridor].median_cost for c in seq)),

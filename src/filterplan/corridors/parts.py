@@ -242,6 +242,12 @@ class Connection(_Model):
     to_direction: int
     usage: int
     turn_angle: float = Field(description="degrees between arriving and leaving directions")
+    cost: float = Field(
+        0.0,
+        description="seconds a sequence costs more (less: negative) for chaining these two "
+        "crossings than their crossing costs say (0: not measured; "
+        "filterplan.corridors.connections)",
+    )
 
     @classmethod
     def chaining(
@@ -291,7 +297,7 @@ class Sequence(_Model):
     places: list[str] = Field(description="end regions visited, start to goal")
     cost: float = Field(
         description="seconds: its route's cost when enumerated with the map "
-        "(CorridorPlan.sequences(grid=...)), else crossing_cost"
+        "(CorridorPlan.sequences(grid=...)), else crossing_cost plus its connections' costs"
     )
     crossing_cost: float = Field(
         description="seconds, the sum of its crossing costs (cost_units / cost_scale): what "

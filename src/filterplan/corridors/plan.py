@@ -16,6 +16,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from filterplan.corridors.assemble import assemble, trivial_plan
+from filterplan.corridors.connections import connection_costs
 from filterplan.corridors.costs import crossing_costs, crossing_regrets, path_trees
 from filterplan.corridors.cuts import bridges, cut_maps
 from filterplan.corridors.enumeration import paused_gc
@@ -229,6 +230,7 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     mended = optimum_first(plan, grid, _start_to_goal(path, start), h)
     if mended is not plan:
         plan, partition = mended, mended.corridor_partition()
+    plan = connection_costs(plan, grid, usable, reg.from_start, h, trees_job.result())
     return PlanningResult(plan=plan, region=reg, skeleton=skel, corridor_of_cell=partition)
 
 

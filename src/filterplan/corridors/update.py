@@ -3,10 +3,10 @@
 The paper names it and leaves it open. Here it keeps the plan's topology (end regions,
 corridors, their cells and cross-cuts), its region and its absolute cost bound, and does again
 only what a blockage can change: the two navigation functions inside the region (two bounded
-sweeps), the corridors' through costs at their cuts and regrets, the crossing costs and the
-count. A corridor is kept while a way round the blockage remains inside it (its cost rises)
-and dropped when the blockage cuts it (no path steps across its cut) or when no sequence
-through it stays within the bound. A blockage never becomes a new choice: it is an obstacle
+sweeps), the corridors' through costs at their cuts and regrets, the crossing and connection
+costs and the count. A corridor is kept while a way round the blockage remains inside it (its
+cost rises) and dropped when the blockage cuts it (no path steps across its cut) or when no
+sequence through it stays within the bound. A blockage never becomes a new choice: it is an obstacle
 inside a corridor, its route goes round it. Cuts that separate nothing any more (the cut-away
 corridor's, and those of corridors left on no cycle) are lifted, and the updated plan is mended
 as a new one is (:func:`filterplan.corridors.optimum.optimum_first`).
@@ -19,7 +19,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from filterplan.corridors.costs import bridge_regrets, crossing_costs, crossing_regrets
+from filterplan.corridors.connections import connection_costs
+from filterplan.corridors.costs import (
+    bridge_regrets,
+    crossing_costs,
+    crossing_regrets,
+    path_trees,
+)
 from filterplan.corridors.optimum import optimum_first
 from filterplan.corridors.recount import plan_topology, recounted
 from filterplan.corridors.topology import Topology
@@ -108,7 +114,8 @@ def update_plan(plan: CorridorPlan, blocked: np.ndarray, grid: CostGrid) -> Corr
     later = recounted(plan, topo, costs, h, optimal, released=released)
     # a blockage can make a cut misread the new optimum as a planning run can: mended alike
     path = np.asarray(extract_path(inner, h, plan.start).cells, dtype=np.int64)
-    return optimum_first(later, inner, path[::-1] if tuple(path[0]) != plan.start else path, h)
+    later = optimum_first(later, inner, path[::-1] if tuple(path[0]) != plan.start else path, h)
+    return connection_costs(later, inner, usable, g, h, path_trees(inner, g, h, plan.bound))
 
 
 def _cut_by(blocked, part, usable, topo: Topology) -> list[int]:

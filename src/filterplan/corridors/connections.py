@@ -1,0 +1,225 @@
+"""Connection costs: what chaining two crossings in an end region costs beyond their own.
+
+A crossing's cost is measured on its own: the best path that crosses the corridor's cut, free
+before and after (:mod:`filterplan.corridors.costs`). Two crossings chained in an end region
+are not independent. Two rows of obstacles, a way north and a way south round each: the
+southern way round the second row costs a little more than the northern one because its best
+path comes from the southern way round the first, so a sequence south-south pays that twice,
+and one north-south pays nothing for switching sides although its route zig-zags
+(docs/corridors.md, "Accuracy").
+
+The *connection cost* of crossing ci into region B followed by crossing cj out of it is
+``T - T_i - T_j + T_B``: T the best cost of a path from the start that crosses ci's cut, then
+cj's, then goes on to the goal (free before the first cut and after the second, but not back
+across either), T_i and T_j the best costs through each cut alone, T_B the best through the
+region (the least of those of its crossings). It is what the pair's regret has that the two
+regrets do not, their interaction alone: where a cut misreads a crossing (the optimum slips
+round its end) the misreading cancels instead of entering twice.
+
+A sequence's cost without the map is its crossing costs plus the costs of its connections:
+exact where only neighbouring crossings interact. Counting and enumeration keep the crossing
+costs (additive, integer, exact); a connection cost may be negative.
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ThreadPoolExecutor
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy import ndimage
+
+from filterplan.corridors.costs import PathTrees, Through, clear_of_own_cut, through_arrays
+from filterplan.corridors.parts import labels_decode
+
+if TYPE_CHECKING:
+    from filterplan.corridors.model import CorridorPlan
+    from filterplan.maps.grid import CostGrid
+
+__all__ = ["connection_costs", "sequence_estimate"]
+
+
+def connection_costs(
+    plan: CorridorPlan,
+    grid: CostGrid,
+    usable: np.ndarray,
+    g: np.ndarray,
+    h: np.ndarray,
+    trees: PathTrees,
+) -> CorridorPlan:
+    """The plan with each connection's ``cost`` measured (seconds; 0 where not measurable:
+    a corridor on no cycle has no cut to measure at).
+
+    ``usable``: the region's passable cells; ``g``, ``h``: cost from the start and to the goal;
+    ``trees``: their shortest-path trees (:func:`filterplan.corridors.costs.path_trees`).
+
+    >>> plan = connection_costs(plan, grid, usable, g, h, trees)  # doctest: +SKIP
+    >>> [round(k.cost, 1) for k in plan.connections]  # doctest: +SKIP
+    [0.0, -2.5, 13.0, 11.9]
+    """
+    if not plan.connections:
+        return plan
+    labels = _labels(plan)
+    throughs = _throughs(plan, grid, usable, g, h, trees, labels)
+    index = {c.id: k for k, c in enumerate(plan.corridors)}
+    cells = _region_cells(plan)
+
+    ends_of = {
+        id(k): (
+            (index[k.from_corridor], _way(k.from_direction)),
+            (index[k.to_corridor], _way(k.to_direction)),
+        )  # fmt: skip
+        for k in plan.connections
+    }
+    alone = {key: t.cost(key[1], math.inf) for key, t in throughs.items()}
+    best = _best_through(plan.connections, ends_of, alone)
+
+    def measure(k) -> float:
+        ends = ends_of[id(k)]
+        ti, tj = throughs.get(ends[0]), throughs.get(ends[1])
+        if ti is None or tj is None:
+            return 0.0
+        a, b = alone[ends[0]], alone[ends[1]]
+        if not (math.isfinite(a) and math.isfinite(b)):
+            return 0.0
+        t = _pair_through(grid, usable, labels, ti, tj, ends, cells[k.region], plan.bound)
+        # past the bound the pair's best path is only known to cost more than the bound
+        t = t if math.isfinite(t) else max(plan.bound, a + b - best[k.region])
+        return t - a - b + best[k.region]
+
+    with ThreadPoolExecutor(max_workers=2) as pool:  # compiled sweeps, without the GIL
+        costs = list(pool.map(measure, plan.connections))
+    conns = [
+        k.model_copy(update={"cost": round(c, 6)})
+        for k, c in zip(plan.connections, costs, strict=True)
+    ]
+    return plan.model_copy(update={"connections": conns})
+
+
+def sequence_estimate(plan: CorridorPlan, pairs: list[tuple[str, int]], crossing: float) -> float:
+    """A sequence's cost from the plan alone: its crossing costs (``crossing``, seconds) plus
+    the costs of its connections.
+
+    >>> sequence_estimate(plan, [("c1", 1), ("c4", 1)], 173.5)  # doctest: +SKIP
+    186.5
+    """
+    if len(pairs) < 2:
+        return crossing
+    cost = plan.connection_cost
+    extra = sum(cost.get((*a, *b), 0.0) for a, b in zip(pairs, pairs[1:], strict=False))
+    return crossing + extra
+
+
+def _best_through(connections, ends_of, alone) -> dict[str, float]:
+    """Per end region: the least cost through a cut of a crossing chained there (the best
+    path through the region, as the crossings' regrets count from)."""
+    best: dict[str, float] = {}
+    for k in connections:
+        for end in ends_of[id(k)]:
+            best[k.region] = min(best.get(k.region, math.inf), alone.get(end, math.inf))
+    return best
+
+
+def _way(direction: int) -> int:
+    """A plan direction as a side index of :class:`Through`: +1 (entry -> exit) is a -> b."""
+    return 0 if direction == 1 else 1
+
+
+def _labels(plan: CorridorPlan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each cell's corridor, cut and cut-stub label (-1: none), as routes read them."""
+    shape = (plan.map.height, plan.map.width)
+    part = labels_decode(plan.corridor_cells, shape)
+    cut = labels_decode(plan.cuts, shape)
+    stub = labels_decode(plan.cut_stubs, shape) if plan.cut_stubs else np.full(shape, -1)
+    return part, cut, stub
+
+
+def _region_cells(plan: CorridorPlan) -> dict[str, np.ndarray]:
+    """Each end region's skeleton cells (k, 2) (x, y)."""
+    return {r.id: np.asarray(r.cells, dtype=np.int64).reshape(-1, 2) for r in plan.end_regions}
+
+
+def _throughs(plan, grid, usable, g, h, trees, labels) -> dict[tuple[int, int], Through]:
+    """:func:`through_arrays` of every crossing a connection chains, by (corridor, way)."""
+    part, cut, _ = labels
+    index = {c.id: k for k, c in enumerate(plan.corridors)}
+    ways: dict[int, set[int]] = {}
+    for k in plan.connections:
+        ways.setdefault(index[k.from_corridor], set()).add(_way(k.from_direction))
+        ways.setdefault(index[k.to_corridor], set()).add(_way(k.to_direction))
+    cut_boxes = ndimage.find_objects(cut + 1) if cut.size else []
+    own_boxes = ndimage.find_objects(part + 1)
+    cut_ids = [k for k in sorted(ways) if k < len(cut_boxes) and cut_boxes[k] is not None]
+    out: dict[tuple[int, int], Through] = {}
+    cells = _region_cells(plan)
+
+    def one(kc) -> tuple[int, Through | None]:
+        k, clear = kc
+        box = own_boxes[k] if k < len(own_boxes) else None
+        c = plan.corridors[k]
+        median = np.asarray(c.median, dtype=np.int64).reshape(-1, 2)
+        t = through_arrays(
+            grid, usable, part, box, cut, k, median, g, h, plan.bound, clear, tuple(ways[k]),
+            a_cells=cells[c.entry],
+        )  # fmt: skip
+        return k, t
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        for batch in clear_of_own_cut(grid, cut, trees, cut_ids):
+            for k, t in pool.map(one, batch):
+                if t is not None:
+                    out.update({(k, w): t for w in ways[k]})
+    return out
+
+
+def _pair_through(
+    grid: CostGrid,
+    usable: np.ndarray,
+    labels: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ti: Through,
+    tj: Through,
+    ends: tuple[tuple[int, int], tuple[int, int]],
+    zone: np.ndarray,
+    bound: float,
+) -> float:
+    """T of the module docstring for ``ti``'s crossing (corridor, way ``ends[0]``) into the
+    end region (its cells (k, 2) in ``zone``) and ``tj``'s (``ends[1]``) out of it; +inf past
+    ``bound``.
+
+    Between the two cuts the path may go anywhere in the window round both corridors but back
+    to ci's side of its cut or on to cj's far side: the single crossings are measured with the
+    same freedom, so what differs is only what chaining them costs."""
+    from filterplan.maps.grid import CostGrid
+    from filterplan.navigation import navigation_function
+
+    (ki, wi), (kj, wj) = ends
+    zx, zy = zone[:, 0], zone[:, 1]
+    y0 = min(ti.win[0].start, tj.win[0].start, int(zy.min()))
+    y1 = max(ti.win[0].stop, tj.win[0].stop, int(zy.max()) + 1)
+    x0 = min(ti.win[1].start, tj.win[1].start, int(zx.min()))
+    x1 = max(ti.win[1].stop, tj.win[1].stop, int(zx.max()) + 1)
+    win = (slice(y0, y1), slice(x0, x1))
+    room = usable[win].copy()
+    # not back to ci's side of its cut, not on to cj's far side
+    for t, side in ((ti, ti.sides[wi]), (tj, tj.sides[1 - wj])):
+        ty, tx = t.win[0].start - y0, t.win[1].start - x0
+        hh, ww = side.shape
+        room[ty : ty + hh, tx : tx + ww] &= ~side
+    seeds_j, init = _cut_cells(tj, y0, x0), tj.on[wj]
+    keep = np.isfinite(init) & (init <= bound) & room[seeds_j[:, 1], seeds_j[:, 0]]
+    if not keep.any():
+        return math.inf
+    sub = CostGrid(np.where(room, grid.cost[win], np.inf), resolution=grid.resolution)
+    d = navigation_function(sub, sources=seeds_j[keep], initial=init[keep], bound=bound)
+    cells_i = _cut_cells(ti, y0, x0)
+    best = float(np.min(ti.to_cut[wi] + d[cells_i[:, 1], cells_i[:, 0]]))
+    return best if best <= bound else math.inf
+
+
+def _cut_cells(t: Through, y0: int, x0: int) -> np.ndarray:
+    """The cut's usable cells (x, y) relative to a window from (x0, y0)."""
+    w = t.on_cut.shape[1]
+    ys = t.q // w + t.win[0].start - y0
+    xs = t.q % w + t.win[1].start - x0
+    return np.stack([xs, ys], axis=1)
