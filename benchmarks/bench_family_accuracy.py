@@ -4,10 +4,11 @@ placed by hand), default options.
 For every world of the family (``missions.family.sample_world_of``; the map without its
 uncertain patches): the first sequence's route (``CorridorPlan.route``'s default, the cheaper
 of the two rules), tube route and route by homotopy class against the grid optimum, the first
-sequence's crossing cost against the optimum, and |crossing cost - route cost| / route cost
-over the 10 cheapest sequences (default routes; ``over_tube``: the share over 0.5 % with tube
-routes). One JSON line per world,
-then a summary (docs/corridors.md, "Accuracy").
+sequence's crossing cost against the optimum, and |cost - route cost| / route cost over the 10
+cheapest sequences, with ``cost`` what the plan says without the map (crossing costs plus
+connection costs, :mod:`filterplan.corridors.connections`; ``over_crossing``: the share over
+0.5 % with crossing costs alone; ``over_tube``: with tube routes). Default routes. One JSON
+line per world, then a summary (docs/corridors.md, "Accuracy").
 
     .venv/bin/python benchmarks/bench_family_accuracy.py --json family-accuracy.jsonl
     .venv/bin/python benchmarks/bench_family_accuracy.py --worlds 0:40   # a slice
@@ -42,8 +43,9 @@ def measure(spec, index: int) -> dict:
     seqs = plan.k_best(LIMIT)
     routes = [plan.route(q, grid).cost for q in seqs]
     tubes = [plan.route(q, grid, by="cuts").cost for q in seqs]
-    err = [abs(q.crossing_cost - r) / r for q, r in zip(seqs, routes, strict=True)]
-    err_tube = [abs(q.crossing_cost - r) / r for q, r in zip(seqs, tubes, strict=True)]
+    err = [abs(q.cost - r) / r for q, r in zip(seqs, routes, strict=True)]
+    err_crossing = [abs(q.crossing_cost - r) / r for q, r in zip(seqs, routes, strict=True)]
+    err_tube = [abs(q.cost - r) / r for q, r in zip(seqs, tubes, strict=True)]
     return {
         "world": index,
         "map": m.name.rsplit("-w", 1)[0],
@@ -54,6 +56,8 @@ def measure(spec, index: int) -> dict:
         "median": float(np.median(err)),
         "worst": float(max(err)),
         "over": float(np.mean(np.asarray(err) > 0.005)),
+        "over_crossing": float(np.mean(np.asarray(err_crossing) > 0.005)),
+        "worst_crossing": float(max(err_crossing)),
         "over_tube": float(np.mean(np.asarray(err_tube) > 0.005)),
         "n": len(seqs),
     }
@@ -78,6 +82,8 @@ def summary(rows: list[dict]) -> str:
             f"sequences over 0.5 % off their route: {100 * over.mean():.1f} % "
             f"(worlds with one: {int((worst > 0.005).sum())}); worst {100 * worst.max():.1f} %, "
             f"median of the worlds' medians {100 * np.median([r['median'] for r in ok]):.3f} %",
+            f"with crossing costs alone: {100 * np.mean([r['over_crossing'] for r in ok]):.1f} % "
+            f"over 0.5 %, worst {100 * max(r['worst_crossing'] for r in ok):.1f} %",
             f"with tube routes: {100 * np.mean([r['over_tube'] for r in ok]):.1f} % over 0.5 %",
         ]
     )
