@@ -200,8 +200,9 @@ def test_temporal_tamer_plan_validates_with_travel_time(small, tmp_path):
     makespan = float(next(iter(vr.metric_evaluations.values())))
     assert makespan == pytest.approx(res.cost, abs=1e-6)
     durations = sum(float(d) for _, _, d in timed)
-    # durations are the crossings' costs in seconds, so they add up to the sequence's cost
-    assert durations == pytest.approx(s.cost, abs=1e-3 * len(timed) + 1e-9)
+    # durations are the crossings' costs in seconds, so they add up to the sequence's crossing
+    # cost (its cost without the map adds its connections' costs, which PDDL does not see)
+    assert durations == pytest.approx(s.crossing_cost, abs=1e-3 * len(timed) + 1e-9)
     # crossings follow each other, only PDDL 2.1's epsilon separation apart (tamer: 0.01 s)
     gaps = [float(b[0] - a[0] - a[2]) for a, b in zip(timed, timed[1:], strict=False)]
     assert all(0 <= g <= 0.0100001 for g in gaps)
