@@ -1,9 +1,11 @@
-"""How well crossing costs stand for routes: 20 cheapest sequences per plan, default options.
+"""How well a plan's costs stand for routes: 20 cheapest sequences per plan, default options.
 
 For the maps of docs/benchmarks.md (DFKI track, the outdoor demo, two AcrosstheCape queries,
 rmtst01's longest query, blob clutter, the forest) at margins 5, 10 and 20 %: the first route
-against the grid optimum, |crossing cost - route cost| / route cost (median, worst, share over
-0.5 %), and how many sequences share their route with another. One JSON line per plan, then a
+against the grid optimum, |cost - route cost| / route cost with ``cost`` what the plan says
+without the map (crossing plus connection costs; median, worst, share over 0.5 %; the same
+share and worst with crossing costs alone), and how many sequences share their route with
+another. One JSON line per plan, then a
 Markdown table (docs/corridors.md, "Accuracy").
 
     .venv/bin/python benchmarks/bench_route_accuracy.py --json accuracy.jsonl
@@ -64,7 +66,8 @@ def measure(name: str, grid, start, goal, margin: str) -> dict:
     plan = plan_corridors(grid, start, goal, margin)
     seqs = list(plan.sequences(limit=LIMIT))
     routes = [plan.route(q, grid) for q in seqs]
-    err = np.array(
+    err = np.array([abs(q.cost - r.cost) / r.cost for q, r in zip(seqs, routes, strict=True)])
+    alone = np.array(
         [abs(q.crossing_cost - r.cost) / r.cost for q, r in zip(seqs, routes, strict=True)]
     )
     return {
@@ -74,6 +77,8 @@ def measure(name: str, grid, start, goal, margin: str) -> dict:
         "median": float(np.median(err)),
         "worst": float(err.max()),
         "over": float((err > 0.005).mean()),
+        "worst_crossing": float(alone.max()),
+        "over_crossing": float((alone > 0.005).mean()),
         "n": len(seqs),
         "shared": len(routes) - len({tuple(r.cells) for r in routes}),
     }
@@ -86,8 +91,8 @@ def table(rows: list[dict]) -> str:
         by[r["map"]].append(r)
     lines = [
         "| map | first route vs optimum | median error | worst error | over 0.5 % "
-        "| sharing a route |",
-        "|---|---|---|---|---|---|",
+        "| crossing costs alone: worst, over 0.5 % | sharing a route |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name, rs in by.items():
 
@@ -98,7 +103,9 @@ def table(rows: list[dict]) -> str:
         shared = f"{sum(r['shared'] for r in rs)} of {sum(r['n'] for r in rs)}"
         lines.append(
             f"| {name} | {span('first')} | {span('median')} | {span('worst', fmt='.1f')} "
-            f"| {span('over', fmt='.0f')} | {shared} |"
+            f"| {span('over', fmt='.0f')} "
+            f"| {span('worst_crossing', fmt='.1f')}, {span('over_crossing', fmt='.0f')} "
+            f"| {shared} |"
         )
     return "\n".join(lines)
 
