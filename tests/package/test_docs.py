@@ -40,6 +40,7 @@ DOCTEST_MODULES = [
     "filterplan.corridors.model",
     "filterplan.corridors.routes",
     "filterplan.corridors.update",
+    "filterplan.corridors.connections",
     "filterplan.corridors.plan",
     "filterplan.corridors.geojson",
     "filterplan.corridors.nav2_route",

@@ -12,13 +12,30 @@ The *connection cost* of crossing ci into region B followed by crossing cj out o
 ``T - T_i - T_j + T_B``: T the best cost of a path from the start that crosses ci's cut, then
 cj's, then goes on to the goal (free before the first cut and after the second, but not back
 across either), T_i and T_j the best costs through each cut alone, T_B the best through the
-region (the least of those of its crossings). It is what the pair's regret has that the two
-regrets do not, their interaction alone: where a cut misreads a crossing (the optimum slips
-round its end) the misreading cancels instead of entering twice.
+region. It is what the pair's regret has that the two regrets do not, their interaction alone.
+T_B is read two ways — the least through cost of the region's crossings, and ``T_j - R_j``
+with R_j the regret cj's crossing cost carries — and the smaller correction is kept: they
+differ where a cut misreads a crossing (the optimum slips round its end, so T and T_j are both
+too high; the first reading cancels that) or where a merge moved the region a regret was
+counted from (the second reading is the one the crossing costs add up). A pair whose T is past
+the bound is not measured (cost 0).
 
 A sequence's cost without the map is its crossing costs plus the costs of its connections:
 exact where only neighbouring crossings interact. Counting and enumeration keep the crossing
 costs (additive, integer, exact); a connection cost may be negative.
+
+Two obstacles in a row, the second nearer the north side:
+
+>>> import numpy as np
+>>> from filterplan import CostGrid, plan_corridors
+>>> cost = np.ones((60, 220))
+>>> cost[18:42, 50:70] = np.inf
+>>> cost[10:36, 140:160] = np.inf
+>>> grid = CostGrid(cost)
+>>> plan = plan_corridors(grid, (3, 30), (216, 30), "30%")
+>>> [(round(q.crossing_cost, 1), round(q.cost, 1), round(plan.route(q, grid).cost, 1))
+...  for q in plan.sequences()]  # crossing costs, with the connections', the route's
+[(222.9, 222.9, 222.9), (228.7, 228.7, 228.7), (230.4, 240.3, 240.3), (236.2, 230.4, 230.4)]
 """
 
 from __future__ import annotations
@@ -54,9 +71,15 @@ def connection_costs(
     ``usable``: the region's passable cells; ``g``, ``h``: cost from the start and to the goal;
     ``trees``: their shortest-path trees (:func:`filterplan.corridors.costs.path_trees`).
 
-    >>> plan = connection_costs(plan, grid, usable, g, h, trees)  # doctest: +SKIP
-    >>> [round(k.cost, 1) for k in plan.connections]  # doctest: +SKIP
-    [0.0, -2.5, 13.0, 11.9]
+    A plan made by :func:`filterplan.corridors.plan_corridors` has them measured already
+    (the module's example):
+
+    >>> import numpy as np
+    >>> from filterplan import CostGrid, plan_corridors
+    >>> cost = np.ones((60, 220)); cost[18:42, 50:70] = np.inf; cost[10:36, 140:160] = np.inf
+    >>> plan = plan_corridors(CostGrid(cost), (3, 30), (216, 30), "30%")
+    >>> [(k.from_corridor, k.to_corridor, round(k.cost, 1)) for k in plan.connections]
+    [('c1', 'c3', -5.8), ('c1', 'c4', 0.0), ('c2', 'c3', 9.9), ('c2', 'c4', 0.0)]
     """
     if not plan.connections:
         return plan
@@ -84,9 +107,14 @@ def connection_costs(
         if not (math.isfinite(a) and math.isfinite(b)):
             return 0.0
         t = _pair_through(grid, usable, labels, ti, tj, ends, cells[k.region], plan.bound)
-        # past the bound the pair's best path is only known to cost more than the bound
-        t = t if math.isfinite(t) else max(plan.bound, a + b - best[k.region])
-        return t - a - b + best[k.region]
+        if not math.isfinite(t):
+            return 0.0  # past the bound (or the window): not measured
+        c = plan.corridor[k.to_corridor]
+        regret = c.regret if k.to_direction == 1 else c.backward_regret
+        # the best path through the region, read two ways: the least through cost of its
+        # crossings, or what cj's regret was counted from; they differ where a cut misreads
+        # a crossing or a merge moved the regret's reference, and the smaller correction holds
+        return min(t - a - b + best[k.region], t - a - regret, key=abs)
 
     with ThreadPoolExecutor(max_workers=2) as pool:  # compiled sweeps, without the GIL
         costs = list(pool.map(measure, plan.connections))
@@ -101,8 +129,12 @@ def sequence_estimate(plan: CorridorPlan, pairs: list[tuple[str, int]], crossing
     """A sequence's cost from the plan alone: its crossing costs (``crossing``, seconds) plus
     the costs of its connections.
 
-    >>> sequence_estimate(plan, [("c1", 1), ("c4", 1)], 173.5)  # doctest: +SKIP
-    186.5
+    >>> import numpy as np
+    >>> from filterplan import CostGrid, plan_corridors
+    >>> cost = np.ones((60, 220)); cost[18:42, 50:70] = np.inf; cost[10:36, 140:160] = np.inf
+    >>> plan = plan_corridors(CostGrid(cost), (3, 30), (216, 30), "30%")
+    >>> round(sequence_estimate(plan, [("c2", 1), ("c3", 1)], 230.4), 1)  # the module's plan
+    240.3
     """
     if len(pairs) < 2:
         return crossing
