@@ -47,8 +47,10 @@ def test_route_from_a_later_cell_and_bad_inputs():
 
 
 def test_sequences_with_the_map_report_their_routes_costs():
-    """With the grid each sequence's ``cost`` is its route's; ``crossing_cost`` (the order of
-    enumeration, what a symbolic planner adds up) stays the sum of its crossing costs."""
+    """With the grid each sequence's ``cost`` is its route's (without, its crossing and
+    connection costs); ``crossing_cost`` (the order of enumeration, what a symbolic planner
+    adds up) stays the sum of its crossing costs."""
+    from filterplan.corridors.connections import sequence_estimate
     from filterplan.maps.synthetic import blob_terrain, corner_cells
 
     cost = blob_terrain(160, 1, 0.12)
@@ -58,7 +60,9 @@ def test_sequences_with_the_map_report_their_routes_costs():
     timed = plan.k_best(8, grid=grid)
     assert [s.corridors for s in bare] == [s.corridors for s in timed]
     for b, t in zip(bare, timed, strict=True):
-        assert b.cost == b.crossing_cost == t.crossing_cost == t.cost_units / plan.cost_scale
+        assert b.crossing_cost == t.crossing_cost == t.cost_units / plan.cost_scale
+        steps = list(zip(b.corridors, b.directions, strict=True))
+        assert b.cost == sequence_estimate(plan, steps, b.crossing_cost)
         assert t.cost == pytest.approx(plan.route(t, grid).cost, rel=1e-12)
     assert plan.best(grid=grid).cost == pytest.approx(shortest_path(grid, *corner_cells(cost)).cost)
     assert any(abs(t.cost - t.crossing_cost) > 1e-6 for t in timed)  # they do differ

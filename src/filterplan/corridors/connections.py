@@ -42,19 +42,26 @@ from __future__ import annotations
 
 import math
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import ndimage
 
-from filterplan.corridors.costs import PathTrees, Through, clear_of_own_cut, through_arrays
+from filterplan.corridors.costs import (
+    PathTrees,
+    Through,
+    clear_of_own_cut,
+    restore_through,
+    through_arrays,
+)
 from filterplan.corridors.parts import labels_decode
 
 if TYPE_CHECKING:
     from filterplan.corridors.model import CorridorPlan
     from filterplan.maps.grid import CostGrid
 
-__all__ = ["connection_costs", "sequence_estimate"]
+__all__ = ["connection_costs", "sequence_estimate", "Kept"]
 
 
 def connection_costs(
@@ -64,12 +71,15 @@ def connection_costs(
     g: np.ndarray,
     h: np.ndarray,
     trees: PathTrees,
+    kept: Kept | None = None,
 ) -> CorridorPlan:
     """The plan with each connection's ``cost`` measured (seconds; 0 where not measurable:
     a corridor on no cycle has no cut to measure at).
 
     ``usable``: the region's passable cells; ``g``, ``h``: cost from the start and to the goal;
-    ``trees``: their shortest-path trees (:func:`filterplan.corridors.costs.path_trees`).
+    ``trees``: their shortest-path trees (:func:`filterplan.corridors.costs.path_trees`);
+    ``kept``: what the crossing costs measured (:class:`Kept`), reused for the corridors that
+    came through assembly unchanged.
 
     A plan made by :func:`filterplan.corridors.plan_corridors` has them measured already
     (the module's example):
@@ -84,7 +94,7 @@ def connection_costs(
     if not plan.connections:
         return plan
     labels = _labels(plan)
-    throughs = _throughs(plan, grid, usable, g, h, trees, labels)
+    throughs = _throughs(plan, grid, usable, g, h, trees, labels, kept)
     index = {c.id: k for k, c in enumerate(plan.corridors)}
     cells = _region_cells(plan)
 
@@ -106,7 +116,8 @@ def connection_costs(
         a, b = alone[ends[0]], alone[ends[1]]
         if not (math.isfinite(a) and math.isfinite(b)):
             return 0.0
-        t = _pair_through(grid, usable, labels, ti, tj, ends, cells[k.region], plan.bound)
+        reach = _junction_reach(plan, k, grid.resolution)
+        t = _pair_through(grid, usable, ti, tj, ends, cells[k.region], plan.bound, reach)
         if not math.isfinite(t):
             return 0.0  # past the bound (or the window): not measured
         c = plan.corridor[k.to_corridor]
@@ -158,13 +169,15 @@ def _way(direction: int) -> int:
     return 0 if direction == 1 else 1
 
 
-def _labels(plan: CorridorPlan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Each cell's corridor, cut and cut-stub label (-1: none), as routes read them."""
-    shape = (plan.map.height, plan.map.width)
-    part = labels_decode(plan.corridor_cells, shape)
-    cut = labels_decode(plan.cuts, shape)
-    stub = labels_decode(plan.cut_stubs, shape) if plan.cut_stubs else np.full(shape, -1)
-    return part, cut, stub
+def _junction_reach(plan: CorridorPlan, k, resolution: float) -> int:
+    """Cells round an end region where two chained crossings' routes may cut the corner: the
+    wider corridor's half width at the region, and the zone's margin."""
+    from filterplan.corridors.costs import ZONE_MARGIN
+
+    ci, cj = plan.corridor[k.from_corridor], plan.corridor[k.to_corridor]
+    wi = ci.width[-1] if k.from_direction == 1 else ci.width[0]
+    wj = cj.width[0] if k.to_direction == 1 else cj.width[-1]
+    return int(math.ceil(max(wi, wj) / 2 / resolution + ZONE_MARGIN))
 
 
 def _region_cells(plan: CorridorPlan) -> dict[str, np.ndarray]:
@@ -172,19 +185,69 @@ def _region_cells(plan: CorridorPlan) -> dict[str, np.ndarray]:
     return {r.id: np.asarray(r.cells, dtype=np.int64).reshape(-1, 2) for r in plan.end_regions}
 
 
-def _throughs(plan, grid, usable, g, h, trees, labels) -> dict[tuple[int, int], Through]:
-    """:func:`through_arrays` of every crossing a connection chains, by (corridor, way)."""
-    part, cut, _ = labels
+def _labels(plan: CorridorPlan) -> tuple[np.ndarray, np.ndarray]:
+    """Each cell's corridor and cut label (-1: none)."""
+    shape = (plan.map.height, plan.map.width)
+    return labels_decode(plan.corridor_cells, shape), labels_decode(plan.cuts, shape)
+
+
+@dataclass
+class Kept:
+    """The crossing costs' measurements: :class:`~filterplan.corridors.costs.Through` (light)
+    per corridor of the topology they were measured on, and its corridor and cut rasters."""
+
+    throughs: dict[int, Through]
+    part: np.ndarray
+    cut: np.ndarray
+
+    def find(self, k: int, part: np.ndarray, cut: np.ndarray, sizes) -> Through | None:
+        """The kept measurement of the corridor that is corridor k of ``part`` and ``cut``
+        (the same cells and cut cells), or None."""
+        on = cut == k
+        labels = np.unique(self.cut[on])
+        if labels.size != 1 or int(labels[0]) not in self.throughs:
+            return None
+        t = int(labels[0])
+        if int(np.count_nonzero(self.cut == t)) != int(np.count_nonzero(on)):
+            return None
+        mine, theirs = sizes
+        return self.throughs[t] if mine[k] == theirs[t] else None
+
+
+def _throughs(
+    plan, grid, usable, g, h, trees, labels, kept: Kept | None = None
+) -> dict[tuple[int, int], Through]:
+    """:func:`through_arrays` of every crossing a measurable connection chains (both its
+    corridors have a cut), by (corridor, way); from ``kept`` where the corridor is unchanged."""
+    part, cut = labels
     index = {c.id: k for k, c in enumerate(plan.corridors)}
+    cut_boxes = ndimage.find_objects(cut + 1) if cut.size else []
+
+    def has_cut(cid: str) -> bool:
+        k = index[cid]
+        return k < len(cut_boxes) and cut_boxes[k] is not None
+
     ways: dict[int, set[int]] = {}
     for k in plan.connections:
-        ways.setdefault(index[k.from_corridor], set()).add(_way(k.from_direction))
-        ways.setdefault(index[k.to_corridor], set()).add(_way(k.to_direction))
-    cut_boxes = ndimage.find_objects(cut + 1) if cut.size else []
+        if has_cut(k.from_corridor) and has_cut(k.to_corridor):
+            ways.setdefault(index[k.from_corridor], set()).add(_way(k.from_direction))
+            ways.setdefault(index[k.to_corridor], set()).add(_way(k.to_direction))
+    if not ways:
+        return {}
     own_boxes = ndimage.find_objects(part + 1)
-    cut_ids = [k for k in sorted(ways) if k < len(cut_boxes) and cut_boxes[k] is not None]
     out: dict[tuple[int, int], Through] = {}
     cells = _region_cells(plan)
+    if kept is not None:
+        sizes = (np.bincount(part.ravel() + 1)[1:], np.bincount(kept.part.ravel() + 1)[1:])
+        for k in list(ways):
+            light = kept.find(k, part, cut, sizes)
+            c = plan.corridors[k]
+            median = np.asarray(c.median, dtype=np.int64).reshape(-1, 2)
+            t = None
+            if light is not None:
+                t = restore_through(light, usable, part, cut, k, median, cells[c.entry])
+            if t is not None:
+                out.update({(k, w): t for w in ways.pop(k)})
 
     def one(kc) -> tuple[int, Through | None]:
         k, clear = kc
@@ -197,8 +260,10 @@ def _throughs(plan, grid, usable, g, h, trees, labels) -> dict[tuple[int, int], 
         )  # fmt: skip
         return k, t
 
+    if not ways:
+        return out
     with ThreadPoolExecutor(max_workers=2) as pool:
-        for batch in clear_of_own_cut(grid, cut, trees, cut_ids):
+        for batch in clear_of_own_cut(grid, cut, trees, sorted(ways)):
             for k, t in pool.map(one, batch):
                 if t is not None:
                     out.update({(k, w): t for w in ways[k]})
@@ -208,44 +273,56 @@ def _throughs(plan, grid, usable, g, h, trees, labels) -> dict[tuple[int, int], 
 def _pair_through(
     grid: CostGrid,
     usable: np.ndarray,
-    labels: tuple[np.ndarray, np.ndarray, np.ndarray],
     ti: Through,
     tj: Through,
     ends: tuple[tuple[int, int], tuple[int, int]],
     zone: np.ndarray,
     bound: float,
+    reach: int = 0,
 ) -> float:
     """T of the module docstring for ``ti``'s crossing (corridor, way ``ends[0]``) into the
     end region (its cells (k, 2) in ``zone``) and ``tj``'s (``ends[1]``) out of it; +inf past
     ``bound``.
 
-    Between the two cuts the path may go anywhere in the window round both corridors but back
-    to ci's side of its cut or on to cj's far side: the single crossings are measured with the
-    same freedom, so what differs is only what chaining them costs."""
+    Between the two cuts the path keeps to ci's cells past its cut, cj's before its cut and the
+    junction round the region (its cells' box grown by ``reach`` cells, the corridors' half
+    width there): where a route of the pair goes, and a small part of the window round both."""
     from filterplan.maps.grid import CostGrid
     from filterplan.navigation import navigation_function
 
-    (ki, wi), (kj, wj) = ends
+    (_, wi), (_, wj) = ends
     zx, zy = zone[:, 0], zone[:, 1]
     y0 = min(ti.win[0].start, tj.win[0].start, int(zy.min()))
     y1 = max(ti.win[0].stop, tj.win[0].stop, int(zy.max()) + 1)
     x0 = min(ti.win[1].start, tj.win[1].start, int(zx.min()))
     x1 = max(ti.win[1].stop, tj.win[1].stop, int(zx.max()) + 1)
     win = (slice(y0, y1), slice(x0, x1))
-    room = usable[win].copy()
+    room = np.zeros((y1 - y0, x1 - x0), dtype=bool)
+    room[
+        max(0, int(zy.min()) - reach - y0) : int(zy.max()) + reach + 1 - y0,
+        max(0, int(zx.min()) - reach - x0) : int(zx.max()) + reach + 1 - x0,
+    ] = True
+    for t, past in ((ti, ti.sides[1 - wi]), (tj, tj.sides[wj])):
+        ty, tx = t.win[0].start - y0, t.win[1].start - x0
+        hh, ww = past.shape
+        room[ty : ty + hh, tx : tx + ww] |= past | t.on_cut
     # not back to ci's side of its cut, not on to cj's far side
     for t, side in ((ti, ti.sides[wi]), (tj, tj.sides[1 - wj])):
         ty, tx = t.win[0].start - y0, t.win[1].start - x0
         hh, ww = side.shape
         room[ty : ty + hh, tx : tx + ww] &= ~side
+    room &= usable[win]
+    # on from a cell of ci's cut costs at most the bound less the least cost to that cut
+    approach = ti.to_cut[wi]
+    limit = bound - float(np.min(approach))
     seeds_j, init = _cut_cells(tj, y0, x0), tj.on[wj]
-    keep = np.isfinite(init) & (init <= bound) & room[seeds_j[:, 1], seeds_j[:, 0]]
+    keep = np.isfinite(init) & (init <= limit) & room[seeds_j[:, 1], seeds_j[:, 0]]
     if not keep.any():
         return math.inf
     sub = CostGrid(np.where(room, grid.cost[win], np.inf), resolution=grid.resolution)
-    d = navigation_function(sub, sources=seeds_j[keep], initial=init[keep], bound=bound)
+    d = navigation_function(sub, sources=seeds_j[keep], initial=init[keep], bound=limit)
     cells_i = _cut_cells(ti, y0, x0)
-    best = float(np.min(ti.to_cut[wi] + d[cells_i[:, 1], cells_i[:, 0]]))
+    best = float(np.min(approach + d[cells_i[:, 1], cells_i[:, 0]]))
     return best if best <= bound else math.inf
 
 

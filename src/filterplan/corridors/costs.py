@@ -35,6 +35,7 @@ __all__ = [
     "path_trees",
     "Through",
     "through_arrays",
+    "restore_through",
     "clear_of_own_cut",
     "crossing_regrets",
     "bridge_regrets",
@@ -216,6 +217,15 @@ class Through:
     q: np.ndarray  # flat window indices of the cut's usable cells
     to_cut: tuple[np.ndarray, np.ndarray]
     on: tuple[np.ndarray, np.ndarray]
+    a_cell: np.ndarray | None = None  # (1, 2) a cell of the a side, once the sides are dropped
+
+    def light(self) -> Through:
+        """The same without the window-sized side arrays (kept: one cell of the a side, to
+        tell the sides apart again), for keeping many."""
+        ys, xs = np.nonzero(self.sides[0])
+        a_cell = np.array([[xs[0] + self.win[1].start, ys[0] + self.win[0].start]])
+        empty = np.zeros((0, 0), dtype=bool)
+        return Through(self.win, (empty, empty), empty, self.q, self.to_cut, self.on, a_cell)
 
     def cost(self, way: int, bound: float) -> float:
         """The best cost through the cut one way (+inf past ``bound``)."""
@@ -231,11 +241,42 @@ def _nearer_b(cells: np.ndarray, side_a: np.ndarray, side_b: np.ndarray, win) ->
     return int(side_b[ys, xs].sum()) > int(side_a[ys, xs].sum())
 
 
-def _through(grid, usable, part, box, cut, k, c, g, h, bound, clear) -> tuple[float, float] | None:
+def restore_through(light: Through, usable, part, cut, k, median, a_cells=None) -> Through | None:
+    """A kept :class:`Through` (``Through.light``) for corridor k of the rasters ``part`` and
+    ``cut``, its sides drawn again and put in k's order (a: the end of ``a_cells``, else the
+    median's first); None unless the cut's usable cells are the kept ones."""
+    win = light.win
+    sides = _sides(part, cut, k, median, win)
+    if sides is None or light.a_cell is None:
+        return None
+    side_a, side_b, on_cut = sides
+    if a_cells is not None and _nearer_b(a_cells, side_a, side_b, win):
+        side_a, side_b = side_b, side_a
+    q = np.flatnonzero(on_cut.ravel() & usable[win].ravel())
+    if not np.array_equal(q, light.q):
+        return None
+    x, y = light.a_cell[0, 0] - win[1].start, light.a_cell[0, 1] - win[0].start
+    if side_a[y, x]:
+        to_cut, on = light.to_cut, light.on
+    elif side_b[y, x]:  # measured the other way round
+        to_cut, on = light.to_cut[::-1], light.on[::-1]
+    else:
+        return None
+    return Through(win, (side_a, side_b), on_cut, q, (to_cut[0], to_cut[1]), (on[0], on[1]))
+
+
+def _through(
+    grid, usable, part, box, cut, k, c, g, h, bound, clear, keep=None
+) -> tuple[float, float] | None:
     """Best cost of a path from the start that crosses corridor k's cut a -> b (and b -> a),
-    then goes on to the goal; +inf past ``bound``; None if the cut has no two sides."""
+    then goes on to the goal; +inf past ``bound``; None if the cut has no two sides.
+    ``keep``: a dict that gets the arrays (:class:`Through`, sides left out) under k."""
     t = through_arrays(grid, usable, part, box, cut, k, c.cells, g, h, bound, clear)
-    return None if t is None else (t.cost(0, bound), t.cost(1, bound))
+    if t is None:
+        return None
+    if keep is not None:
+        keep[k] = t.light()
+    return t.cost(0, bound), t.cost(1, bound)
 
 
 def through_arrays(
@@ -400,10 +441,13 @@ def crossing_regrets(
     optimal: float,
     margin_s: float,
     trees: PathTrees | None = None,
+    keep: dict[int, Through] | None = None,
 ) -> list[tuple[float | None, float | None]]:
     """The regret of crossing each corridor a -> b and b -> a (None: not measurable).
 
-    ``trees``: :func:`path_trees` of g and h at this bound, when already computed.
+    ``trees``: :func:`path_trees` of g and h at this bound, when already computed; ``keep``: a
+    dict that gets each corridor's :class:`Through` (sides left out, ``Through.light``), for
+    the connection costs to reuse.
 
     Crossing corridor c from a to b has a *through cost*: the best path from the start that
     steps across c's cross-cut from its a side to its b side, then on to the goal. The cost from
@@ -427,7 +471,7 @@ def crossing_regrets(
         k, clear = kc
         box = own_boxes[k] if k < len(own_boxes) else None
         c = topo.corridors[k]
-        return _through(grid, usable, part, box, cut, k, c, g, h, bound, clear)
+        return _through(grid, usable, part, box, cut, k, c, g, h, bound, clear, keep)
 
     # the sweeps are compiled and release the GIL: two corridors at a time
     with ThreadPoolExecutor(max_workers=2) as pool:

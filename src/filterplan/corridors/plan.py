@@ -16,7 +16,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from filterplan.corridors.assemble import assemble, trivial_plan
-from filterplan.corridors.connections import connection_costs
+from filterplan.corridors.connections import Kept, connection_costs
 from filterplan.corridors.costs import crossing_costs, crossing_regrets, path_trees
 from filterplan.corridors.cuts import bridges, cut_maps
 from filterplan.corridors.enumeration import paused_gc
@@ -214,9 +214,10 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     part = voronoi_partition(near, medians, choices.mask, skel)
     ends = [(c.a, c.b) for c in topo.corridors]
     cuts = cut_maps(medians, skel, border, part, bridges(ends), _anchors(topo, start, goal))
+    kept = Kept({}, part, cuts.own)  # what the connection costs can reuse
     regrets = crossing_regrets(
         grid, usable, part, cuts.own, topo, reg.from_start, h, reg.optimal, reg.margin_s,
-        trees_job.result(),
+        trees_job.result(), kept.throughs,
     )  # fmt: skip
     portals = np.array([r.rep for r in topo.regions], dtype=np.int64).reshape(-1, 2)
     margin_units = int(math.floor(reg.margin_s * scale + 1e-9))
@@ -230,7 +231,7 @@ def _plan(grid: CostGrid, start: Cell, goal: Cell, margin, opts: PlanOptions) ->
     mended = optimum_first(plan, grid, _start_to_goal(path, start), h)
     if mended is not plan:
         plan, partition = mended, mended.corridor_partition()
-    plan = connection_costs(plan, grid, usable, reg.from_start, h, trees_job.result())
+    plan = connection_costs(plan, grid, usable, reg.from_start, h, trees_job.result(), kept)
     return PlanningResult(plan=plan, region=reg, skeleton=skel, corridor_of_cell=partition)
 
 
