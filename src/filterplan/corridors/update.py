@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from filterplan.corridors.connections import connection_costs
+from filterplan.corridors.connections import MAX_REGION_CELLS, connection_costs
 from filterplan.corridors.costs import (
     bridge_regrets,
     crossing_costs,
@@ -115,6 +115,8 @@ def update_plan(plan: CorridorPlan, blocked: np.ndarray, grid: CostGrid) -> Corr
     # a blockage can make a cut misread the new optimum as a planning run can: mended alike
     path = np.asarray(extract_path(inner, h, plan.start).cells, dtype=np.int64)
     later = optimum_first(later, inner, path[::-1] if tuple(path[0]) != plan.start else path, h)
+    if int(np.count_nonzero(usable)) > MAX_REGION_CELLS:
+        return later  # connection costs are not measured on regions this large
     return connection_costs(later, inner, usable, g, h, path_trees(inner, g, h, plan.bound))
 
 
