@@ -67,3 +67,15 @@ def test_an_update_measures_the_connections_again():
     assert len(seqs) == 2
     for q in seqs:
         assert q.cost == pytest.approx(up.route(q, inner).cost, rel=1e-3)
+
+
+def test_regions_past_the_limit_get_no_connection_costs(monkeypatch):
+    """Measuring connection costs costs about a quarter of a 4096² plan: regions larger than
+    MAX_REGION_CELLS are left unmeasured, and their sequences' cost is their crossing cost."""
+    import filterplan.corridors.connections as connections
+
+    monkeypatch.setattr(connections, "MAX_REGION_CELLS", 100)
+    grid, plan = _two_in_a_row()
+    assert all(k.cost == 0.0 for k in plan.connections)
+    assert [q.cost for q in plan.sequences()] == [q.crossing_cost for q in plan.sequences()]
+    assert plan.num_sequences == 4
