@@ -55,7 +55,7 @@ from filterplan.corridors.costs import (
     restore_through,
     through_arrays,
 )
-from filterplan.corridors.parts import labels_decode
+from filterplan.corridors.parts import labels_decode, sequence_estimate
 
 if TYPE_CHECKING:
     from filterplan.corridors.model import CorridorPlan
@@ -140,24 +140,6 @@ def connection_costs(
         for k, c in zip(plan.connections, costs, strict=True)
     ]
     return plan.model_copy(update={"connections": conns})
-
-
-def sequence_estimate(plan: CorridorPlan, pairs: list[tuple[str, int]], crossing: float) -> float:
-    """A sequence's cost from the plan alone: its crossing costs (``crossing``, seconds) plus
-    the costs of its connections.
-
-    >>> import numpy as np
-    >>> from filterplan import CostGrid, plan_corridors
-    >>> cost = np.ones((60, 220)); cost[18:42, 50:70] = np.inf; cost[10:36, 140:160] = np.inf
-    >>> plan = plan_corridors(CostGrid(cost), (3, 30), (216, 30), "30%")
-    >>> round(sequence_estimate(plan, [("c2", 1), ("c3", 1)], 230.4), 1)  # the module's plan
-    240.3
-    """
-    if len(pairs) < 2:
-        return crossing
-    cost = plan.connection_cost
-    extra = sum(cost.get((*a, *b), 0.0) for a, b in zip(pairs, pairs[1:], strict=False))
-    return crossing + extra
 
 
 def _best_through(connections, ends_of, alone) -> dict[str, float]:

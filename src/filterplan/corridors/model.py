@@ -40,6 +40,7 @@ from filterplan.corridors.parts import (
     labels_encode,
     rle_decode,
     rle_encode,
+    sequence_estimate,
 )
 from filterplan.errors import InputError
 from filterplan.limits import DEFAULT_MAX_CELLS
@@ -293,8 +294,6 @@ class CorridorPlan(_Model):
         >>> [round(s.cost, 1) for s in plan.sequences(limit=2, grid=grid)]  # doctest: +SKIP
         [122.6, 131.0]
         """
-        from filterplan.corridors.connections import sequence_estimate
-
         if limit is not None and limit < 0:
             raise InputError(f"limit must be >= 0, got {limit}")
         cs = self.crossings

@@ -44,6 +44,7 @@ __all__ = [
     "labels_encode",
     "rle_decode",
     "rle_encode",
+    "sequence_estimate",
 ]
 
 FORWARD = 1  #: entry -> exit: down the cost-to-goal
@@ -324,3 +325,22 @@ class RouteChoiceInfo(_Model):
     kept: int = Field(description="holes that are route choices; the others lie in a corridor")
     mean_width: float = Field(description="the region's mean width (area / optimal length), m")
     threshold: float = Field(description="way-round length a hole needs to be a choice, m")
+
+
+def sequence_estimate(plan: Any, pairs: list[tuple[str, int]], crossing: float) -> float:
+    """A sequence's cost from the plan alone: its crossing costs (``crossing``, seconds) plus
+    the costs of its connections (:mod:`filterplan.corridors.connections`; here, in the light
+    parts, so that reading a plan file's sequences imports no planning stage).
+
+    >>> import numpy as np
+    >>> from filterplan import CostGrid, plan_corridors
+    >>> cost = np.ones((60, 220)); cost[18:42, 50:70] = np.inf; cost[10:36, 140:160] = np.inf
+    >>> plan = plan_corridors(CostGrid(cost), (3, 30), (216, 30), "30%")
+    >>> round(sequence_estimate(plan, [("c2", 1), ("c3", 1)], 230.4), 1)  # two obstacles in a row
+    240.3
+    """
+    if len(pairs) < 2:
+        return crossing
+    cost = plan.connection_cost
+    extra = sum(cost.get((*a, *b), 0.0) for a, b in zip(pairs, pairs[1:], strict=False))
+    return crossing + extra

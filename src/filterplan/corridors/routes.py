@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     from filterplan.maps.grid import CostGrid
     from filterplan.navigation.paths import GridPath
 
-__all__ = ["sequence_route", "tube_mask", "open_cells"]
+__all__ = ["sequence_route", "tube_mask"]
 
 #: cut layers from here on are soft: a stub in the cells of a corridor the route also uses
 SOFT = 1 << 20
@@ -82,7 +82,7 @@ def _room(plan: CorridorPlan, pairs: list[tuple[str, int]]) -> tuple[np.ndarray,
     part = labels_decode(plan.corridor_cells, shape)
     used = np.zeros(n + 2, dtype=bool)  # index n: a corridor no sequence uses; -1: none
     used[[index[cid] for cid, _ in pairs]] = True
-    mask = plan.region_mask() & open_cells(used, own, stub, part)
+    mask = plan.region_mask() & _open(used, own, stub, part)
     layer = np.full(shape, -1, dtype=np.int32)
     k = 0
     for cid in dict.fromkeys(cid for cid, _ in pairs):  # a second visit adds no layer
@@ -146,7 +146,7 @@ def sequence_route(
     return _best_route(plan, pairs, grid, s, start)
 
 
-def open_cells(used: np.ndarray, own: np.ndarray, stub: np.ndarray, part: np.ndarray) -> np.ndarray:
+def _open(used: np.ndarray, own: np.ndarray, stub: np.ndarray, part: np.ndarray) -> np.ndarray:
     """Where a sequence using the corridors ``used`` (bool by index) may go, given each cell's
     cut (``own``), cut stub (``stub``) and corridor (``part``) labels: no cut of a corridor it
     does not use, and no stub of one unless the stub lies in the cells of one it uses."""
@@ -209,7 +209,7 @@ def _goes_another_way(
     def inside(ids: set[int]) -> bool:  # _room's test, on the route's cells only
         used = np.zeros(n + 2, dtype=bool)
         used[list(ids)] = True
-        return bool(open_cells(used, own, stub, part).all())
+        return bool(_open(used, own, stub, part).all())
 
     mine = {index[cid] for cid, _ in pairs}
     if inside(mine):

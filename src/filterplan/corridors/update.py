@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from filterplan.corridors.connections import MAX_REGION_CELLS, connection_costs
+from filterplan.corridors.connections import Kept, connection_costs
 from filterplan.corridors.costs import (
     bridge_regrets,
     crossing_costs,
@@ -93,9 +93,12 @@ def update_plan(plan: CorridorPlan, blocked: np.ndarray, grid: CostGrid) -> Corr
     shape = (plan.map.height, plan.map.width)
     part = plan.corridor_partition()
     cut = labels_decode(plan.cuts, shape)
+    trees = path_trees(inner, g, h, plan.bound)
+    kept = Kept({}, part, cut)  # the sweeps the connection costs reuse
     regrets = crossing_regrets(
-        inner, usable, part, cut, topo, g, h, optimal, max(plan.bound - optimal, 0.0)
-    )
+        inner, usable, part, cut, topo, g, h, optimal, max(plan.bound - optimal, 0.0), trees,
+        kept.throughs,
+    )  # fmt: skip
     never = plan.bound - optimal + 1.0
     cut_through = _cut_by(blocked, part, usable, topo)
     for k in cut_through:
@@ -115,9 +118,7 @@ def update_plan(plan: CorridorPlan, blocked: np.ndarray, grid: CostGrid) -> Corr
     # a blockage can make a cut misread the new optimum as a planning run can: mended alike
     path = np.asarray(extract_path(inner, h, plan.start).cells, dtype=np.int64)
     later = optimum_first(later, inner, path[::-1] if tuple(path[0]) != plan.start else path, h)
-    if int(np.count_nonzero(usable)) > MAX_REGION_CELLS:
-        return later  # connection costs are not measured on regions this large
-    return connection_costs(later, inner, usable, g, h, path_trees(inner, g, h, plan.bound))
+    return connection_costs(later, inner, usable, g, h, trees, kept)
 
 
 def _cut_by(blocked, part, usable, topo: Topology) -> list[int]:
