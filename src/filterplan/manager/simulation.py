@@ -49,7 +49,8 @@ class UavSpec:
     and survey it has in all (``flight_budget``), and its chance to report a blocked region free
     (``miss_rate``)."""
 
-    start: Cell
+    #: a cell; a UAV in flight carries on from where its last survey left it (between cells)
+    start: tuple[float, float]
     speed: float
     survey_time: float = 5.0
     flight_budget: float = math.inf

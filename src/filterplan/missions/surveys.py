@@ -48,6 +48,7 @@ from filterplan.manager.decisions import Edge, Graph, Option, Pending, evaluate
 from filterplan.manager.simulation import UavSpec, flight_time
 
 if TYPE_CHECKING:  # pragma: no cover
+    from filterplan.manager.executor import Executor
     from filterplan.missions.run import Mission
 
 __all__ = [
@@ -492,7 +493,7 @@ def _schedule(chosen, uavs, sites, resolution, goals, step) -> tuple[list[Schedu
     return out, got / UTILITY_SCALE
 
 
-def replan_surveys(ex: Any, uav: str, *, levels: int = LEVELS, timeout: float = 600.0) -> list:
+def replan_surveys(ex: Executor, uav: str, *, levels: int = LEVELS, timeout: float = 600.0) -> list:
     """The regions ``uav`` surveys next, in order: the same compilation as
     :func:`plan_surveys`, made again from the mission as it stands (the rover where it is, what
     is known, the UAV where it is with what is left of its budget, the other UAVs' surveys
@@ -505,44 +506,46 @@ def replan_surveys(ex: Any, uav: str, *, levels: int = LEVELS, timeout: float = 
     regions left, or the engine fails), the UAV's budget is not left idle: it surveys the next
     unknown region on the rover's route ahead that it can afford (:func:`route_ahead`).
     """
-    st = ex._uav[uav]
-    busy = {ex.pg.node(s["current"])["region"] for n, s in ex._uav.items() if s["current"]}
-    known = busy | set(ex.reported) | set(ex.sensed)  # a result in: the executor skips it
+    st, know = ex.fleet.states[uav], ex.knowledge
+    busy = ex.fleet.busy_regions()
     todo = [
         r
         for r in ex.world.regions
-        if 0.0 < ex.belief.get(r.name, 0.0) < 1.0 and r.name not in known
+        # a result in or on its way: the executor would skip it
+        if 0.0 < know.belief.get(r.name, 0.0) < 1.0
+        and not know.known(r.name)
+        and r.name not in busy
     ]
-    if not todo or st["budget"] <= 0:
+    if not todo or st.budget <= 0:
         return []
     return _valued_surveys(ex, uav, todo, levels, timeout) or route_ahead(ex, uav, todo)
 
 
-def _valued_surveys(ex: Any, uav: str, todo: list, levels: int, timeout: float) -> list[str]:
+def _valued_surveys(ex: Executor, uav: str, todo: list, levels: int, timeout: float) -> list[str]:
     from dataclasses import replace
 
-    st, spec = ex._uav[uav], ex.uavs[uav]
-    nominal = ex.survey_values(uav, {})[0]
+    st, spec = ex.fleet.states[uav], ex.uavs[uav]
+    nominal = ex.situation.survey_values(uav, {})[0]
     if not math.isfinite(nominal):
         return []
-    horizon = min(max(nominal, 1.0), st["budget"])
+    horizon = min(max(nominal, 1.0), st.budget)
     res = ex.world.grid.resolution
     times: dict[str, list[float]] = {}
     for r in todo:
-        t0 = flight_time(st["pos"], r.centre, res, spec.speed) + spec.survey_time
+        t0 = flight_time(st.pos, r.centre, res, spec.speed) + spec.survey_time
         if t0 >= horizon:
             continue
         later = [t0 + (horizon - t0) / 2**k for k in range(VALUE_POINTS - 1, 0, -1)]
         times[r.name] = [ex.t + t for t in (t0, *later)]
     if not times:
         return []
-    _, values = ex.survey_values(uav, times)
+    _, values = ex.situation.survey_values(uav, times)
     rel = {r: [(t - ex.t, v) for t, v in pts] for r, pts in values.items()}
     step = horizon / levels
     goals = _goals(rel, step)
     if not goals:
         return []
-    here = replace(spec, start=st["pos"], flight_budget=st["budget"])
+    here = replace(spec, start=st.pos, flight_budget=st.budget)
     sites = {r.name: r.centre for r in todo if any(r.name in g.regions for g in goals)}
     problem, names = survey_problem(
         {uav: here}, sites, goals, step=step, horizon=horizon, resolution=res
@@ -554,7 +557,7 @@ def _valued_surveys(ex: Any, uav: str, todo: list, levels: int, timeout: float) 
     return [names[a][1] for a in actions if a in names]
 
 
-def route_ahead(ex: Any, uav: str, todo: list) -> list[str]:
+def route_ahead(ex: Executor, uav: str, todo: list) -> list[str]:
     """The first of ``todo`` (uncertain regions without a result) that the rover's current
     route enters, among those ``uav`` can still fly to and survey within its budget before the
     rover would see them itself; [] if none.
@@ -573,7 +576,7 @@ def route_ahead(ex: Any, uav: str, todo: list) -> list[str]:
     leg = ex.leg
     if leg is None or not len(leg.cells):
         return []
-    st, spec = ex._uav[uav], ex.uavs[uav]
+    st, spec = ex.fleet.states[uav], ex.uavs[uav]
     grid = ex.world.grid
     cells = np.asarray(leg.cells, dtype=np.int64).reshape(-1, 2)
     # when the rover sees each region, by the map's costs from the route's first cell (it is
@@ -586,8 +589,8 @@ def route_ahead(ex: Any, uav: str, todo: list) -> list[str]:
         if inside.size:
             hits.append((int(inside[0]), r.name, r.centre))
     for _, name, centre in sorted(hits):
-        need = flight_time(st["pos"], centre, grid.resolution, spec.speed) + spec.survey_time
+        need = flight_time(st.pos, centre, grid.resolution, spec.speed) + spec.survey_time
         seen = eta[sight.get(name, 0)]
-        if need <= st["budget"] + 1e-9 and need < seen:  # a result after sight tells nothing
+        if need <= st.budget + 1e-9 and need < seen:  # a result after sight tells nothing
             return [name]
     return []
