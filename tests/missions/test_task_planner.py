@@ -194,3 +194,27 @@ def test_the_route_ahead_is_not_surveyed_when_the_rover_would_see_it_first():
         if flown:
             survey = next(d["time"] for d in r.decisions if d["kind"] == "survey")
             assert survey < seen
+
+
+def test_a_survey_worth_little_yields_to_the_route_ahead(monkeypatch):
+    """When what the engine chose for a UAV is worth less than MIN_FLIGHT_VALUE in all, the
+    next unknown region on the rover's route goes first (the decision model may value it at
+    nothing, yet its result lets the rover go round early); when it is worth more, the
+    engine's choice stands, and with nothing on the route the engine's choice is flown."""
+    import filterplan.missions.surveys as surveys
+    from filterplan.manager.build import build_plan_graph
+    from filterplan.manager.executor import Executor
+
+    mp, _ = _puddle_mission()
+    m = mp.mission  # the executor as missions.run builds it, before it starts
+    world = m.world(0, 0.0)
+    pg = build_plan_graph(mp.ctx, surveys=mp.surveys, regions=mp.regions, rover=m.rover)
+    ex = Executor(pg, mp.ctx, world, rover=m.rover, goal=m.goal, uavs=m.uavs, seed=0)
+    ahead: list[str] = ["puddle"]
+    monkeypatch.setattr(surveys, "route_ahead", lambda ex, uav, todo: list(ahead))
+    for value, want in ((0.2, ["puddle"]), (surveys.MIN_FLIGHT_VALUE + 0.5, ["north-channel"])):
+        monkeypatch.setattr(surveys, "_valued_surveys", lambda *a, v=value: (["north-channel"], v))
+        assert surveys.replan_surveys(ex, "uav") == want, value
+    ahead.clear()
+    monkeypatch.setattr(surveys, "_valued_surveys", lambda *a: (["north-channel"], 0.2))
+    assert surveys.replan_surveys(ex, "uav") == ["north-channel"]

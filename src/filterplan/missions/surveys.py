@@ -63,6 +63,7 @@ __all__ = [
     "LEVELS",
     "VALUE_POINTS",
     "UTILITY_SCALE",
+    "MIN_FLIGHT_VALUE",
 ]
 
 #: survey planners: the compiled problem for Fast Downward (optimal), or UP's meta-engine
@@ -75,6 +76,9 @@ VALUE_POINTS = 4
 UTILITY_SCALE = 100
 #: values below this (seconds) are not worth a goal
 MIN_VALUE = 0.05
+#: a UAV's next surveys chosen by their value are flown when worth at least this (seconds of
+#: expected mission time in all); below, the next region on the rover's route goes first
+MIN_FLIGHT_VALUE = 1.0
 #: regions (the most uncertain) whose pairs are valued together
 JOINT_REGIONS = 6
 _SEED = 20240
@@ -504,7 +508,12 @@ def replan_surveys(ex: Executor, uav: str, *, levels: int = LEVELS, timeout: flo
 
     When the engine's answer is no survey at all (the decision model values none of the
     regions left, or the engine fails), the UAV's budget is not left idle: it surveys the next
-    unknown region on the rover's route ahead that it can afford (:func:`route_ahead`).
+    unknown region on the rover's route ahead that it can afford (:func:`route_ahead`). The
+    same when what the engine chose is worth less than ``MIN_FLIGHT_VALUE`` seconds in all and
+    a region lies ahead: the decision model values a region on the route at nothing when its
+    blockage costs a detour it measures as the same whenever it is found (family world 214:
+    p5, 138 s of flight away, valued 0.16 s, was flown instead of p0 on the route, whose early
+    report let MoveTo-scout go round 29 s faster).
     """
     st, know = ex.fleet.states[uav], ex.knowledge
     busy = ex.fleet.busy_regions()
@@ -518,16 +527,23 @@ def replan_surveys(ex: Executor, uav: str, *, levels: int = LEVELS, timeout: flo
     ]
     if not todo or st.budget <= 0:
         return []
-    return _valued_surveys(ex, uav, todo, levels, timeout) or route_ahead(ex, uav, todo)
+    chosen, value = _valued_surveys(ex, uav, todo, levels, timeout)
+    if value < MIN_FLIGHT_VALUE:
+        return route_ahead(ex, uav, todo) or chosen
+    return chosen
 
 
-def _valued_surveys(ex: Executor, uav: str, todo: list, levels: int, timeout: float) -> list[str]:
+def _valued_surveys(
+    ex: Executor, uav: str, todo: list, levels: int, timeout: float
+) -> tuple[list[str], float]:
+    """The engine's surveys for ``uav`` in order, and what they are worth (seconds: the
+    largest value of each region's result, summed)."""
     from dataclasses import replace
 
     st, spec = ex.fleet.states[uav], ex.uavs[uav]
     nominal = ex.situation.survey_values(uav, {})[0]
     if not math.isfinite(nominal):
-        return []
+        return [], 0.0
     horizon = min(max(nominal, 1.0), st.budget)
     res = ex.world.grid.resolution
     times: dict[str, list[float]] = {}
@@ -538,13 +554,13 @@ def _valued_surveys(ex: Executor, uav: str, todo: list, levels: int, timeout: fl
         later = [t0 + (horizon - t0) / 2**k for k in range(VALUE_POINTS - 1, 0, -1)]
         times[r.name] = [ex.t + t for t in (t0, *later)]
     if not times:
-        return []
+        return [], 0.0
     _, values = ex.situation.survey_values(uav, times)
     rel = {r: [(t - ex.t, v) for t, v in pts] for r, pts in values.items()}
     step = horizon / levels
     goals = _goals(rel, step)
     if not goals:
-        return []
+        return [], 0.0
     here = replace(spec, start=st.pos, flight_budget=st.budget)
     sites = {r.name: r.centre for r in todo if any(r.name in g.regions for g in goals)}
     problem, names = survey_problem(
@@ -553,8 +569,9 @@ def _valued_surveys(ex: Executor, uav: str, todo: list, levels: int, timeout: fl
     try:
         actions = _solve(problem, "fast-downward-opt", timeout)
     except InputError:
-        return []
-    return [names[a][1] for a in actions if a in names]
+        return [], 0.0
+    chosen = [names[a][1] for a in actions if a in names]
+    return chosen, sum(max(v for _, v in values[r]) for r in dict.fromkeys(chosen))
 
 
 def route_ahead(ex: Executor, uav: str, todo: list) -> list[str]:
