@@ -14,14 +14,14 @@ branches cross the surveyed region (see ``docs/plan_manager.md`` for what each k
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Container, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from filterplan.corridors.model import FORWARD, CorridorPlan
 from filterplan.errors import InputError
 from filterplan.manager.automaton import Automaton, sequence_automaton
-from filterplan.manager.decisions import Hit
+from filterplan.manager.decisions import Edge, Graph, Hit
 from filterplan.manager.model import INFLUENCES, PlanGraph
 from filterplan.manager.regions import UncertainRegion
 from filterplan.manager.routing import crossing_hits, region_cuts
@@ -96,6 +96,23 @@ class CorridorContext:
         return ctx
 
     from_result = from_plan
+
+    def decision_graph(self, exclude: Container[Crossing] = ()) -> Graph:
+        """The crossing graph the decision model values options on: one edge per crossing of
+        the plan (but those in ``exclude``), at its crossing cost, with its hits."""
+        plan = self.plan
+        edges = [
+            Edge(
+                (x.corridor, x.direction),
+                x.src,
+                x.dst,
+                float(plan.corridor[x.corridor].cost_of(x.direction)),
+                self.hits.get((x.corridor, x.direction), ()),
+            )
+            for x in plan.crossings
+            if (x.corridor, x.direction) not in exclude
+        ]
+        return Graph(edges, plan.goal_region)
 
     @property
     def index(self) -> dict[str, int]:

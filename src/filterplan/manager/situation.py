@@ -83,19 +83,8 @@ class Situation:
         gen = ex.ctx.generation
         n_cut = len(ex.cut)
         if self._graph is None or self._graph[0] != (gen, n_cut):
-            plan = ex.ctx.plan
-            edges = [
-                Edge(
-                    (x.corridor, x.direction),
-                    x.src,
-                    x.dst,
-                    float(plan.corridor[x.corridor].cost_of(x.direction)),
-                    ex.ctx.hits.get((x.corridor, x.direction), ()),
-                )
-                for x in plan.crossings
-                if (gen, (x.corridor, x.direction)) not in ex.cut
-            ]
-            self._graph = ((gen, n_cut), Graph(edges, plan.goal_region))
+            cut = {x for g, x in ex.cut if g == gen}
+            self._graph = ((gen, n_cut), ex.ctx.decision_graph(exclude=cut))
         return self._graph[1]
 
     def cell_of(self, node: str) -> Cell:

@@ -44,7 +44,7 @@ import numpy as np
 
 from filterplan.errors import InputError
 from filterplan.manager.build import CorridorContext, ScheduledSurvey
-from filterplan.manager.decisions import Edge, Graph, Option, Pending, evaluate
+from filterplan.manager.decisions import Graph, Option, Pending, evaluate
 from filterplan.manager.simulation import UavSpec, flight_time
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -99,21 +99,6 @@ class SurveyPlan:
     problem: Any = None
 
 
-def _graph(ctx: CorridorContext) -> Graph:
-    plan = ctx.plan
-    edges = [
-        Edge(
-            (x.corridor, x.direction),
-            x.src,
-            x.dst,
-            float(plan.corridor[x.corridor].cost_of(x.direction)),
-            ctx.hits.get((x.corridor, x.direction), ()),
-        )
-        for x in plan.crossings
-    ]
-    return Graph(edges, plan.goal_region)
-
-
 def _best(
     graph: Graph, start: str, belief: dict, pending: list[Pending], fallback, reachable=None
 ) -> float:
@@ -139,7 +124,7 @@ def _value_model(sc: Mission, ctx: CorridorContext):
     from filterplan.manager.repair import Fallback
     from filterplan.manager.routing import anchors
 
-    graph = _graph(ctx)
+    graph = ctx.decision_graph()
     plan = ctx.plan
     fb = Fallback(ctx.grid, list(sc.regions), sc.goal)
     cells = anchors(plan, ctx.grid, sc.regions)
