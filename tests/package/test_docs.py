@@ -51,6 +51,7 @@ DOCTEST_MODULES = [
     "filterplan.symbolic.engines",
     "filterplan.bench",
     "filterplan.manager",
+    "filterplan.manager.build",
     "filterplan.manager.knowledge",
     "filterplan.manager.fleet",
     "filterplan.manager.progress",

@@ -32,6 +32,7 @@ __all__ = [
     "build_plan_graph",
     "graft_automaton",
     "attach_influences",
+    "chain_surveys",
     "crossing_label",
     "MISSION_START",
     "REACH_GOAL",
@@ -313,6 +314,49 @@ def attach_influences(
     return n
 
 
+def chain_surveys(
+    pg: PlanGraph, uav: str, surveys: Sequence[ScheduledSurvey], after: str | None = None
+) -> list[str]:
+    """Add ``uav``'s survey tasks for ``surveys`` to its list ``UAV::Surveys(uav)`` (which
+    must exist), flown in order after task ``after`` (or from the list's start); the list
+    succeeds after the last. Returns the new tasks' ids.
+
+    >>> pg = PlanGraph()
+    >>> _ = pg.add_task("UAV::Surveys(u)", "UAV::Surveys", robot="u")
+    >>> todo = [ScheduledSurvey("a", "u", 0.0, 9.0), ScheduledSurvey("b", "u", 9.0, 20.0)]
+    >>> chain_surveys(pg, "u", todo)
+    ['UAV::Survey(a)', 'UAV::Survey(b)']
+    >>> pg.node("UAV::Survey(b)")["scheduled_start"]
+    9.0
+    """
+    parent = f"UAV::Surveys({uav})"
+    prev_event = pg.event_of(after, "success") if after else pg.event_of(parent, "start")
+    prev_task = after
+    tasks = []
+    for s in surveys:
+        tid = pg.unique_id(f"UAV::Survey({s.region})")
+        pg.add_task(
+            tid,
+            "UAV::Survey",
+            robot=uav,
+            region=s.region,
+            scheduled_start=float(s.start),
+            scheduled_end=float(s.end),
+            flight_time=float(s.flight_time),
+            survey_time=float(s.survey_time),
+            label=f"Survey({s.region})",
+        )
+        pg.relate(parent, tid, "hierarchy")
+        pg.relate(prev_event, pg.event_of(tid, "start"), "signal")
+        if prev_task is not None:
+            # the UAV flies to this region from the previous one
+            pg.relate(tid, prev_task, "depends_on")
+        prev_event, prev_task = pg.event_of(tid, "success"), tid
+        tasks.append(tid)
+    pg.relate(prev_event, pg.event_of(parent, "success"), "signal")
+    return tasks
+
+
 def build_plan_graph(
     ctx: CorridorContext | CorridorPlan,
     *,
@@ -354,27 +398,7 @@ def build_plan_graph(
         parent = f"UAV::Surveys({uav})"
         pg.add_task(parent, "UAV::Surveys", robot=uav)
         pg.relate(MISSION_START, pg.event_of(parent, "start"), "signal")
-        prev_event, prev_task = pg.event_of(parent, "start"), None
-        for s in items:
-            tid = pg.unique_id(f"UAV::Survey({s.region})")
-            pg.add_task(
-                tid,
-                "UAV::Survey",
-                robot=uav,
-                region=s.region,
-                scheduled_start=float(s.start),
-                scheduled_end=float(s.end),
-                flight_time=float(s.flight_time),
-                survey_time=float(s.survey_time),
-                label=f"Survey({s.region})",
-            )
-            pg.relate(parent, tid, "hierarchy")
-            pg.relate(prev_event, pg.event_of(tid, "start"), "signal")
-            if prev_task is not None:
-                # the UAV flies to this region from the previous one
-                pg.relate(tid, prev_task, "depends_on")
-            prev_event, prev_task = pg.event_of(tid, "success"), tid
-        pg.relate(prev_event, pg.event_of(parent, "success"), "signal")
+        chain_surveys(pg, uav, items)
     attach_influences(pg, ctx.blocks, priors, robot=rover)
     pg.check()
     return pg

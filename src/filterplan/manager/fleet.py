@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from filterplan.errors import InputError
-from filterplan.manager.build import attach_influences
+from filterplan.manager.build import ScheduledSurvey, attach_influences, chain_surveys
 from filterplan.manager.decisions import Pending
 from filterplan.manager.simulation import UavSpec, flight_time
 
@@ -244,7 +244,8 @@ class Fleet:
             return
         for t in st.queue:
             pg._remove_task(t)
-        st.queue = self._chain(uav, regions, after)
+        todo = [ScheduledSurvey(r, uav, ex.t, ex.t) for r in regions]
+        st.queue = chain_surveys(pg, uav, todo, after)
         attach_influences(pg, ex.ctx.blocks, ex.knowledge.priors, robot=ex.rover)
         ex.log(
             "surveys",
@@ -252,35 +253,3 @@ class Fleet:
             uav=uav,
             regions=regions,
         )
-
-    def _chain(self, uav: str, regions: list[str], after: str | None) -> list[str]:
-        """Survey tasks for ``regions`` in the plan graph, in order after ``after`` (or from the
-        start of the UAV's list), the list's success after the last; their ids."""
-        ex = self.ex
-        pg = ex.pg
-        parent = f"UAV::Surveys({uav})"
-        prev = pg.event_of(after, "success") if after else pg.event_of(parent, "start")
-        tasks = []
-        for r in regions:
-            tid = pg.unique_id(f"UAV::Survey({r})")
-            pg.add_task(
-                tid,
-                "UAV::Survey",
-                robot=uav,
-                region=r,
-                scheduled_start=ex.t,
-                scheduled_end=ex.t,
-                flight_time=0.0,
-                survey_time=0.0,
-                label=f"Survey({r})",
-            )
-            pg.relate(parent, tid, "hierarchy")
-            pg.relate(prev, pg.event_of(tid, "start"), "signal")
-            prev_task = pg.task_of(prev)
-            assert prev_task is not None  # prev is the start or the success of a task
-            if prev_task != parent:
-                pg.relate(tid, prev_task, "depends_on")
-            prev = pg.event_of(tid, "success")
-            tasks.append(tid)
-        pg.relate(prev, pg.event_of(parent, "success"), "signal")
-        return tasks
