@@ -315,15 +315,10 @@ class Executor:
                 f"are blocked ({exc})"
             )
             return True
-        unknown = [
-            r
-            for r in self.world.regions
-            if r.name not in blocked and r.name not in self.knowledge.sensed
-        ]
         ctx = CorridorContext.from_plan(
             plan,
             self.knowledge.grid(),  # measured round what is known blocked, not through it
-            unknown,
+            self.knowledge.unsettled(),
             generation=len(self.contexts),
             sensing_range=self.sensing_range,
         )
@@ -587,14 +582,13 @@ class Executor:
         if self.out.replans >= self.max_replans:
             self._finish(False, f"{reason}; gave up after {self.out.replans} replans")
             return
-        unknown = [r for r in self.world.regions if r.name not in self.known_blocked()]
         try:
             ctx = replan(
                 self.knowledge.grid(),
                 self.cell,
                 self.goal,
                 self.margin,
-                [r for r in unknown if r.name not in self.knowledge.sensed],
+                self.knowledge.unsettled(),
                 generation=len(self.contexts),
                 sensing_range=self.sensing_range,
             )

@@ -15,13 +15,14 @@ the cells of the regions known blocked as obstacles.
 >>> round(k.belief["gate"], 3), sorted(k.blocked())
 (0.167, [])
 >>> k.learn("gate", True, "sensed")
->>> sorted(k.blocked()), bool(np.isinf(k.grid().cost[0, 2]))
-(['gate'], True)
+>>> sorted(k.blocked()), bool(np.isinf(k.grid().cost[0, 2])), k.unsettled()
+(['gate'], True, [])
 """
 
 from __future__ import annotations
 
 from filterplan.manager.decisions import posterior_after_report
+from filterplan.manager.regions import UncertainRegion
 from filterplan.manager.repair import known_grid
 from filterplan.manager.simulation import World
 from filterplan.maps.grid import CostGrid
@@ -53,6 +54,14 @@ class Knowledge:
     def known(self, region: str) -> bool:
         """Whether a result for ``region`` is in (seen, or reported by a survey)."""
         return region in self.sensed or region in self.reported
+
+    def unsettled(self) -> list[UncertainRegion]:
+        """The world's regions neither known blocked nor seen by the rover (what a new plan's
+        uncertain regions are: a survey's "clear" may be a miss)."""
+        blocked = self.blocked()
+        return [
+            r for r in self.world.regions if r.name not in blocked and r.name not in self.sensed
+        ]
 
     def blocked(self) -> frozenset[str]:
         """The regions known to be blocked (belief 1)."""
